@@ -1,0 +1,26 @@
+# Two commands do all the set-up on a fresh Debian 12 machine:
+#   make run    bootstrap if needed, then run the main job (pps-run, default config)
+#   make test   bootstrap if needed, then run the test suite (slow simulation tests included)
+VENV := .venv
+STAMP := $(VENV)/.bootstrap-stamp
+ARGS ?=
+
+.PHONY: run test test-fast bench bootstrap
+
+$(STAMP): pyproject.toml scripts/bootstrap.sh
+	bash scripts/bootstrap.sh
+
+bootstrap:
+	bash scripts/bootstrap.sh
+
+run: $(STAMP)
+	$(VENV)/bin/pps-run $(ARGS)
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest -q $(ARGS)
+
+test-fast: $(STAMP)
+	$(VENV)/bin/python -m pytest -q -m "not slow" $(ARGS)
+
+bench: $(STAMP)
+	$(VENV)/bin/python benchmarks/bench_world.py

@@ -1,0 +1,15 @@
+# ppsframework: what to run.  Groups: body/, perception/, scene/.
+defaults:
+  - schema
+  - body: baxter
+  - perception: color
+  - scene: three_blocks
+  - _self_
+
+seed: 0
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

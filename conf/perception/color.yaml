@@ -1,0 +1,3 @@
+# Masks by colour: yellow marker = palm; robot colours near it = hand; saturated colours = objects.
+name: color
+params: {}

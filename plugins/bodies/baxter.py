@@ -1,0 +1,609 @@
+"""The ``baxter`` body: the real Baxter URDF and meshes (``example-robot-data``) in SAPIEN 3.
+
+Description
+    The left arm (7 joints) with its electric gripper moves above a table; the right arm stays
+    tucked by drive targets.  A fixed RGB-D camera above the head looks at the table.  A
+    break-beam between the finger pads drives a simulated Palmar reflex: when it breaks, the
+    fingers close and (by default) the arm stops.
+Randomisations
+    Block placements, drawn from a seeded generator: within view, apart, not occluded at rest.
+Ground truth (evaluation only)
+    Block poses, displacement, whether a block is held, the hand's world position, segmentation.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Placement,
+                               check_aperture, check_joint_targets)
+from ppsframework.config import SceneConfig
+from ppsframework.hookspecs import hookimpl
+from ppsframework.senses import MoveResult, SafetyVerdict, Senses
+from plugins.bodies import sapien_world as sw
+from plugins.bodies.meshes import decimated_urdf
+
+
+def baxter_description_dir() -> Path:
+    """The ``baxter_description`` folder shipped by the ``example-robot-data`` wheel."""
+    import importlib.metadata as md
+
+    dist = md.distribution("example-robot-data")
+    for f in dist.files or []:
+        if str(f).endswith("baxter_description/urdf/baxter.urdf"):
+            return Path(dist.locate_file(f)).resolve().parents[1]
+    raise FileNotFoundError("example-robot-data does not ship baxter_description/urdf/baxter.urdf")
+
+
+@dataclass
+class BaxterParams:
+    """Parameters of the Baxter world (``conf/body/baxter.yaml``)."""
+
+    mesh_ratio: float = 0.1
+    """Fraction of the visual meshes' triangles kept by quadric decimation."""
+    timestep: float = 1 / 240
+    stiffness: float = 1000.0
+    damping: float = 100.0
+    max_joint_speed: float = 1.5
+    """Interpolation speed of the fastest joint along a segment (rad/s)."""
+    settle_tol: float = 2e-3
+    """A waypoint is reached when every joint is within this of it (rad)."""
+    max_settle_steps: int = 240
+    rest_q: list[float] = field(default_factory=lambda: [-0.162, -0.67, -0.882, 1.526, 0.755, 1.082, -0.44])
+    right_arm_tuck: list[float] = field(default_factory=lambda: [1.0, -2.07, 3.0, 2.55, 0.0, 0.01, 0.0])
+    camera_eye: list[float] = field(default_factory=lambda: [0.22, 0.0, 0.88])
+    camera_target: list[float] = field(default_factory=lambda: [0.85, 0.25, -0.18])
+    fovy_deg: float = 50.0
+    width: int = 160
+    height: int = 120
+    table_center: list[float] = field(default_factory=lambda: [0.80, 0.25])
+    table_size: list[float] = field(default_factory=lambda: [0.60, 1.10])
+    table_top_z: float = -0.18
+    table_rgb: list[float] = field(default_factory=lambda: [0.62, 0.55, 0.45])
+    marker_rgb: list[float] = field(default_factory=lambda: [1.0, 0.85, 0.0])
+    reflex_stops_arm: bool = True
+    finger_close_steps: int = 90
+    view_margin_px: float = 3.0
+    table_clearance: float = 0.005
+    displaced_mm: float = 5.0
+    displaced_deg: float = 5.0
+    block_friction: float = 0.8
+
+
+_ARM = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2")
+_RIGHT = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
+_FINGERS = ("l_gripper_l_finger_joint", "l_gripper_r_finger_joint")
+_FINGER_OPEN = 0.020833
+_TIPS = ("l_gripper_l_finger_tip", "l_gripper_r_finger_tip")
+_HAND_LINKS = ("left_wrist", "left_gripper_base_link", "left_gripper", "l_gripper_l_finger", "l_gripper_r_finger",
+               *_TIPS, "left_hand_link", "left_hand_range_link", "left_hand_camera_link",
+               "left_hand_accelerometer_link")
+# Pad box centre in each tip's frame (from the URDF collision) and the pad's half thickness.
+_PAD_OFFSET = {"l_gripper_l_finger_tip": np.array([0.0, -0.0045, -0.015]),
+               "l_gripper_r_finger_tip": np.array([0.0, 0.0045, -0.015])}
+_PAD_HALF = 0.00325
+
+
+def _disabled_pairs(srdf: Path) -> set[frozenset[str]]:
+    root = ET.parse(srdf).getroot()
+    return {frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions")}
+
+
+class BaxterBody(Body):
+    """Baxter's left arm, gripper, reflex and head-mounted-style camera over a table."""
+
+    def __init__(self, params: BaxterParams, scene_cfg: SceneConfig | None = None):
+        import sapien
+
+        self.p = params
+        self.scene_cfg = scene_cfg or SceneConfig()
+        if not 0 < params.mesh_ratio <= 1:
+            raise ValueError(f"body.params.mesh_ratio = {params.mesh_ratio} ; allowed: (0, 1]")
+        desc = baxter_description_dir()
+        self._urdf = decimated_urdf(desc / "urdf" / "baxter.urdf", params.mesh_ratio)
+        self._disabled = _disabled_pairs(desc / "srdf" / "baxter_manipulation.srdf")
+
+        # --- the physical world (self-collision off) -------------------------------------------
+        self.scene = sw.new_scene(params.timestep)
+        self.scene.set_ambient_light([0.45, 0.45, 0.45])
+        self.scene.add_directional_light([0.4, 0.2, -1.0], [0.75, 0.75, 0.75])
+        self.robot = self._load_robot(self.scene, self_collision=False)
+        self.links = {l.name: l for l in self.robot.get_links()}
+        self.joints = {j.name: j for j in self.robot.get_active_joints()}
+        names = [j.name for j in self.robot.get_active_joints()]
+        self._arm_idx = np.array([names.index(n) for n in _ARM])
+        self._finger_idx = np.array([names.index(n) for n in _FINGERS])
+        limits = np.array([self.joints[n].get_limits()[0] for n in _ARM], dtype=float)
+        rest = np.asarray(params.rest_q, dtype=float)
+        self.info = BodyInfo("baxter", _ARM, limits, rest, (params.width, params.height))
+        check_joint_targets(rest, self.info)
+        self._q_full = np.zeros(len(names))
+        for k, n in enumerate(_RIGHT):
+            self._q_full[names.index(n)] = params.right_arm_tuck[k]
+        for j in self.robot.get_active_joints():
+            j.set_drive_properties(params.stiffness, params.damping)
+        for n in names:
+            if n not in _ARM and n not in _FINGERS:
+                self.joints[n].set_drive_target(float(self._q_full[names.index(n)]))
+        self._table_top = params.table_top_z
+        self._build_table(self.scene, visual=True)
+        self._build_floor()
+        self.marker = self._build_marker()
+        self._marker_held = False
+        self.blocks = [self._build_block(b, k) for k, b in enumerate(self.scene_cfg.blocks)]
+        self._placed: list[np.ndarray | None] = [None] * len(self.blocks)
+
+        self.camera = self.scene.add_camera("pps_camera", params.width, params.height,
+                                            math.radians(params.fovy_deg), 0.05, 5.0)
+        cam_pose = sw.look_at_pose(params.camera_eye, params.camera_target)
+        self.camera.entity.set_pose(cam_pose)
+        self._cam_matrix = cam_pose.to_transformation_matrix()
+        self._K = sw.camera_intrinsics(params.width, params.height, params.fovy_deg)
+
+        # --- the collision-checking world for is_safe (self-collision on) ----------------------
+        self.check_scene = sapien.Scene()
+        self.check_scene.set_timestep(params.timestep)
+        self.check_robot = self._load_robot(self.check_scene, self_collision=True)
+        self._check_links = {l.name: l for l in self.check_robot.get_links()}
+        for j in self.check_robot.get_active_joints():
+            j.set_drive_properties(0.0, 0.0)
+        self._check_table = self._build_table(self.check_scene, visual=False)
+        self._arm_link_names = {n for n in self._check_links
+                                if n.startswith("left_") or n.startswith("l_gripper")}
+        self._arm_link_names.discard("left_arm_mount")
+
+        self.reset_arm(rest, aperture=1.0)
+        self.scene.step()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _load_robot(self, scene, self_collision: bool):
+        loader = scene.create_urdf_loader()
+        loader.fix_root_link = True
+        robot = loader.load(str(self._urdf))
+        for link in robot.get_links():
+            link.disable_gravity = True
+            if not self_collision:
+                sw.set_collision_id(link, 0, 1)
+        return robot
+
+    def _build_table(self, scene, visual: bool):
+        import sapien
+
+        p = self.p
+        half = [p.table_size[0] / 2, p.table_size[1] / 2, 0.02]
+        b = scene.create_actor_builder()
+        b.add_box_collision(half_size=half)
+        if visual:
+            b.add_box_visual(half_size=half, material=sapien.render.RenderMaterial(
+                base_color=[*p.table_rgb, 1.0]))
+        table = b.build_static(name="table")
+        table.set_pose(sapien.Pose([p.table_center[0], p.table_center[1], p.table_top_z - 0.02]))
+        return table
+
+    def _build_floor(self):
+        import sapien
+
+        b = self.scene.create_actor_builder()
+        b.add_box_collision(half_size=[3, 3, 0.05])
+        floor = b.build_static(name="floor")
+        floor.set_pose(sapien.Pose([0, 0, -0.98]))
+
+    def _marker_half(self) -> np.ndarray:
+        gap_open = self._pad_gap_at(1.0)
+        return np.array([0.016, gap_open / 2, 0.016])
+
+    def _pad_gap_at(self, aperture: float) -> float:
+        # inner-face gap: 15.9 mm closed, 57.7 mm open (two pads of 2x0.00325 and 0.0045 offsets)
+        return 0.0159 + aperture * (0.0577 - 0.0159)
+
+    def _build_marker(self):
+        import sapien
+
+        b = self.scene.create_actor_builder()
+        b.add_box_visual(half_size=self._marker_half().tolist(),
+                         material=sapien.render.RenderMaterial(base_color=[*self.p.marker_rgb, 1.0]))
+        marker = b.build_kinematic(name="marker")
+        marker.set_pose(sapien.Pose([0, 0, -5]))
+        return marker
+
+    def _build_block(self, spec, k: int):
+        import sapien
+
+        half = [s / 2 for s in spec.size]
+        mat = self.scene.create_physical_material(self.p.block_friction, self.p.block_friction, 0.0)
+        b = self.scene.create_actor_builder()
+        b.add_box_collision(half_size=half, material=mat, density=400)
+        b.add_box_visual(half_size=half, material=sapien.render.RenderMaterial(
+            base_color=[*spec.rgb, 1.0]))
+        blk = b.build(name=f"block_{spec.name}")
+        self._park(blk, k)
+        return blk
+
+    def _park(self, blk, k: int):
+        import sapien
+
+        rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+        rb.kinematic = True
+        blk.set_pose(sapien.Pose([-3.0 - k, 3.0, -0.5]))
+
+    # ------------------------------------------------------------------ state helpers
+    def _arm_q(self) -> np.ndarray:
+        return np.asarray(self.robot.get_qpos(), dtype=float)[self._arm_idx]
+
+    def _aperture(self) -> float:
+        return float(np.clip(self.robot.get_qpos()[self._finger_idx[0]] / _FINGER_OPEN, 0.0, 1.0))
+
+    def _set_arm_targets(self, q: np.ndarray) -> None:
+        for name, v in zip(_ARM, q):
+            self.joints[name].set_drive_target(float(v))
+
+    def _set_finger_targets(self, aperture: float) -> None:
+        x = aperture * _FINGER_OPEN
+        self.joints[_FINGERS[0]].set_drive_target(x)
+        self.joints[_FINGERS[1]].set_drive_target(-x)
+
+    def _pad_faces(self, links) -> tuple[np.ndarray, np.ndarray]:
+        """World points just inside the beam's emitter and receiver (pad inner faces)."""
+        pts = []
+        for name, sign in zip(_TIPS, (-1.0, 1.0)):
+            m = links[name].entity_pose.to_transformation_matrix()
+            local = _PAD_OFFSET[name] + np.array([0.0, sign * (_PAD_HALF + 5e-4), 0.0])
+            pts.append(m[:3, :3] @ local + m[:3, 3])
+        return pts[0], pts[1]
+
+    def _hand_point(self, links) -> np.ndarray:
+        a, b = self._pad_faces(links)
+        return (a + b) / 2
+
+    def _sync_marker(self) -> None:
+        import sapien
+
+        if not self._marker_held:
+            return
+        m = self.links["l_gripper_l_finger_tip"].entity_pose.to_transformation_matrix()
+        centre = self._hand_point(self.links)
+        self.marker.set_pose(sapien.Pose(centre, sapien.Pose(m).q))
+
+    def beam_broken(self) -> bool:
+        """Raycast from one pad's inner face to the other's; a non-robot hit breaks the beam."""
+        a, b = self._pad_faces(self.links)
+        d = b - a
+        length = float(np.linalg.norm(d))
+        if length < 1e-6:
+            return False
+        d /= length
+        origin, remaining = a, length
+        robot_entities = self._robot_entity_ids
+        for _ in range(8):
+            hit = self.scene.physx_system.raycast(origin, d, remaining)
+            if hit is None:
+                return False
+            if hit.component.entity.per_scene_id not in robot_entities:
+                return True
+            step = max(float(hit.distance), 0.0) + 1e-4
+            origin, remaining = origin + d * step, remaining - step
+            if remaining <= 0:
+                return False
+        return False
+
+    @property
+    def _robot_entity_ids(self) -> set[int]:
+        ids = getattr(self, "_robot_ids", None)
+        if ids is None:
+            ids = self._robot_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
+        return ids
+
+    # ------------------------------------------------------------------ agent side
+    def senses(self) -> Senses:
+        self._sync_marker()
+        self.scene.update_render()
+        self.camera.take_picture()
+        rgba = self.camera.get_picture("Color")
+        rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
+        pos = self.camera.get_picture("Position")
+        depth = -pos[..., 2]
+        with np.errstate(divide="ignore"):
+            disparity = np.where(depth > 0, 1.0 / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
+        return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
+
+    def move_through(self, waypoints, aperture: float, *, record: bool = False,
+                     stop_when=None) -> MoveResult:
+        aperture = check_aperture(aperture)
+        wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
+        wps = np.stack([check_joint_targets(w, self.info) for w in wps])
+        p = self.p
+        reflex_armed = not self._marker_held and not self._fingers_closed_by_reflex
+        self._set_finger_targets(aperture if not self._fingers_closed_by_reflex else 0.0)
+        max_step = p.max_joint_speed * p.timestep
+        start = self._arm_q()
+        out: list[Senses] = []
+        reached, stopped_by, fired = -1, "end", False
+        for i, wp in enumerate(wps):
+            n = max(1, int(math.ceil(np.max(np.abs(wp - start)) / max_step)))
+            fired = self._run_segment(start, wp, n, reflex_armed)
+            if fired:
+                stopped_by = "reflex" if p.reflex_stops_arm else stopped_by
+                reflex_armed = False
+                if p.reflex_stops_arm:
+                    break
+            reached = i
+            start = wp
+            if record or stop_when is not None:
+                s = self.senses()
+                if record:
+                    out.append(s)
+                if stop_when is not None and stop_when(i, s):
+                    stopped_by = "callback"
+                    break
+        final = out[-1] if out else None
+        if fired and p.reflex_stops_arm and (record or stop_when is not None):
+            final = self.senses()
+        return MoveResult(reached, stopped_by, fired, self._arm_q(), out, final)
+
+    #: After the reflex fires the fingers stay closed (whatever aperture is asked for) until the
+    #: experimenter resets the arm: the grasp holds through the return trip.
+    _fingers_closed_by_reflex = False
+
+    def _run_segment(self, start, goal, n: int, reflex_armed: bool) -> bool:
+        """Interpolate drive targets from ``start`` to ``goal`` in ``n`` steps, then settle.
+        Returns True when the reflex fired (fingers closed; arm held if configured)."""
+        p = self.p
+        scene = self.scene
+        for s in range(1, n + 1):
+            self._set_arm_targets(start + (goal - start) * (s / n))
+            scene.step()
+            if reflex_armed and self.beam_broken():
+                self._reflex()
+                return True
+        for _ in range(p.max_settle_steps):
+            if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
+                break
+            scene.step()
+            if reflex_armed and self.beam_broken():
+                self._reflex()
+                return True
+        return False
+
+    def _reflex(self) -> None:
+        """Palmar reflex: close the fingers; stop the arm where it is (when configured)."""
+        if self.p.reflex_stops_arm:
+            self._set_arm_targets(self._arm_q())
+        self._set_finger_targets(0.0)
+        self._fingers_closed_by_reflex = True
+        for _ in range(self.p.finger_close_steps):
+            self.scene.step()
+
+    # ------------------------------------------------------------------ safety (body's FK)
+    def is_safe(self, q: np.ndarray) -> SafetyVerdict:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.info.n_joints,) or not np.all(np.isfinite(q)):
+            return SafetyVerdict(False, "joint_limit")
+        lim = self.info.limits
+        if np.any(q < lim[:, 0]) or np.any(q > lim[:, 1]):
+            return SafetyVerdict(False, "joint_limit")
+        full = self._q_full.copy()
+        full[self._arm_idx] = q
+        full[self._finger_idx] = [_FINGER_OPEN, -_FINGER_OPEN]
+        self.check_robot.set_qpos(full)
+        self.check_robot.set_qvel(np.zeros_like(full))
+        links = self._check_links
+        # hand in view: the pad faces and the gripper base project inside the image
+        pts = np.stack([*self._pad_faces(links), links["left_gripper_base_link"].entity_pose.p])
+        uv, depth = sw.project(pts, self._cam_matrix, self._K)
+        m = self.p.view_margin_px
+        if (np.any(depth <= 0.06) or np.any(uv[:, 0] < m) or np.any(uv[:, 0] > self.p.width - m)
+                or np.any(uv[:, 1] < m) or np.any(uv[:, 1] > self.p.height - m)):
+            return SafetyVerdict(False, "out_of_view")
+        tip_z = min(links[n].entity_pose.p[2] - 0.0335 for n in _TIPS)
+        if tip_z < self._table_top + self.p.table_clearance and self._over_table(pts[:2].mean(0)):
+            return SafetyVerdict(False, "table")
+        self.check_scene.step()
+        for contact in self.check_scene.get_contacts():
+            a = contact.bodies[0].entity.name
+            b = contact.bodies[1].entity.name
+            if not contact.points or min(pt.separation for pt in contact.points) > 0.0:
+                continue
+            if "table" in (a, b):
+                if a in self._arm_link_names or b in self._arm_link_names:
+                    return SafetyVerdict(False, "table")
+                continue
+            if (a in self._arm_link_names or b in self._arm_link_names) and \
+                    frozenset((a, b)) not in self._disabled and a != b:
+                return SafetyVerdict(False, "self")
+        return SafetyVerdict(True)
+
+    def _over_table(self, xy) -> bool:
+        c, s = self.p.table_center, self.p.table_size
+        return abs(xy[0] - c[0]) <= s[0] / 2 + 0.03 and abs(xy[1] - c[1]) <= s[1] / 2 + 0.03
+
+    # ------------------------------------------------------------------ experimenter's side
+    def hold_marker(self, held: bool) -> None:
+        import sapien
+
+        self._marker_held = bool(held)
+        if not held:
+            self.marker.set_pose(sapien.Pose([0, 0, -5]))
+        else:
+            self._set_finger_targets(1.0)
+            self._sync_marker()
+
+    def reset_arm(self, q=None, aperture: float = 1.0) -> None:
+        q = self.info.rest_q if q is None else check_joint_targets(q, self.info)
+        aperture = check_aperture(aperture)
+        full = self._q_full.copy()
+        full[self._arm_idx] = q
+        full[self._finger_idx] = [aperture * _FINGER_OPEN, -aperture * _FINGER_OPEN]
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
+        self._set_arm_targets(q)
+        self._set_finger_targets(aperture)
+        self._fingers_closed_by_reflex = False
+        self._sync_marker()
+
+    def _check_xy(self, k: int, xy) -> None:
+        c, s = self.p.table_center, self.p.table_size
+        half = max(self.scene_cfg.blocks[k].size[:2]) / 2
+        lo = (c[0] - s[0] / 2 + half, c[1] - s[1] / 2 + half)
+        hi = (c[0] + s[0] / 2 - half, c[1] + s[1] / 2 - half)
+        x, y = float(xy[0]), float(xy[1])
+        if not (np.isfinite(x) and np.isfinite(y) and lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
+            raise ValueError(f"block {self.scene_cfg.blocks[k].name!r} at ({x:.3f}, {y:.3f}) is off "
+                             f"the table; allowed x in [{lo[0]:.3f}, {hi[0]:.3f}], "
+                             f"y in [{lo[1]:.3f}, {hi[1]:.3f}]")
+
+    def place_blocks(self, placement: Placement | None) -> None:
+        import sapien
+
+        if placement is not None and len(placement.xy) > len(self.blocks):
+            raise ValueError(f"placement has {len(placement.xy)} positions; the scene has "
+                             f"{len(self.blocks)} blocks")
+        for k, blk in enumerate(self.blocks):
+            if placement is None or k >= len(placement.xy):
+                self._park(blk, k)
+                self._placed[k] = None
+                continue
+            self._check_xy(k, placement.xy[k])
+            x, y = placement.xy[k]
+            z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
+            rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+            rb.kinematic = False
+            blk.set_pose(sapien.Pose([x, y, z]))
+            rb.set_linear_velocity([0, 0, 0])
+            rb.set_angular_velocity([0, 0, 0])
+            self._placed[k] = np.array([x, y, z])
+        for _ in range(10):
+            self.scene.step()
+        for k, blk in enumerate(self.blocks):
+            if self._placed[k] is not None:
+                self._placed_pose = getattr(self, "_placed_pose", {})
+                self._placed_pose[k] = (blk.pose.p.copy(), blk.pose.q.copy())
+
+    def _block_corners(self, k: int, xy) -> np.ndarray:
+        sx, sy, sz = self.scene_cfg.blocks[k].size
+        x, y = xy
+        z0 = self._table_top
+        return np.array([[x + dx * sx / 2, y + dy * sy / 2, z0 + dz * sz]
+                         for dx in (-1, 1) for dy in (-1, 1) for dz in (0, 1)])
+
+    def _rest_robot_mask(self) -> np.ndarray:
+        mask = getattr(self, "_rest_mask", None)
+        if mask is None:
+            held, q = self._marker_held, self._arm_q()
+            self.hold_marker(False)
+            self.reset_arm()
+            mask = self._rest_mask = _dilate(self.ground_truth(with_masks=True).masks["robot"], 2)
+            self.reset_arm(q)
+            self.hold_marker(held)
+        return mask
+
+    def random_placements(self, rng, n: int, n_blocks: int | None = None) -> list[Placement]:
+        n_blocks = len(self.blocks) if n_blocks is None else n_blocks
+        if n_blocks > len(self.blocks):
+            raise ValueError(f"n_blocks = {n_blocks}; the scene has {len(self.blocks)} blocks")
+        robot_mask = self._rest_robot_mask()
+        c, s = self.p.table_center, self.p.table_size
+        m = self.scene_cfg.placement_margin_px
+        out: list[Placement] = []
+        attempts = 0
+        while len(out) < n:
+            xy: list[tuple[float, float]] = []
+            boxes = []
+            for k in range(n_blocks):
+                for _ in range(200):
+                    attempts += 1
+                    half = max(self.scene_cfg.blocks[k].size[:2]) / 2 + 0.01
+                    cand = (float(rng.uniform(c[0] - s[0] / 2 + half, c[0] + s[0] / 2 - half)),
+                            float(rng.uniform(c[1] - s[1] / 2 + half, c[1] + s[1] / 2 - half)))
+                    if any(math.dist(cand, o) < self.scene_cfg.min_separation for o in xy):
+                        continue
+                    uv, depth = sw.project(self._block_corners(k, cand), self._cam_matrix, self._K)
+                    u0, v0 = uv.min(0)
+                    u1, v1 = uv.max(0)
+                    if u0 < m or v0 < m or u1 > self.p.width - m or v1 > self.p.height - m:
+                        continue
+                    box = (int(u0) - 1, int(v0) - 1, int(u1) + 2, int(v1) + 2)
+                    if robot_mask[box[1]:box[3], box[0]:box[2]].any():
+                        continue
+                    if any(_overlap(box, b) for b in boxes):
+                        continue
+                    xy.append(cand)
+                    boxes.append(box)
+                    break
+                else:
+                    raise RuntimeError(f"could not place block {k} after {attempts} attempts; "
+                                       "the table may be too small or the view too narrow")
+            out.append(Placement(tuple(xy)))
+        return out
+
+    def ground_truth(self, with_masks: bool = False) -> GroundTruth:
+        p = self.p
+        gt = GroundTruth(hand_position=self._hand_point(self.links))
+        contacts = self.scene.get_contacts()
+        left_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_l_finger_tip", "l_gripper_l_finger")}
+        right_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_r_finger_tip", "l_gripper_r_finger")}
+        for k, blk in enumerate(self.blocks):
+            spec = self.scene_cfg.blocks[k]
+            if self._placed[k] is None:
+                continue
+            pose = blk.pose
+            p0, q0 = self._placed_pose[k]
+            disp = float(np.linalg.norm(pose.p - p0))
+            dot = abs(float(np.dot(pose.q, q0)))
+            rot = float(np.degrees(2 * np.arccos(min(1.0, dot))))
+            c, s = p.table_center, p.table_size
+            on_table = (abs(pose.p[0] - c[0]) <= s[0] / 2 and abs(pose.p[1] - c[1]) <= s[1] / 2
+                        and pose.p[2] > self._table_top)
+            eid = blk.per_scene_id
+            touching = set()
+            for ct in contacts:
+                ids = {ct.bodies[0].entity.per_scene_id, ct.bodies[1].entity.per_scene_id}
+                if eid in ids:
+                    touching |= ids
+            lifted = pose.p[2] > self._table_top + spec.size[2] / 2 + 0.01
+            held = bool(touching & left_tip and touching & right_tip and lifted)
+            gt.blocks.append(BlockTruth(spec.name, np.array(pose.p), np.array(pose.q),
+                                        disp * 1000 > p.displaced_mm or rot > p.displaced_deg,
+                                        disp, rot, bool(on_table), held))
+        if with_masks:
+            self._sync_marker()
+            self.scene.update_render()
+            self.camera.take_picture()
+            seg = self.camera.get_picture("Segmentation")[..., 1]
+            robot_ids = list(self._robot_entity_ids)
+            hand_ids = [self.links[n].entity.per_scene_id for n in _HAND_LINKS]
+            gt.masks["robot"] = np.isin(seg, robot_ids)
+            gt.masks["marker"] = seg == self.marker.per_scene_id
+            gt.masks["hand"] = np.isin(seg, hand_ids) | gt.masks["marker"]
+            for k, blk in enumerate(self.blocks):
+                gt.masks[f"block_{self.scene_cfg.blocks[k].name}"] = seg == blk.per_scene_id
+        return gt
+
+    def close(self) -> None:
+        self.scene = None
+        self.check_scene = None
+
+
+def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
+    import cv2
+
+    k = np.ones((2 * r + 1, 2 * r + 1), np.uint8)
+    return cv2.dilate(mask.astype(np.uint8), k) > 0
+
+
+def _overlap(a, b) -> bool:
+    return not (a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1])
+
+
+def make_baxter(params: BaxterParams, scene_cfg: SceneConfig | None = None) -> BaxterBody:
+    """Baxter (left arm, electric gripper, Palmar reflex) in SAPIEN 3 on the CPU."""
+    return BaxterBody(params, scene_cfg)
+
+
+@hookimpl
+def pps_register_bodies(registry) -> None:
+    registry.add("baxter", make_baxter, params=BaxterParams)

@@ -1,0 +1,1 @@
+"""Perception backends: percept -> hand and object representations."""
