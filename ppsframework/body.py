@@ -150,7 +150,7 @@ def check_joint_targets(q: np.ndarray, info: BodyInfo, tol: float = 1e-6) -> np.
     for k, name in enumerate(info.joint_names):
         lo, hi = info.limits[k]
         if not np.isfinite(q[k]) or q[k] < lo - tol or q[k] > hi + tol:
-            raise ValueError(f"joint target {name} = {q[k]!r} is outside its range; "
+            raise ValueError(f"joint target {name} = {float(q[k])!r} is outside its range; "
                              f"allowed: [{lo:.4f}, {hi:.4f}]")
     return q
 

@@ -87,6 +87,7 @@ _HAND_LINKS = ("left_wrist", "left_gripper_base_link", "left_gripper", "l_grippe
 _PAD_OFFSET = {"l_gripper_l_finger_tip": np.array([0.0, -0.0045, -0.015]),
                "l_gripper_r_finger_tip": np.array([0.0, 0.0045, -0.015])}
 _PAD_HALF = 0.00325
+_PAD_BOX_HALF = np.array([0.021, _PAD_HALF, 0.0185])
 
 
 def _disabled_pairs(srdf: Path) -> set[frozenset[str]]:
@@ -256,6 +257,16 @@ class BaxterBody(Body):
             pts.append(m[:3, :3] @ local + m[:3, 3])
         return pts[0], pts[1]
 
+    def _pad_corners(self, links) -> np.ndarray:
+        """World corners of both finger pads (their collision boxes), shape (16, 3)."""
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        out = []
+        for name in _TIPS:
+            m = links[name].entity_pose.to_transformation_matrix()
+            local = _PAD_OFFSET[name] + signs * _PAD_BOX_HALF
+            out.append(local @ m[:3, :3].T + m[:3, 3])
+        return np.concatenate(out)
+
     def _hand_point(self, links) -> np.ndarray:
         a, b = self._pad_faces(links)
         return (a + b) / 2
@@ -322,6 +333,7 @@ class BaxterBody(Body):
         max_step = p.max_joint_speed * p.timestep
         start = self._arm_q()
         out: list[Senses] = []
+        last: Senses | None = None
         reached, stopped_by, fired = -1, "end", False
         for i, wp in enumerate(wps):
             n = max(1, int(math.ceil(np.max(np.abs(wp - start)) / max_step)))
@@ -334,16 +346,15 @@ class BaxterBody(Body):
             reached = i
             start = wp
             if record or stop_when is not None:
-                s = self.senses()
+                last = self.senses()
                 if record:
-                    out.append(s)
-                if stop_when is not None and stop_when(i, s):
+                    out.append(last)
+                if stop_when is not None and stop_when(i, last):
                     stopped_by = "callback"
                     break
-        final = out[-1] if out else None
-        if fired and p.reflex_stops_arm and (record or stop_when is not None):
-            final = self.senses()
-        return MoveResult(reached, stopped_by, fired, self._arm_q(), out, final)
+        if stopped_by == "reflex" and (record or stop_when is not None):
+            last = self.senses()
+        return MoveResult(reached, stopped_by, fired, self._arm_q(), out, last)
 
     #: After the reflex fires the fingers stay closed (whatever aperture is asked for) until the
     #: experimenter resets the arm: the grasp holds through the return trip.
@@ -399,8 +410,8 @@ class BaxterBody(Body):
         if (np.any(depth <= 0.06) or np.any(uv[:, 0] < m) or np.any(uv[:, 0] > self.p.width - m)
                 or np.any(uv[:, 1] < m) or np.any(uv[:, 1] > self.p.height - m)):
             return SafetyVerdict(False, "out_of_view")
-        tip_z = min(links[n].entity_pose.p[2] - 0.0335 for n in _TIPS)
-        if tip_z < self._table_top + self.p.table_clearance and self._over_table(pts[:2].mean(0)):
+        # the finger pads stay above the table plane
+        if self._pad_corners(links)[:, 2].min() < self._table_top + self.p.table_clearance:
             return SafetyVerdict(False, "table")
         self.check_scene.step()
         for contact in self.check_scene.get_contacts():
@@ -416,10 +427,6 @@ class BaxterBody(Body):
                     frozenset((a, b)) not in self._disabled and a != b:
                 return SafetyVerdict(False, "self")
         return SafetyVerdict(True)
-
-    def _over_table(self, xy) -> bool:
-        c, s = self.p.table_center, self.p.table_size
-        return abs(xy[0] - c[0]) <= s[0] / 2 + 0.03 and abs(xy[1] - c[1]) <= s[1] / 2 + 0.03
 
     # ------------------------------------------------------------------ experimenter's side
     def hold_marker(self, held: bool) -> None:

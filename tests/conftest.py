@@ -1,0 +1,68 @@
+"""Shared fixtures.  One simulated world per test process: the first picture compiles shaders."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+
+
+@pytest.fixture(autouse=True)
+def _clean_globals():
+    """Hydra's global instance and py_trees' blackboard never leak between tests."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    yield
+    GlobalHydra.instance().clear()
+    try:
+        import py_trees
+
+        py_trees.blackboard.Blackboard.clear()
+    except Exception:  # pragma: no cover - py_trees absent
+        pass
+
+
+def compose(overrides=()):
+    from hydra import compose as hydra_compose, initialize_config_dir
+
+    from ppsframework.config import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=list(overrides))
+
+
+@pytest.fixture(scope="session")
+def world():
+    """The default world (Baxter, colour perception, three blocks), built once."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from ppsframework.world import build_world
+
+    GlobalHydra.instance().clear()
+    cfg = compose()
+    GlobalHydra.instance().clear()
+    w = build_world(cfg)
+    yield w
+    w.body.close()
+
+
+@pytest.fixture
+def body(world):
+    b = world.body
+    b.place_blocks(None)
+    b.hold_marker(False)
+    b.reset_arm()
+    yield b
+    b.place_blocks(None)
+    b.hold_marker(False)
+    b.reset_arm()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(1234)

@@ -1,0 +1,196 @@
+"""The Baxter body: reproducible resets, motion, the break-beam and reflex, safety, bad input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ppsframework.body import AgentView, Placement
+from ppsframework.senses import Senses
+
+# Poses found by sampling around the rest pose and checked here against the body's own verdict.
+SELF_COLLIDING = [-1.303, -1.789, -0.114, 2.186, 0.504, 0.098, 0.895]
+
+
+def test_senses_have_the_documented_shapes(body):
+    s = body.senses()
+    w, h = body.info.image_size
+    assert isinstance(s, Senses)
+    assert s.q.shape == (body.info.n_joints,)
+    assert s.rgb.shape == (h, w, 3) and s.rgb.dtype == np.uint8
+    assert s.disparity.shape == (h, w) and s.disparity.dtype == np.float32
+    assert 0.0 <= s.aperture <= 1.0
+    assert np.isnan(s.disparity).any(), "background pixels have no depth and are marked NaN"
+    assert np.nanmin(s.disparity) > 0
+
+
+def test_disparity_is_larger_for_nearer_things(body, world):
+    body.hold_marker(True)
+    s = body.senses()
+    hand = world.perception.hand(s)
+    table_far = np.nanmedian(s.disparity[100:110, 100:120])
+    assert hand is not None and hand.c_palm[2] > table_far
+
+
+def test_seeded_placements_and_reset_are_reproducible(body):
+    a = body.random_placements(np.random.default_rng(7), 3)
+    b = body.random_placements(np.random.default_rng(7), 3)
+    assert a == b
+    assert body.random_placements(np.random.default_rng(8), 3) != a
+    body.place_blocks(a[0])
+    s1 = body.senses()
+    q = body.info.rest_q.copy()
+    q[0] += 0.2
+    body.move_through([q], 1.0)
+    body.reset_arm()
+    body.place_blocks(a[0])
+    s2 = body.senses()
+    assert np.array_equal(s1.rgb, s2.rgb)
+    np.testing.assert_allclose(s1.q, s2.q, atol=1e-6)
+
+
+def test_placements_keep_blocks_apart_and_on_the_table(body, world):
+    for pl in body.random_placements(np.random.default_rng(3), 5):
+        xy = np.array(pl.xy)
+        d = np.linalg.norm(xy[:, None] - xy[None], axis=-1) + np.eye(len(xy)) * 9
+        assert d.min() >= world.scene.min_separation
+        body.place_blocks(pl)
+        gt = body.ground_truth(with_masks=True)
+        assert all(b.on_table and not b.displaced for b in gt.blocks)
+        for spec in world.scene.blocks:
+            assert gt.masks[f"block_{spec.name}"].sum() > 10, "each block is visible at rest"
+
+
+def test_a_move_reaches_its_target(body):
+    q1 = body.info.rest_q + np.array([0.15, 0.05, -0.1, 0.1, 0.1, -0.1, 0.2])
+    assert body.is_safe(q1)
+    res = body.move_through([body.info.rest_q, q1], 1.0, record=True)
+    assert res.stopped_by == "end" and res.reached == 1 and not res.reflex_fired
+    assert len(res.senses) == 2
+    assert np.max(np.abs(res.q_end - q1)) < 5e-3
+    np.testing.assert_allclose(res.senses[-1].q, res.q_end, atol=1e-6)
+
+
+def test_stop_when_callback_stops_early(body):
+    q = body.info.rest_q
+    wps = [q + d for d in (np.full(7, 0.02), np.full(7, 0.04), np.full(7, 0.06))]
+    res = body.move_through(wps, 1.0, stop_when=lambda i, s: i == 1)
+    assert res.stopped_by == "callback" and res.reached == 1
+    assert res.final is not None
+
+
+
+
+def test_beam_clear_when_empty(body):
+    assert not body.senses().beam_broken
+    body.hold_marker(True)
+    assert not body.senses().beam_broken, "the marker is seen, not felt"
+
+
+@pytest.fixture
+def tall_block_body():
+    """A separate world whose one block is tall enough to reach between the fingers at rest."""
+    from omegaconf import OmegaConf
+
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    cfg = compose(["scene=one_block"])
+    OmegaConf.update(cfg, "scene.blocks", [{"name": "green", "size": [0.03, 0.03, 0.24],
+                                            "rgb": [0.1, 0.7, 0.2]}])
+    w = build_world(cfg)
+    yield w.body
+    w.body.close()
+
+
+def test_beam_breaks_and_reflex_closes_fingers_and_stops_arm(tall_block_body):
+    body = tall_block_body
+    body.reset_arm(aperture=1.0)
+    hand = body.ground_truth().hand_position
+    body.place_blocks(Placement(((float(hand[0]), float(hand[1])),)))
+    assert body.senses().beam_broken
+    q = body.info.rest_q.copy()
+    target = q + np.array([0.3, 0, 0, 0, 0, 0, 0])
+    res = body.move_through([target], 1.0)
+    assert res.reflex_fired and res.stopped_by == "reflex"
+    assert np.max(np.abs(res.q_end - q)) < 0.05, "the arm stopped near where the beam broke"
+    s = body.senses()
+    assert s.aperture < 0.8, "the fingers closed on the block"
+    # the fingers stay closed through the next command (the grasp holds on the way back)
+    res2 = body.move_through([q], 1.0)
+    assert body.senses().aperture < 0.8 and not res2.reflex_fired
+
+
+def test_reflex_can_be_configured_not_to_stop_the_arm(tall_block_body):
+    body = tall_block_body
+    body.p.reflex_stops_arm = False
+    try:
+        body.reset_arm(aperture=1.0)
+        hand = body.ground_truth().hand_position
+        body.place_blocks(Placement(((float(hand[0]), float(hand[1])),)))
+        target = body.info.rest_q + np.array([0.0, 0, 0, 0, 0, 0, 0.3])
+        res = body.move_through([target], 1.0)
+        assert res.reflex_fired and res.stopped_by == "end" and res.reached == 0
+    finally:
+        body.p.reflex_stops_arm = True
+
+
+def test_is_safe_accepts_rest_and_rejects_table_and_self_collision(body):
+    assert body.is_safe(body.info.rest_q)
+    into_table = body.info.rest_q.copy()
+    into_table[1] += 0.55
+    v = body.is_safe(into_table)
+    assert not v and v.reason == "table"
+    v = body.is_safe(np.array(SELF_COLLIDING))
+    assert not v and v.reason == "self"
+    far = body.info.rest_q.copy()
+    far[0] = body.info.limits[0, 0]
+    far[1] = body.info.limits[1, 0]
+    assert body.is_safe(far).reason == "out_of_view"
+    beyond = body.info.rest_q.copy()
+    beyond[3] = body.info.limits[3, 1] + 0.1
+    assert body.is_safe(beyond).reason == "joint_limit"
+
+
+@pytest.mark.parametrize("bad,match", [
+    (np.nan, r"left_s1 = nan is outside its range; allowed: \[-2\.1470, 1\.0470\]"),
+    (9.0, r"left_s1 = 9\.0 is outside its range"),
+])
+def test_bad_joint_target_names_joint_and_range(body, bad, match):
+    q = body.info.rest_q.copy()
+    q[1] = bad
+    with pytest.raises(ValueError, match=match):
+        body.move_through([q], 1.0)
+
+
+def test_bad_shape_and_aperture_rejected(body):
+    with pytest.raises(ValueError, match=r"shape \(7,\)"):
+        body.move_through([np.zeros(6)], 1.0)
+    with pytest.raises(ValueError, match=r"aperture = 1\.5 .*allowed: \[0, 1\]"):
+        body.move_through([body.info.rest_q], 1.5)
+    with pytest.raises(ValueError, match="aperture"):
+        body.reset_arm(aperture=-0.1)
+
+
+def test_block_off_the_table_is_rejected_with_coordinates(body):
+    with pytest.raises(ValueError, match=r"block 'green' at \(2\.000, 0\.100\) is off the table; allowed x in"):
+        body.place_blocks(Placement(((2.0, 0.1), (0.8, 0.2), (0.7, -0.1))))
+
+
+def test_agent_view_exposes_no_ground_truth(body):
+    view = AgentView(body)
+    assert not hasattr(view, "ground_truth") and not hasattr(view, "is_safe")
+    assert view.senses().q.shape == (7,)
+
+
+def test_vulkan_failure_says_what_to_install(monkeypatch):
+    import sapien
+
+    from ppsframework.errors import RenderingUnavailableError
+    from plugins.bodies import sapien_world
+
+    def broken():
+        raise RuntimeError("failed to find a rendering device")
+
+    monkeypatch.setattr(sapien, "Scene", broken)
+    with pytest.raises(RenderingUnavailableError, match="(?s)bookworm-backports.*mesa-vulkan-drivers"):
+        sapien_world.new_scene(1 / 240)

@@ -1,0 +1,47 @@
+"""The console scripts run end to end into a given Hydra run directory."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).parent
+
+
+def _run(args, **kw):
+    return subprocess.run([str(BIN / args[0]), *args[1:]], capture_output=True, text=True,
+                          timeout=300, **kw)
+
+
+def test_pps_plugins_lists_every_kind_with_distribution():
+    out = _run(["pps-plugins"])
+    assert out.returncode == 0, out.stderr
+    for kind in ("body", "perception", "feature", "stage"):
+        assert f"{kind} (" in out.stdout
+    assert "baxter" in out.stdout and "color" in out.stdout and "ppsframework 0.1.0" in out.stdout
+
+
+@pytest.mark.slow
+def test_pps_look_writes_pictures_and_numbers(tmp_path):
+    out = _run(["pps-look", f"hydra.run.dir={tmp_path}", "seed=3"])
+    assert out.returncode == 0, out.stderr
+    for f in ("rgb.png", "disparity.png", "overlay.png", "look.json"):
+        assert (tmp_path / f).stat().st_size > 0
+    info = json.loads((tmp_path / "look.json").read_text())
+    assert info["hand"]["palm_px"] > 0 and len(info["objects"]) == 3
+
+
+def test_pps_look_rejects_unknown_body(tmp_path):
+    out = _run(["pps-look", f"hydra.run.dir={tmp_path}", "body.name=nonesuch"])
+    assert out.returncode != 0
+    assert "unknown body 'nonesuch'; registered body names: baxter" in out.stderr
+
+
+def test_pps_report_usage_errors(tmp_path):
+    out = _run(["pps-report"])
+    assert out.returncode == 2 and "usage" in out.stderr
+    out = _run(["pps-report", str(tmp_path)])
+    assert out.returncode == 2 and "summary.json not found" in out.stderr
