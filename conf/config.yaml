@@ -1,9 +1,10 @@
-# ppsframework: what to run.  Groups: body/, perception/, scene/.
+# ppsframework: what to run.  Groups: body/, perception/, scene/, curriculum/.
 defaults:
   - schema
   - body: baxter
   - perception: color
   - scene: three_blocks
+  - curriculum: paper
   - _self_
 
 seed: 0

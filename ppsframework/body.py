@@ -70,6 +70,7 @@ class GroundTruth:
     hand_position: np.ndarray  # (3,) the point between the finger tips, world metres
     blocks: list[BlockTruth] = field(default_factory=list)
     masks: dict[str, np.ndarray] = field(default_factory=dict)  # segmentation of the last image
+    table_corners: np.ndarray | None = None  # (4, 3) corners of the table top, world metres
 
 
 class Body(abc.ABC):

@@ -33,58 +33,55 @@ def _hydra(task):
     return main()
 
 
-def world_check(cfg: DictConfig, run_dir: Path) -> dict:
-    """Build the configured world and exercise its senses and motion once; write the figures.
-
-    This is what ``pps-run`` does until curriculum stages are configured.
-    """
-    from ppsframework.look import write_look
+def run(cfg: DictConfig, run_dir: Path) -> dict:
+    """``pps-run``: the configured curriculum into ``run_dir`` (resuming what is there)."""
+    from ppsframework.curriculum import run_curriculum
+    from ppsframework.plugins import build_plugin_manager
     from ppsframework.world import build_world
 
-    t0 = time.perf_counter()
-    world = build_world(cfg)
-    body, per = world.body, world.perception
-    body.hold_marker(True)
-    body.reset_arm()
-    senses = body.senses()
-    t_start = time.perf_counter() - t0
-    hand = per.hand(senses)
-    rng = np.random.default_rng(cfg.seed)
-    placements = body.random_placements(rng, 1) if world.scene.blocks else []
-    info = write_look(run_dir / "look_rest", senses, hand, [])
-    q = body.info.rest_q.copy()
-    rejected, moved = 0, 0
-    for _ in range(200):
-        cand = q + rng.normal(0.0, 0.1 * body.info.ranges)
-        if body.is_safe(cand):
-            body.move_through([cand], 1.0)
-            moved += 1
-            break
-        rejected += 1
-    summary = {"stages": {"world_check": {
-        "body": cfg.body.name, "perception": cfg.perception.name,
-        "start_up_seconds": round(t_start, 2), "palm_visible_at_rest": hand is not None,
-        "palm_px_at_rest": info["hand"]["palm_px"] if hand else 0,
-        "safe_move_found": bool(moved), "rejections_before_safe_move": rejected,
-        "placements_drawn": len(placements),
-        "note": "curriculum stages (babble, reach, grasp) are not configured yet"}}}
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    write_report(run_dir)
-    body.close()
+    plugins = build_plugin_manager()
+    holder = {}
+
+    def make_world():
+        holder["world"] = build_world(cfg, plugins)
+        return holder["world"]
+
+    try:
+        summary = run_curriculum(cfg, run_dir, plugins, make_world)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: every finished trial is saved in {run_dir}/records.\n"
+              f"resume with: pps-run hydra.run.dir={run_dir} (and the same overrides)",
+              file=sys.stderr)
+        raise SystemExit(130)
+    finally:
+        if "world" in holder:
+            holder["world"].body.close()
+    report = write_report(run_dir, plugins)
+    print(f"report: {report}")
     return summary
 
 
-def write_report(run_dir: Path) -> Path:
-    """``report.md`` from ``summary.json``: a table of every stage's figures."""
-    summary = json.loads((Path(run_dir) / "summary.json").read_text())
+def write_report(run_dir: Path, plugins=None) -> Path:
+    """``report.md`` from ``summary.json``, the records and the graph: every stage's figures."""
+    from ppsframework.curriculum import _stage_specs, stage_reports
+    from ppsframework.plugins import build_plugin_manager
+
+    run_dir = Path(run_dir)
+    plugins = plugins or build_plugin_manager()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
+    cfg = OmegaConf.create(started.get("config", {}))
     lines = ["# ppsframework run report", ""]
+    if started:
+        lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
+                  f"started {started.get('started')}", ""]
+    lines += ["| stage | figures |", "|---|---|"]
     for stage, figs in summary.get("stages", {}).items():
-        lines += [f"## {stage}", "", "| figure | value |", "|---|---|"]
-        lines += [f"| {k} | {v} |" for k, v in figs.items()]
-        lines.append("")
-    for png in sorted(Path(run_dir).rglob("*.png")):
-        lines.append(f"![{png.stem}]({png.relative_to(run_dir)})")
-    out = Path(run_dir) / "report.md"
+        flat = ", ".join(f"{k}={v}" for k, v in figs.items() if not isinstance(v, (dict, list)))
+        lines.append(f"| {stage} | {flat} |")
+    lines.append("")
+    lines += stage_reports(run_dir, _stage_specs(cfg) if started else [], plugins)
+    out = run_dir / "report.md"
     out.write_text("\n".join(lines) + "\n")
     return out
 
@@ -111,7 +108,7 @@ def look(cfg: DictConfig, run_dir: Path) -> dict:
 
 
 def run_main() -> None:
-    _hydra(world_check)
+    _hydra(run)
 
 
 def look_main() -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -55,13 +55,27 @@ class LookConfig:
 
 
 @dataclass
+class StageSpec:
+    """One curriculum step: a unique name, a registered stage type, and its parameters."""
+
+    name: str = MISSING
+    type: str = MISSING
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class CurriculumConfig:
+    stages: list[StageSpec] = field(default_factory=list)
+
+
+@dataclass
 class Config:
     seed: int = 0
     body: PluginChoice = field(default_factory=PluginChoice)
     perception: PluginChoice = field(default_factory=PluginChoice)
     scene: SceneConfig = field(default_factory=SceneConfig)
     look: LookConfig = field(default_factory=LookConfig)
-    curriculum: Optional[dict[str, Any]] = None
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
 
 
 def register_configs() -> None:

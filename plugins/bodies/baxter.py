@@ -49,8 +49,11 @@ class BaxterParams:
     timestep: float = 1 / 240
     stiffness: float = 1000.0
     damping: float = 100.0
-    max_joint_speed: float = 1.5
-    """Interpolation speed of the fastest joint along a segment (rad/s)."""
+    speed_scale: float = 1.0
+    """Interpolation speed as a fraction of each joint's rated velocity (URDF: shoulder and
+    elbow 1.5 rad/s, wrist 4.0 rad/s); the slowest joint relative to its rating sets the pace."""
+    solver_position_iterations: int = 4
+    """PhysX articulation solver iterations (gravity is off on the robot; 4 keep 2 mrad)."""
     settle_tol: float = 2e-3
     """A waypoint is reached when every joint is within this of it (rad)."""
     max_settle_steps: int = 240
@@ -58,6 +61,9 @@ class BaxterParams:
     right_arm_tuck: list[float] = field(default_factory=lambda: [1.0, -2.07, 3.0, 2.55, 0.0, 0.01, 0.0])
     camera_eye: list[float] = field(default_factory=lambda: [0.22, 0.0, 0.88])
     camera_target: list[float] = field(default_factory=lambda: [0.85, 0.25, -0.18])
+    shader: str = "minimal"
+    """SAPIEN camera shader: "minimal" (fast; depth in whole millimetres, like a real sensor)
+    or "default" (lit, float depth)."""
     fovy_deg: float = 50.0
     width: int = 160
     height: int = 120
@@ -90,6 +96,14 @@ _PAD_HALF = 0.00325
 _PAD_BOX_HALF = np.array([0.021, _PAD_HALF, 0.0185])
 
 
+def _rated_velocities(urdf: Path, joints: Sequence[str]) -> np.ndarray:
+    """Each joint's velocity limit (rad/s) from the URDF."""
+    root = ET.parse(urdf).getroot()
+    rated = {j.get("name"): float(j.find("limit").get("velocity"))
+             for j in root.iter("joint") if j.find("limit") is not None}
+    return np.array([rated[n] for n in joints])
+
+
 def _disabled_pairs(srdf: Path) -> set[frozenset[str]]:
     root = ET.parse(srdf).getroot()
     return {frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions")}
@@ -109,6 +123,9 @@ class BaxterBody(Body):
         self._urdf = decimated_urdf(desc / "urdf" / "baxter.urdf", params.mesh_ratio)
         self._disabled = _disabled_pairs(desc / "srdf" / "baxter_manipulation.srdf")
 
+        if params.shader not in ("minimal", "default"):
+            raise ValueError(f"body.params.shader = {params.shader!r}; allowed: minimal, default")
+        sapien.render.set_camera_shader_dir(params.shader)
         # --- the physical world (self-collision off) -------------------------------------------
         self.scene = sw.new_scene(params.timestep)
         self.scene.set_ambient_light([0.45, 0.45, 0.45])
@@ -120,6 +137,9 @@ class BaxterBody(Body):
         self._arm_idx = np.array([names.index(n) for n in _ARM])
         self._finger_idx = np.array([names.index(n) for n in _FINGERS])
         limits = np.array([self.joints[n].get_limits()[0] for n in _ARM], dtype=float)
+        self._velocity = _rated_velocities(desc / "urdf" / "baxter.urdf", _ARM)
+        if not 0 < params.speed_scale <= 1:
+            raise ValueError(f"body.params.speed_scale = {params.speed_scale}; allowed: (0, 1]")
         rest = np.asarray(params.rest_q, dtype=float)
         self.info = BodyInfo("baxter", _ARM, limits, rest, (params.width, params.height))
         check_joint_targets(rest, self.info)
@@ -166,6 +186,8 @@ class BaxterBody(Body):
         loader = scene.create_urdf_loader()
         loader.fix_root_link = True
         robot = loader.load(str(self._urdf))
+        robot.set_solver_position_iterations(self.p.solver_position_iterations)
+        robot.set_solver_velocity_iterations(1)
         for link in robot.get_links():
             link.disable_gravity = True
             if not self_collision:
@@ -190,7 +212,9 @@ class BaxterBody(Body):
         import sapien
 
         b = self.scene.create_actor_builder()
-        b.add_box_collision(half_size=[3, 3, 0.05])
+        b.add_box_collision(half_size=[10, 10, 0.05])
+        b.add_box_visual(half_size=[10, 10, 0.05], material=sapien.render.RenderMaterial(
+            base_color=[0.72, 0.72, 0.74, 1.0]))
         floor = b.build_static(name="floor")
         floor.set_pose(sapien.Pose([0, 0, -0.98]))
 
@@ -242,6 +266,10 @@ class BaxterBody(Body):
     def _set_arm_targets(self, q: np.ndarray) -> None:
         for name, v in zip(_ARM, q):
             self.joints[name].set_drive_target(float(v))
+
+    def _set_arm_velocity_targets(self, v: np.ndarray) -> None:
+        for name, x in zip(_ARM, v):
+            self.joints[name].set_drive_velocity_target(float(x))
 
     def _set_finger_targets(self, aperture: float) -> None:
         x = aperture * _FINGER_OPEN
@@ -316,11 +344,22 @@ class BaxterBody(Body):
         self.camera.take_picture()
         rgba = self.camera.get_picture("Color")
         rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
-        pos = self.camera.get_picture("Position")
-        depth = -pos[..., 2]
+        depth = self._depth()
         with np.errstate(divide="ignore"):
             disparity = np.where(depth > 0, 1.0 / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
+
+    def _depth(self) -> np.ndarray:
+        """Depth along the optical axis (m) of the last picture; 0 where nothing was hit."""
+        if self.p.shader == "minimal":
+            return -self.camera.get_picture("PositionSegmentation")[..., 2].astype(np.float32) / 1000.0
+        return -self.camera.get_picture("Position")[..., 2]
+
+    def _segmentation(self) -> np.ndarray:
+        """Entity id per pixel of the last picture."""
+        if self.p.shader == "minimal":
+            return self.camera.get_picture("PositionSegmentation")[..., 3]
+        return self.camera.get_picture("Segmentation")[..., 1]
 
     def move_through(self, waypoints, aperture: float, *, record: bool = False,
                      stop_when=None) -> MoveResult:
@@ -330,13 +369,13 @@ class BaxterBody(Body):
         p = self.p
         reflex_armed = not self._marker_held and not self._fingers_closed_by_reflex
         self._set_finger_targets(aperture if not self._fingers_closed_by_reflex else 0.0)
-        max_step = p.max_joint_speed * p.timestep
+        max_step = p.speed_scale * self._velocity * p.timestep
         start = self._arm_q()
         out: list[Senses] = []
         last: Senses | None = None
         reached, stopped_by, fired = -1, "end", False
         for i, wp in enumerate(wps):
-            n = max(1, int(math.ceil(np.max(np.abs(wp - start)) / max_step)))
+            n = max(1, int(math.ceil(np.max(np.abs(wp - start) / max_step))))
             fired = self._run_segment(start, wp, n, reflex_armed)
             if fired:
                 stopped_by = "reflex" if p.reflex_stops_arm else stopped_by
@@ -352,9 +391,27 @@ class BaxterBody(Body):
                 if stop_when is not None and stop_when(i, last):
                     stopped_by = "callback"
                     break
+        self._come_to_rest(aperture)
         if stopped_by == "reflex" and (record or stop_when is not None):
             last = self.senses()
         return MoveResult(reached, stopped_by, fired, self._arm_q(), out, last)
+
+    def _come_to_rest(self, aperture: float) -> None:
+        """End a motion in a canonical state: velocities zero, the arm held where it is, the
+        tucked joints exactly at their targets, the fingers at the commanded opening (unless the
+        reflex holds them).  The state after a motion is then a function of the measured joint
+        angles alone, so a resumed run (``reset_arm`` to the last recorded pose) continues
+        exactly as an uninterrupted one."""
+        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
+        full = self._q_full.copy()
+        full[self._arm_idx] = qpos[self._arm_idx]
+        if self._fingers_closed_by_reflex:
+            full[self._finger_idx] = qpos[self._finger_idx]
+        else:
+            full[self._finger_idx] = [aperture * _FINGER_OPEN, -aperture * _FINGER_OPEN]
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
+        self._set_arm_targets(full[self._arm_idx])
 
     #: After the reflex fires the fingers stay closed (whatever aperture is asked for) until the
     #: experimenter resets the arm: the grasp holds through the return trip.
@@ -365,12 +422,17 @@ class BaxterBody(Body):
         Returns True when the reflex fired (fingers closed; arm held if configured)."""
         p = self.p
         scene = self.scene
+        # velocity feed-forward: the drive's damping term tracks the segment's constant velocity
+        # instead of lagging behind the moving position target
+        self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
         for s in range(1, n + 1):
             self._set_arm_targets(start + (goal - start) * (s / n))
             scene.step()
             if reflex_armed and self.beam_broken():
+                self._set_arm_velocity_targets(np.zeros(len(_ARM)))
                 self._reflex()
                 return True
+        self._set_arm_velocity_targets(np.zeros(len(_ARM)))
         for _ in range(p.max_settle_steps):
             if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
                 break
@@ -549,7 +611,10 @@ class BaxterBody(Body):
 
     def ground_truth(self, with_masks: bool = False) -> GroundTruth:
         p = self.p
-        gt = GroundTruth(hand_position=self._hand_point(self.links))
+        c, sz, z = p.table_center, p.table_size, self._table_top
+        corners = np.array([[c[0] + dx * sz[0] / 2, c[1] + dy * sz[1] / 2, z]
+                            for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners)
         contacts = self.scene.get_contacts()
         left_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_l_finger_tip", "l_gripper_l_finger")}
         right_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_r_finger_tip", "l_gripper_r_finger")}
@@ -580,7 +645,7 @@ class BaxterBody(Body):
             self._sync_marker()
             self.scene.update_render()
             self.camera.take_picture()
-            seg = self.camera.get_picture("Segmentation")[..., 1]
+            seg = self._segmentation()
             robot_ids = list(self._robot_entity_ids)
             hand_ids = [self.links[n].entity.per_scene_id for n in _HAND_LINKS]
             gt.masks["robot"] = np.isin(seg, robot_ids)

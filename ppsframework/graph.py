@@ -1,0 +1,384 @@
+"""The PPS graph: nodes are arm states with the hand's visual representation, edges safe moves.
+
+Struct-of-arrays over nodes (joint angles, aperture, centres, depth ranges, bit-packed masks),
+edges in a sparse matrix with their joint-space lengths.  Every whole-graph query is one
+vectorised pass; shortest paths use SciPy's Dijkstra.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+from scipy.spatial import cKDTree
+
+from ppsframework.masks import MaskStore, fill_hull, hull_polygon
+from ppsframework.representation import HandRep
+
+GRAPH_FORMAT = "ppsframework.pps_graph"
+GRAPH_VERSION = 1
+
+
+class GraphFileError(Exception):
+    """A graph file is missing, truncated, corrupt or of another version; names file and problem."""
+
+
+def depth_overlaps(ranges: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Per row of ``ranges`` (n, 2): does [lo, hi] overlap ``target`` [lo, hi]?  NaN -> False.
+
+    >>> depth_overlaps(np.array([[0.0, 1.0], [2.0, 3.0], [np.nan, np.nan]]), np.array([0.5, 2.5])).tolist()
+    [True, True, False]
+    """
+    with np.errstate(invalid="ignore"):
+        return (ranges[:, 0] <= target[1]) & (target[0] <= ranges[:, 1])
+
+
+class PPSGraph:
+    """Nodes and edges of the PPS graph.  Build with :meth:`add_node`, then :meth:`finish`."""
+
+    def __init__(self, n_joints: int, image_shape: tuple[int, int]):
+        self.n_joints = int(n_joints)
+        self.image_shape = (int(image_shape[0]), int(image_shape[1]))
+        self.palm = MaskStore(self.image_shape)
+        self.hand = MaskStore(self.image_shape)
+        self._rows: list[tuple] = []
+        self._hulls: list[np.ndarray] = []
+        self.home = 0
+        self._set_empty()
+
+    def _set_empty(self):
+        j = self.n_joints
+        self.q = np.zeros((0, j))
+        self.a = np.zeros(0, np.float32)
+        self.has_view = np.zeros(0, bool)
+        self.c_palm = np.zeros((0, 3), np.float32)
+        self.c_hand = np.zeros((0, 3), np.float32)
+        self.d_palm = np.zeros((0, 2), np.float32)
+        self.d_hand = np.zeros((0, 2), np.float32)
+        self.g = np.zeros((0, 3), np.float32)
+        self.hull_offsets = np.zeros(1, np.int64)
+        self.hull_points = np.zeros((0, 2), np.int16)
+        self.edges = np.zeros((0, 2), np.int32)
+        self.edge_len = np.zeros(0)
+        self.edge_chain = np.zeros(0, bool)
+        self.edge_d = np.zeros((0, 2), np.float32)
+        self.edge_m = np.zeros((0, 3), np.float32)
+        self._adj = None
+
+    # ---------------------------------------------------------------------------- building
+    def add_node(self, q: np.ndarray, aperture: float, hand: HandRep | None) -> int:
+        """Append a node (hand None = not visible: kept for motion, never a candidate)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n_joints,):
+            raise ValueError(f"node q must have shape ({self.n_joints},), got {q.shape}")
+        nan3, nan2 = np.full(3, np.nan), np.full(2, np.nan)
+        if hand is None:
+            row = (q, aperture, False, nan3, nan3, nan2, nan2, nan3)
+            self.palm.append(None)
+            self.hand.append(None)
+            self._hulls.append(np.zeros((0, 2), np.int16))
+        else:
+            row = (q, aperture, True, hand.c_palm, hand.c_hand, hand.d_palm, hand.d_hand, hand.g)
+            self.palm.append(hand.palm)
+            self.hand.append(hand.hand)
+            self._hulls.append(hull_polygon(hand.hand))
+        self._rows.append(row)
+        return len(self._rows) - 1
+
+    def finish(self, densify: bool = True, threshold: float | None = None) -> "PPSGraph":
+        """Freeze the nodes into arrays, add the chain edges and (by default) densify."""
+        self._freeze_nodes()
+        n = len(self.q)
+        chain = np.stack([np.arange(n - 1), np.arange(1, n)], 1) if n > 1 else np.zeros((0, 2), int)
+        self._set_edges(chain, np.ones(len(chain), bool))
+        if densify:
+            self.densify(threshold)
+        return self
+
+    def _freeze_nodes(self):
+        if not self._rows:
+            return
+        cols = list(zip(*self._rows))
+        self.q = np.stack(cols[0]).astype(float)
+        self.a = np.asarray(cols[1], np.float32)
+        self.has_view = np.asarray(cols[2], bool)
+        self.c_palm, self.c_hand = (np.stack(c).astype(np.float32) for c in cols[3:5])
+        self.d_palm, self.d_hand = (np.stack(c).astype(np.float32) for c in cols[5:7])
+        self.g = np.stack(cols[7]).astype(np.float32)
+        sizes = [len(h) for h in self._hulls]
+        self.hull_offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.hull_points = (np.concatenate(self._hulls) if sum(sizes) else np.zeros((0, 2))).astype(np.int16)
+        self._rows, self._hulls = [], []
+
+    def mean_chain_length(self) -> float:
+        return float(self.edge_len[self.edge_chain].mean()) if self.edge_chain.any() else 0.0
+
+    def densify(self, threshold: float | None = None) -> int:
+        """Add an edge between every pair of nodes closer in joint space than ``threshold``
+        (default: the mean chain-edge length).  Uses a k-d tree.  Returns the edges added."""
+        r = self.mean_chain_length() if threshold is None else float(threshold)
+        if r <= 0 or len(self.q) < 2:
+            return 0
+        pairs = cKDTree(self.q).query_pairs(r, output_type="ndarray")
+        pairs = np.sort(pairs, axis=1)
+        chain = self.edges[self.edge_chain]
+        all_pairs = np.unique(np.concatenate([chain, pairs]), axis=0)
+        code = all_pairs[:, 0].astype(np.int64) * len(self.q) + all_pairs[:, 1]
+        chain_code = chain[:, 0].astype(np.int64) * len(self.q) + chain[:, 1]
+        before = len(self.edges)
+        self._set_edges(all_pairs, np.isin(code, chain_code))
+        return len(self.edges) - before
+
+    def _set_edges(self, pairs: np.ndarray, chain: np.ndarray):
+        pairs = np.asarray(pairs, np.int32).reshape(-1, 2)
+        i, j = pairs[:, 0], pairs[:, 1]
+        self.edges = pairs
+        self.edge_chain = np.asarray(chain, bool)
+        self.edge_len = np.linalg.norm(self.q[j] - self.q[i], axis=1)
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin(self.d_hand[i, 0], self.d_hand[j, 0])
+            hi = np.fmax(self.d_hand[i, 1], self.d_hand[j, 1])
+        self.edge_d = np.stack([lo, hi], 1).astype(np.float32)
+        self.edge_m = (self.c_palm[j] - self.c_palm[i]).astype(np.float32)
+        self._adj = None
+
+    # ---------------------------------------------------------------------------- structure
+    @property
+    def n_nodes(self) -> int:
+        return len(self.q) if len(self.q) else len(self._rows)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    def adjacency(self) -> sparse.csr_matrix:
+        """Symmetric sparse matrix of edge indices + 1 (0 = no edge)."""
+        if self._adj is None:
+            n = len(self.q)
+            e = np.arange(1, len(self.edges) + 1)
+            i, j = self.edges[:, 0], self.edges[:, 1]
+            self._adj = sparse.csr_matrix((np.concatenate([e, e]), (np.concatenate([i, j]),
+                                           np.concatenate([j, i]))), shape=(n, n))
+        return self._adj
+
+    def neighbours(self, i: int) -> np.ndarray:
+        adj = self.adjacency()
+        return adj.indices[adj.indptr[i]:adj.indptr[i + 1]]
+
+    def edge_index(self, i: int, j: int) -> int:
+        """Index of the edge between nodes i and j, or -1."""
+        return int(self.adjacency()[i, j]) - 1
+
+    def choose_home(self, rest_q: np.ndarray) -> int:
+        """The home node: where the arm rests naturally with a clear view.  Rule: among nodes
+        whose hand is visible, the one nearest the body's rest pose in joint space."""
+        d = np.linalg.norm(self.q - np.asarray(rest_q), axis=1)
+        d[~self.has_view] = np.inf
+        self.home = int(np.argmin(d))
+        return self.home
+
+    # ---------------------------------------------------------------------------- queries
+    def candidates(self, target_mask: np.ndarray, target_depth: np.ndarray, *, which: str = "palm",
+                   need_mask: bool = True, need_depth: bool = True) -> np.ndarray:
+        """Boolean per node: its ``which`` mask (palm or hand) and depth range intersect the
+        target's (the paper's candidate test: p ∩ t ≠ ∅ and D(p) ∩ D(t) ≠ ∅)."""
+        store, ranges = {"palm": (self.palm, self.d_palm), "hand": (self.hand, self.d_hand)}[which]
+        ok = self.has_view.copy()
+        if need_depth:
+            ok &= depth_overlaps(ranges, np.asarray(target_depth))
+        if need_mask:
+            idx = np.nonzero(ok)[0]
+            ok[idx] = store.intersects(target_mask, idx)
+        return ok
+
+    def mask_intersects(self, target_mask: np.ndarray, which: str = "palm") -> np.ndarray:
+        store = {"palm": self.palm, "hand": self.hand}[which]
+        out = store.intersects(target_mask)
+        return out & self.has_view
+
+    def centre_distances(self, point: np.ndarray, dims: Iterable[int] = (0, 1, 2)) -> np.ndarray:
+        """||c^p - point|| over the given coordinates (u=0, v=1, d=2) for every node; inf
+        where the hand was not seen."""
+        dims = list(dims)
+        diff = self.c_palm[:, dims].astype(float) - np.asarray(point, float)[dims]
+        d = np.linalg.norm(diff, axis=1)
+        d[~self.has_view] = np.inf
+        return d
+
+    def swept_mask(self, i: int, j: int) -> np.ndarray:
+        """s_{i,j}: the convex hull of the two endpoint hand masks."""
+        pts = np.concatenate([self._hull(i), self._hull(j)])
+        return fill_hull(pts, self.image_shape)
+
+    def _hull(self, i: int) -> np.ndarray:
+        return self.hull_points[self.hull_offsets[i]:self.hull_offsets[i + 1]]
+
+    def swept_intersects(self, target_mask: np.ndarray, target_depth: np.ndarray,
+                         edges: np.ndarray | None = None, need_mask: bool = True,
+                         need_depth: bool = True) -> np.ndarray:
+        """Boolean per edge: s ∩ t ≠ ∅ (when ``need_mask``) and D(s) ∩ D(t) ≠ ∅ (``need_depth``)."""
+        idx = np.arange(len(self.edges)) if edges is None else np.asarray(edges, np.int64)
+        ok = np.ones(len(idx), bool)
+        if need_depth:
+            ok &= depth_overlaps(self.edge_d[idx], np.asarray(target_depth))
+        if need_mask:
+            from ppsframework.masks import bbox
+
+            tb = bbox(target_mask)
+            boxes = self.hand.boxes
+            e = self.edges[idx]
+            b0, b1 = boxes[e[:, 0]], boxes[e[:, 1]]
+            u0 = np.minimum(b0[:, 0], b1[:, 0])
+            v0 = np.minimum(b0[:, 1], b1[:, 1])
+            u1 = np.maximum(b0[:, 2], b1[:, 2])
+            v1 = np.maximum(b0[:, 3], b1[:, 3])
+            ok &= (u0 < tb[2]) & (tb[0] < u1) & (v0 < tb[3]) & (tb[1] < v1)
+            for k in np.nonzero(ok)[0]:
+                i, j = e[k]
+                ok[k] = bool(np.any(self.swept_mask(int(i), int(j)) & target_mask))
+        return ok
+
+    def shortest_path(self, goal: int, source: int | None = None,
+                      exclude_edges: np.ndarray | None = None) -> list[int] | None:
+        """Nodes of the shortest joint-space path from ``source`` (default home) to ``goal``,
+        without the edges in ``exclude_edges``; None when no path remains."""
+        source = self.home if source is None else int(source)
+        if source == goal:
+            return [source]
+        w = self._weights(exclude_edges)
+        dist, pred = csgraph.dijkstra(w, directed=False, indices=source, return_predecessors=True)
+        if not np.isfinite(dist[goal]):
+            return None
+        path = [int(goal)]
+        while path[-1] != source:
+            path.append(int(pred[path[-1]]))
+        return path[::-1]
+
+    def _weights(self, exclude_edges=None) -> sparse.csr_matrix:
+        keep = np.ones(len(self.edges), bool)
+        if exclude_edges is not None and len(exclude_edges):
+            keep[np.asarray(exclude_edges, np.int64)] = False
+        e = self.edges[keep]
+        # a zero-length edge would vanish from the sparse matrix: give it a tiny weight
+        w = np.maximum(self.edge_len[keep], 1e-12)
+        n = len(self.q)
+        return sparse.csr_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n))
+
+    # ---------------------------------------------------------------------------- Jacobian
+    def jacobian(self, i: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Local Jacobian Ĵ (n_joints x 3), least squares of ΔQ Ĵ = ΔC over the neighbour edges
+        whose endpoints both saw the hand; its pseudo-inverse Ĵ⁺ (3 x n_joints); and m, the
+        number of edges used.
+
+        >>> # with c = q @ A for a 7x3 A, Ĵ recovers A once m >= 7 neighbours are independent
+        """
+        nb = self.neighbours(i)
+        nb = nb[self.has_view[nb]]
+        if not self.has_view[i] or len(nb) == 0:
+            z = np.zeros((self.n_joints, 3))
+            return z, z.T.copy(), 0
+        dq = self.q[nb] - self.q[i]
+        dc = self.c_palm[nb].astype(float) - self.c_palm[i].astype(float)
+        J, *_ = np.linalg.lstsq(dq, dc, rcond=None)
+        return J, np.linalg.pinv(J), len(nb)
+
+    def corrected_q(self, i: int, c_target: np.ndarray) -> np.ndarray:
+        """q* = q_i + (c^t - c^p_i) Ĵ⁺(n_i): the paper's final-pose correction."""
+        _, Jp, m = self.jacobian(i)
+        if m == 0:
+            return self.q[i].copy()
+        return self.q[i] + (np.asarray(c_target, float) - self.c_palm[i].astype(float)) @ Jp
+
+    # ---------------------------------------------------------------------------- memory
+    def nbytes(self) -> int:
+        arrays = [self.q, self.a, self.has_view, self.c_palm, self.c_hand, self.d_palm, self.d_hand,
+                  self.g, self.hull_offsets, self.hull_points, self.edges, self.edge_len,
+                  self.edge_chain, self.edge_d, self.edge_m]
+        return sum(a.nbytes for a in arrays) + self.palm.nbytes() + self.hand.nbytes()
+
+    # ---------------------------------------------------------------------------- files
+    _NODE_KEYS = ("q", "a", "has_view", "c_palm", "c_hand", "d_palm", "d_hand", "g",
+                  "hull_offsets", "hull_points")
+    _EDGE_KEYS = ("edges", "edge_chain")
+
+    def save(self, path: str | Path) -> Path:
+        """Write one versioned file atomically (temporary file in the same folder, then rename)."""
+        path = Path(path)
+        meta = {"format": GRAPH_FORMAT, "version": GRAPH_VERSION, "n_joints": self.n_joints,
+                "image_shape": list(self.image_shape), "home": self.home,
+                "n_nodes": int(len(self.q)), "n_edges": int(len(self.edges))}
+        arrays = {k: getattr(self, k) for k in (*self._NODE_KEYS, *self._EDGE_KEYS)}
+        for name, store in (("palm", self.palm), ("hand", self.hand)):
+            arrays.update({f"{name}_{k}": v for k, v in store.arrays().items()})
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "PPSGraph":
+        """Read a graph file; any problem raises :class:`GraphFileError` naming file and problem."""
+        path = Path(path)
+        if not path.exists():
+            raise GraphFileError(f"{path}: no such graph file")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+            raise GraphFileError(f"{path}: truncated or corrupt graph file ({exc})") from None
+        if "meta" not in data:
+            raise GraphFileError(f"{path}: not a ppsframework graph file (no metadata)")
+        try:
+            meta = json.loads(bytes(data["meta"]).decode())
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise GraphFileError(f"{path}: corrupt graph metadata ({exc})") from None
+        if meta.get("format") != GRAPH_FORMAT:
+            raise GraphFileError(f"{path}: format {meta.get('format')!r} is not {GRAPH_FORMAT!r}")
+        if meta.get("version") != GRAPH_VERSION:
+            raise GraphFileError(f"{path}: graph file version {meta.get('version')!r}; this "
+                                 f"ppsframework reads version {GRAPH_VERSION}")
+        needed = [*cls._NODE_KEYS, *cls._EDGE_KEYS] + [f"{s}_{k}" for s in ("palm", "hand")
+                                                      for k in ("boxes", "offsets", "bits")]
+        missing = [k for k in needed if k not in data]
+        if missing:
+            raise GraphFileError(f"{path}: missing arrays {', '.join(missing)}")
+        g = cls(meta["n_joints"], tuple(meta["image_shape"]))
+        n = meta["n_nodes"]
+        try:
+            for k in cls._NODE_KEYS:
+                setattr(g, k, data[k])
+            for s in ("palm", "hand"):
+                setattr(g, s, MaskStore.from_arrays(g.image_shape, data[f"{s}_boxes"],
+                                                    data[f"{s}_offsets"], data[f"{s}_bits"]))
+            if not (len(g.q) == len(g.palm) == len(g.hand) == len(g.has_view) == n
+                    and len(g.hull_offsets) == n + 1 and len(data["edges"]) == meta["n_edges"]):
+                raise ValueError("array lengths disagree with the metadata")
+            if len(data["edges"]) and (data["edges"].min() < 0 or data["edges"].max() >= n):
+                raise ValueError("an edge names a node that does not exist")
+            g._set_edges(data["edges"], data["edge_chain"])
+        except ValueError as exc:
+            raise GraphFileError(f"{path}: inconsistent graph file ({exc})") from None
+        g.home = int(meta["home"])
+        return g
+
+    def __repr__(self) -> str:
+        return (f"PPSGraph({len(self.q)} nodes, {len(self.edges)} edges, "
+                f"{int(self.edge_chain.sum())} chain, home={self.home})")
+
+
