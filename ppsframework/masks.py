@@ -99,9 +99,8 @@ class MaskStore:
     def area(self) -> np.ndarray:
         boxes, offsets, bits = self._arrays()
         table = np.unpackbits(np.arange(256, dtype=np.uint8)[:, None], axis=1).sum(1)
-        per_byte = table[bits]
-        return np.add.reduceat(per_byte, offsets[:-1]) * (offsets[1:] > offsets[:-1]) if len(bits) \
-            else np.zeros(len(boxes), np.int64)
+        cs = np.concatenate([[0], np.cumsum(table[bits], dtype=np.int64)])
+        return cs[offsets[1:]] - cs[offsets[:-1]]
 
     def intersects(self, target: np.ndarray, candidates: np.ndarray | None = None) -> np.ndarray:
         """Boolean per stored mask (or per index in ``candidates``): shares a pixel with target."""

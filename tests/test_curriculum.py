@@ -1,0 +1,237 @@
+"""The curriculum manager with inline stages (fast) and the real babble stage (slow)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from ppsframework.curriculum import ResumeMismatchError, Stage, run_curriculum
+from ppsframework.errors import UnknownPluginError
+from ppsframework.hookspecs import hookimpl
+from ppsframework.plugins import build_plugin_manager
+from tests.conftest import compose
+
+BIN = Path(sys.executable).parent
+
+
+@dataclass
+class CountParams:
+    trials: int = 5
+    fail_at: int = -1
+
+
+class CountStage(Stage):
+    """Draws one random number per trial; can be told to crash at a trial."""
+
+    def run(self, ctx):
+        for i in range(len(ctx.records), self.params.trials):
+            if i == self.params.fail_at:
+                raise KeyboardInterrupt
+            ctx.records.append({"i": i, "x": float(ctx.rng(i).random())})
+        return {"trials": len(ctx.records), "learned": {"mean": float(np.mean(
+            [r["x"] for r in ctx.records.records]))}}
+
+
+class CountPlugin:
+    @hookimpl
+    def pps_register_stages(self, registry):
+        registry.add("count", CountStage, params=CountParams)
+
+
+class FakeWorld:
+    class body:
+        info = None
+
+        @staticmethod
+        def is_safe(q):
+            return True
+
+    perception = None
+
+
+def _cfg(stages, seed=0):
+    from ppsframework.config import StageSpec
+
+    cfg = compose([f"seed={seed}"])
+    OmegaConf.update(cfg, "curriculum.stages", [StageSpec(**s) for s in stages], merge=False)
+    return cfg
+
+
+def _plugins():
+    return build_plugin_manager([CountPlugin()])
+
+
+def test_stages_run_in_order_and_learned_choices_are_saved(tmp_path):
+    stages = [{"name": "a", "type": "count", "params": {"trials": 4}},
+              {"name": "b", "type": "count", "params": {"trials": 2}}]
+    out = run_curriculum(_cfg(stages), tmp_path, _plugins(), FakeWorld, log=lambda m: None)
+    assert list(out["stages"]) == ["a", "b"]
+    assert out["stages"]["a"]["trials"] == 4 and "mean" in out["stages"]["a"]["learned"]
+    ckpt = json.loads((tmp_path / "checkpoints" / "a.json").read_text())
+    assert ckpt["learned"]["mean"] == out["stages"]["a"]["learned"]["mean"]
+    assert json.loads((tmp_path / "summary.json").read_text())["stages"]["b"]["trials"] == 2
+
+
+def test_interrupted_stage_resumes_with_identical_records(tmp_path):
+    stages = [{"name": "a", "type": "count", "params": {"trials": 6}}]
+    full = tmp_path / "full"
+    run_curriculum(_cfg(stages), full, _plugins(), FakeWorld, log=lambda m: None)
+    part = tmp_path / "part"
+    crashing = [{"name": "a", "type": "count", "params": {"trials": 6, "fail_at": 3}}]
+    with pytest.raises(KeyboardInterrupt):
+        run_curriculum(_cfg(crashing), part, _plugins(), FakeWorld, log=lambda m: None)
+    assert len((part / "records" / "a.jsonl").read_text().splitlines()) == 3
+    (part / "run.json").unlink()  # the crashing params differ only to simulate the crash
+    run_curriculum(_cfg(stages), part, _plugins(), FakeWorld, log=lambda m: None)
+    assert (part / "records" / "a.jsonl").read_bytes() == (full / "records" / "a.jsonl").read_bytes()
+
+
+def test_finished_stages_are_not_rerun(tmp_path):
+    stages = [{"name": "a", "type": "count", "params": {"trials": 3}}]
+    run_curriculum(_cfg(stages), tmp_path, _plugins(), FakeWorld, log=lambda m: None)
+    before = (tmp_path / "records" / "a.jsonl").read_bytes()
+
+    def no_world():
+        raise AssertionError("a finished curriculum needs no world")
+
+    run_curriculum(_cfg(stages), tmp_path, _plugins(), no_world, log=lambda m: None)
+    assert (tmp_path / "records" / "a.jsonl").read_bytes() == before
+
+
+def test_resume_with_another_config_is_refused(tmp_path):
+    stages = [{"name": "a", "type": "count", "params": {"trials": 2}}]
+    run_curriculum(_cfg(stages), tmp_path, _plugins(), FakeWorld, log=lambda m: None)
+    with pytest.raises(ResumeMismatchError, match="differs in: seed"):
+        run_curriculum(_cfg(stages, seed=5), tmp_path, _plugins(), FakeWorld, log=lambda m: None)
+
+
+def test_bad_curriculum_entries_are_named(tmp_path):
+    with pytest.raises(UnknownPluginError, match="unknown stage 'nope'; registered stage names: .*count"):
+        run_curriculum(_cfg([{"name": "a", "type": "nope"}]), tmp_path / "1", _plugins(), FakeWorld)
+    with pytest.raises(ValueError, match=r"curriculum.stages\[1\].name 'a' is used twice"):
+        run_curriculum(_cfg([{"name": "a", "type": "count"}, {"name": "a", "type": "count"}]),
+                       tmp_path / "2", _plugins(), FakeWorld)
+
+
+def test_every_curriculum_composes_and_names_registered_stages():
+    plugins = build_plugin_manager()
+    for option in ("paper", "quick"):
+        cfg = compose([f"curriculum={option}"])
+        assert cfg.curriculum.stages
+        for s in cfg.curriculum.stages:
+            assert s.type in plugins.registry("stage")
+
+
+# ------------------------------------------------------------------ the real babble stage (slow)
+NODES = 90
+
+
+def _pps_run(run_dir, *extra, wait=True):
+    args = [str(BIN / "pps-run"), f"hydra.run.dir={run_dir}", "curriculum=quick",
+            f"curriculum.stages.0.params.nodes={NODES}", *extra]
+    if not wait:
+        return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(args, capture_output=True, text=True, timeout=600)
+
+
+def _wait_for_lines(path, n, proc, timeout=300):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if path.exists() and len(path.read_bytes().splitlines()) >= n:
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"run ended early: {proc.stderr.read()}")
+        time.sleep(0.05)
+    raise AssertionError("the run made no progress")
+
+
+@pytest.fixture(scope="module")
+def babble_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("babble") / "a"
+    out = _pps_run(d)
+    assert out.returncode == 0, out.stderr
+    return d
+
+
+@pytest.mark.slow
+def test_babble_run_writes_graph_summary_and_report(babble_run):
+    from ppsframework.graph import PPSGraph
+
+    s = json.loads((babble_run / "summary.json").read_text())["stages"]["babble"]
+    for key in ("nodes", "chain_edges", "edges", "nodes_without_view", "rejections", "seconds"):
+        assert key in s
+    assert s["nodes"] == NODES and s["chain_edges"] == NODES - 1 and s["edges"] >= NODES - 1
+    g = PPSGraph.load(babble_run / "graph.npz")
+    assert g.n_nodes == NODES and g.has_view[g.home]
+    assert int((~g.has_view).sum()) == s["nodes_without_view"]
+    rec = [json.loads(x) for x in (babble_run / "records" / "babble.jsonl").read_text().splitlines()]
+    assert len(rec) == NODES and rec[0]["i"] == 0
+    np.testing.assert_allclose(g.q, [r["q"] for r in rec])
+    report = (babble_run / "report.md").read_text()
+    assert "babble" in report and "graph_image.png" in report and "graph_world.png" in report
+    assert (babble_run / "figures" / "babble_graph_world.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_same_seed_gives_identical_records(babble_run, tmp_path):
+    out = _pps_run(tmp_path / "b")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "b" / "records" / "babble.jsonl").read_bytes() == \
+        (babble_run / "records" / "babble.jsonl").read_bytes()
+
+
+@pytest.mark.slow
+def test_sigkill_mid_stage_then_resume_gives_identical_records(babble_run, tmp_path):
+    d = tmp_path / "k"
+    proc = _pps_run(d, wait=False)
+    _wait_for_lines(d / "records" / "babble.jsonl", NODES // 3, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    n = len((d / "records" / "babble.jsonl").read_bytes().splitlines())
+    assert n < NODES
+    out = _pps_run(d)
+    assert out.returncode == 0, out.stderr
+    assert "resuming after" in out.stdout
+    assert (d / "records" / "babble.jsonl").read_bytes() == \
+        (babble_run / "records" / "babble.jsonl").read_bytes()
+    a = json.loads((d / "summary.json").read_text())["stages"]["babble"]
+    b = json.loads((babble_run / "summary.json").read_text())["stages"]["babble"]
+    for key in ("nodes", "edges", "nodes_without_view", "rejections", "home"):
+        assert a[key] == b[key]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_cleanly_with_exit_130(tmp_path):
+    d = tmp_path / "c"
+    proc = _pps_run(d, wait=False)
+    _wait_for_lines(d / "records" / "babble.jsonl", 10, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert "resume with: pps-run hydra.run.dir=" in err
+    lines = (d / "records" / "babble.jsonl").read_bytes().splitlines()
+    assert all(json.loads(x) for x in lines)
+
+
+@pytest.mark.slow
+def test_pps_report_rebuilds_from_records_and_graph(babble_run, tmp_path):
+    import shutil
+
+    d = tmp_path / "copy"
+    shutil.copytree(babble_run, d)
+    (d / "report.md").unlink()
+    shutil.rmtree(d / "figures")
+    out = subprocess.run([str(BIN / "pps-report"), str(d)], capture_output=True, text=True,
+                         timeout=300, env={**os.environ})
+    assert out.returncode == 0, out.stderr
+    assert "graph_world.png" in (d / "report.md").read_text()
+    assert (d / "figures" / "babble_graph_image.png").exists()

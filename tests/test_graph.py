@@ -1,0 +1,213 @@
+"""The PPS graph on synthetic data: structure, queries, Jacobian, files."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ppsframework.graph import GraphFileError, PPSGraph, depth_overlaps
+from ppsframework.masks import MaskStore, bbox
+from ppsframework.representation import HandRep
+
+SHAPE = (120, 160)
+
+
+def _hand(u, v, d, r=2):
+    palm = np.zeros(SHAPE, bool)
+    uu, vv = int(round(u)), int(round(v))
+    palm[max(vv - r, 0):vv + r + 1, max(uu - r, 0):uu + r + 1] = True
+    hand = palm.copy()
+    hand[max(vv - 3 * r, 0):vv + 1, max(uu - r, 0):uu + r + 1] = True
+    c = np.array([u, v, d])
+    return HandRep(palm, hand, np.array([d - 0.05, d + 0.05]), np.array([d - 0.1, d + 0.1]),
+                   c, c - [0, 2, 0], np.array([0, 2, 0.0]))
+
+
+def linear_graph(n=400, seed=0, A=None, view_every=0, threshold=None):
+    """Nodes whose palm centre is an exactly linear function of q: c = c0 + q A."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(7, 3)) * [20, 20, 0.2] if A is None else A
+    g = PPSGraph(7, SHAPE)
+    q = np.zeros(7)
+    for i in range(n):
+        if i:
+            q = q + rng.normal(0, 0.1, 7)
+        c = np.array([80, 60, 2.0]) + q @ A
+        visible = not (view_every and i % view_every == 0 and i)
+        g.add_node(q, 1.0, _hand(*c) if visible else None)
+    return g.finish(threshold=threshold), A
+
+
+def test_chain_and_densify_use_the_mean_chain_length():
+    g, _ = linear_graph(300)
+    assert g.n_nodes == 300 and int(g.edge_chain.sum()) == 299
+    r = g.mean_chain_length()
+    dense = g.edges[~g.edge_chain]
+    assert len(dense) > 0
+    assert np.all(g.edge_len[~g.edge_chain] < r)
+    # brute force agrees with the k-d tree
+    d = np.linalg.norm(g.q[:, None] - g.q[None], axis=-1)
+    i, j = np.nonzero(np.triu(d < r, 1))
+    chain = {(k, k + 1) for k in range(299)}
+    expected = {(a, b) for a, b in zip(i, j)} | chain
+    assert {tuple(e) for e in g.edges.tolist()} == expected
+
+
+def test_jacobian_recovers_a_linear_map_exactly():
+    g, A = linear_graph(500, seed=1, threshold=0.45)
+    hits = 0
+    for i in range(0, 500, 10):
+        J, Jp, m = g.jacobian(i)
+        if m >= 8:
+            # centres are stored as float32: ~1e-5 px of rounding over joint steps of ~0.1 rad
+            np.testing.assert_allclose(J, A, rtol=1e-3, atol=1e-3)
+            np.testing.assert_allclose(Jp @ J, np.eye(3), atol=1e-6)
+            hits += 1
+    assert hits >= 5
+
+
+def test_correction_moves_the_predicted_centre_onto_the_target():
+    g, A = linear_graph(500, seed=2, threshold=0.45)
+    i = int(np.argmax([len(g.neighbours(k)) for k in range(g.n_nodes)]))
+    target = g.c_palm[i].astype(float) + [5.0, -3.0, 0.01]
+    q_star = g.corrected_q(i, target)
+    predicted = g.c_palm[i] + (q_star - g.q[i]) @ A
+    np.testing.assert_allclose(predicted, target, atol=1e-3)
+
+
+def test_jacobian_at_a_node_without_view_is_zero():
+    g, _ = linear_graph(50, view_every=7)
+    J, Jp, m = g.jacobian(7)
+    assert m == 0 and not J.any()
+    np.testing.assert_array_equal(g.corrected_q(7, [1, 2, 3]), g.q[7])
+
+
+def test_candidates_need_mask_and_depth_intersection():
+    g, _ = linear_graph(200, seed=3)
+    i = 42
+    target = g.palm.get(i)
+    d_t = g.d_palm[i].astype(float)
+    cand = g.candidates(target, d_t)
+    assert cand[i]
+    brute = np.array([bool((g.palm.get(k) & target).any()) and
+                      g.d_palm[k, 0] <= d_t[1] and d_t[0] <= g.d_palm[k, 1] for k in range(200)])
+    np.testing.assert_array_equal(cand, brute)
+    far_depth = d_t + 10
+    assert not g.candidates(target, far_depth).any()
+    assert g.candidates(target, far_depth, need_depth=False)[i]
+
+
+def test_nodes_without_view_are_never_candidates():
+    g, _ = linear_graph(60, view_every=5)
+    full = np.ones(SHAPE, bool)
+    cand = g.candidates(full, np.array([-100.0, 100.0]))
+    assert not cand[~g.has_view].any() and cand[g.has_view].all()
+    assert np.isinf(g.centre_distances(np.zeros(3))[~g.has_view]).all()
+
+
+def test_shortest_path_and_excluded_edges():
+    g, _ = linear_graph(150, seed=4)
+    path = g.shortest_path(120)
+    assert path[0] == g.home and path[-1] == 120
+    for a, b in zip(path, path[1:]):
+        assert g.edge_index(a, b) >= 0
+    used = [g.edge_index(a, b) for a, b in zip(path, path[1:])]
+    other = g.shortest_path(120, exclude_edges=used[:1])
+    assert other is None or g.edge_index(other[0], other[1]) != used[0]
+    everything = np.arange(g.n_edges)
+    assert g.shortest_path(120, exclude_edges=everything) is None
+    assert g.shortest_path(g.home) == [g.home]
+
+
+def test_swept_mask_is_the_hull_of_both_hand_masks():
+    g, _ = linear_graph(80, seed=5)
+    e = int(np.argmax(np.linalg.norm(g.edge_m[:, :2], axis=1)))
+    i, j = g.edges[e]
+    s = g.swept_mask(int(i), int(j))
+    assert s[g.hand.get(int(i))].all() and s[g.hand.get(int(j))].all()
+    assert s.sum() >= max(g.hand.get(int(i)).sum(), g.hand.get(int(j)).sum())
+    target = np.zeros(SHAPE, bool)
+    target[s] = True
+    hit = g.swept_intersects(target, np.array([-100, 100.0]))
+    assert hit[e]
+    brute = np.array([bool((g.swept_mask(int(a), int(b)) & target).any()) for a, b in g.edges])
+    np.testing.assert_array_equal(hit, brute)
+
+
+def test_home_is_the_visible_node_nearest_rest():
+    g, _ = linear_graph(40, view_every=3)
+    rest = g.q[3] + 1e-6  # node 3 has no view
+    home = g.choose_home(rest)
+    assert g.has_view[home] and home != 3
+
+
+def test_mask_store_round_trip_and_intersection():
+    rng = np.random.default_rng(0)
+    store = MaskStore(SHAPE)
+    masks = []
+    for _ in range(30):
+        m = np.zeros(SHAPE, bool)
+        u, v = rng.integers(0, 150), rng.integers(0, 110)
+        m[v:v + rng.integers(1, 9), u:u + rng.integers(1, 9)] = rng.random() > 0.1
+        masks.append(m)
+        store.append(m)
+    store.append(None)
+    for k, m in enumerate(masks):
+        np.testing.assert_array_equal(store.get(k), m)
+    np.testing.assert_array_equal(store.area()[:30], [m.sum() for m in masks])
+    t = np.zeros(SHAPE, bool)
+    t[40:80, 50:100] = True
+    np.testing.assert_array_equal(store.intersects(t)[:30], [bool((m & t).any()) for m in masks])
+    assert not store.intersects(t)[30]
+    assert bbox(np.zeros((3, 3), bool)).tolist() == [0, 0, 0, 0]
+
+
+def test_depth_overlap():
+    r = np.array([[0, 1], [1, 2], [2.5, 3], [np.nan, np.nan]])
+    assert depth_overlaps(r, np.array([1.0, 2.0])).tolist() == [True, True, False, False]
+
+
+def test_save_load_round_trip(tmp_path):
+    g, _ = linear_graph(120, seed=6, view_every=9)
+    g.choose_home(g.q[10])
+    path = g.save(tmp_path / "graph.npz")
+    h = PPSGraph.load(path)
+    for k in ("q", "a", "has_view", "c_palm", "c_hand", "d_palm", "d_hand", "g", "edges", "edge_len",
+              "edge_chain", "edge_d", "edge_m"):
+        np.testing.assert_array_equal(getattr(h, k), getattr(g, k), err_msg=k)
+    assert h.home == g.home
+    for k in (0, 55, 119):
+        np.testing.assert_array_equal(h.palm.get(k), g.palm.get(k))
+        np.testing.assert_array_equal(h.hand.get(k), g.hand.get(k))
+    assert not list(tmp_path.glob(".graph.npz.*")), "no temporary file left behind"
+
+
+def test_truncated_corrupt_and_wrong_version_files_fail_by_name(tmp_path):
+    g, _ = linear_graph(30)
+    path = g.save(tmp_path / "graph.npz")
+    raw = path.read_bytes()
+    trunc = tmp_path / "trunc.npz"
+    trunc.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(GraphFileError, match=r"trunc\.npz: truncated or corrupt"):
+        PPSGraph.load(trunc)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a graph at all")
+    with pytest.raises(GraphFileError, match=r"junk\.npz"):
+        PPSGraph.load(junk)
+    with pytest.raises(GraphFileError, match="no such graph file"):
+        PPSGraph.load(tmp_path / "missing.npz")
+    import ppsframework.graph as graph_module
+
+    old = graph_module.GRAPH_VERSION
+    try:
+        graph_module.GRAPH_VERSION = 99
+        future = g.save(tmp_path / "future.npz")
+    finally:
+        graph_module.GRAPH_VERSION = old
+    with pytest.raises(GraphFileError, match=r"future\.npz: graph file version 99; this ppsframework reads version 1"):
+        PPSGraph.load(future)
+
+
+def test_bad_node_shape_rejected():
+    g = PPSGraph(7, SHAPE)
+    with pytest.raises(ValueError, match=r"shape \(7,\)"):
+        g.add_node(np.zeros(6), 1.0, None)
