@@ -119,6 +119,9 @@ class Stage(abc.ABC):
     """A curriculum step.  ``run`` continues from ``ctx.records.records`` (the trials already
     finished) and returns the stage's summary figures (with a ``learned`` dict if it learns)."""
 
+    #: False for stages that only summarise finished stages (no body is built for them).
+    needs_world = True
+
     def __init__(self, params: Any):
         self.params = params
 
@@ -190,14 +193,16 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
             summary["stages"][name] = json.loads(ckpt.read_text())["summary"]
             continue
         stage = plugins.create("stage", spec["type"], spec.get("params") or {})
-        if world is None:
+        if world is None and stage.needs_world:
             world = make_world()
         records = RecordLog(run_dir / "records" / f"{name}.jsonl")
         if len(records):
             log(f"[{name}] resuming after {len(records)} finished records")
-        ctx = StageContext(name, index, int(cfg.seed), run_dir, AgentView(world.body),
-                           world.body.is_safe, world.perception, plugins,
-                           Experimenter(world.body), records, artifacts, show)
+        body = world.body if stage.needs_world else None
+        ctx = StageContext(name, index, int(cfg.seed), run_dir,
+                           AgentView(body) if body else None, body.is_safe if body else None,
+                           world.perception if body else None, plugins,
+                           Experimenter(body) if body else None, records, artifacts, show)
         t0 = time.perf_counter()
         try:
             result = stage.run(ctx)

@@ -1,0 +1,341 @@
+"""Leaf behaviours of the Explore and Reach skills.
+
+Each leaf does one thing and completes in the tick that starts it (the body's motion primitive
+blocks), so a tree runs to completion in one tick.  Leaves read and write the blackboard under
+``/trial/``; the shared services (agent, graph, perception, features, learned choices) arrive in
+``setup(services=...)``.  No leaf sees ground truth.
+"""
+from __future__ import annotations
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from actions.services import Services
+from ppsframework.features import GROUP_NAMES, Situation
+from ppsframework.representation import iou
+
+NS = "/trial/"
+
+
+class Leaf(py_trees.behaviour.Behaviour):
+    """A behaviour with blackboard keys declared up front (so the data flow can be printed)."""
+
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        for k in self.reads:
+            self.bb.register_key(key=NS + k, access=Access.READ)
+        for k in self.writes:
+            self.bb.register_key(key=NS + k, access=Access.WRITE)
+        self.services: Services | None = None
+
+    def setup(self, **kwargs) -> None:
+        services = kwargs.get("services")
+        if not isinstance(services, Services):
+            raise KeyError(f"{self.name}: setup needs services=Services(...), got {type(services).__name__}")
+        self.services = services
+
+    def get(self, key):
+        return self.bb.get(NS + key)
+
+    def set(self, key, value) -> None:
+        self.bb.set(NS + key, value)
+
+    def has(self, key) -> bool:
+        return self.bb.exists(NS + key)
+
+
+class ObserveScene(Leaf):
+    """At home: take a percept and find every foreground object's initial representation."""
+
+    writes = ("home_senses", "objects")
+
+    def update(self) -> Status:
+        s = self.services.agent.senses()
+        objs = self.services.perception.objects(s)
+        self.set("home_senses", s)
+        self.set("objects", {o.label: o for o in objs})
+        self.feedback_message = f"{len(objs)} objects"
+        return Status.SUCCESS
+
+
+class SelectTarget(Leaf):
+    """The target is the object of the given label (the largest object when no label given)."""
+
+    reads = ("objects",)
+    writes = ("target", "situation")
+
+    def __init__(self, name: str = "SelectTarget", label: str | None = None):
+        super().__init__(name)
+        self.label = label
+
+    def update(self) -> Status:
+        objs = self.get("objects")
+        if not objs:
+            self.feedback_message = "no object in view"
+            return Status.FAILURE
+        label = self.label if self.label in objs else max(objs, key=lambda k: objs[k].mask.sum())
+        target = objs[label]
+        self.set("target", target)
+        self.set("situation", Situation.from_object(self.services.graph, target))
+        self.feedback_message = label
+        return Status.SUCCESS
+
+
+class SelectCandidates(Leaf):
+    """Candidate final nodes by the learned intersection criterion, relaxing to the fallback
+    groups (in learned order) while no node qualifies."""
+
+    reads = ("situation",)
+    writes = ("candidates", "candidate_group")
+
+    def update(self) -> Status:
+        learned = self.services.learned.get("intersection")
+        if not learned:
+            self.feedback_message = "no intersection criterion learned yet"
+            return Status.FAILURE
+        feature = self.services.features[learned["feature"]]
+        groups = feature(self.services.graph, self.get("situation"))
+        for level, group in enumerate(learned["order"]):
+            idx = np.nonzero(groups == group)[0] if group is not None else \
+                np.arange(self.services.graph.n_nodes)
+            if len(idx):
+                self.set("candidates", idx)
+                self.set("candidate_group", {"level": level, "group": group,
+                                             "name": GROUP_NAMES.get(group, "any node"),
+                                             "count": int(len(idx))})
+                self.feedback_message = f"{len(idx)} candidates ({GROUP_NAMES.get(group, 'any')})"
+                return Status.SUCCESS
+        idx = np.arange(self.services.graph.n_nodes)
+        self.set("candidates", idx)
+        self.set("candidate_group", {"level": len(learned["order"]), "group": None,
+                                     "name": "any node", "count": int(len(idx))})
+        return Status.SUCCESS
+
+
+class ChooseFinalNode(Leaf):
+    """n_f: ``random`` over the whole graph, ``random_candidate`` among the candidates, or
+    ``feature``: the candidate with the smallest value of the learned centre feature."""
+
+    reads = ("candidates", "situation")
+    writes = ("final_node", "q_final", "plan")
+
+    def __init__(self, name: str = "ChooseFinalNode", mode: str = "random"):
+        super().__init__(name)
+        if mode not in ("random", "random_candidate", "feature"):
+            raise ValueError(f"ChooseFinalNode mode {mode!r}; allowed: random, random_candidate, feature")
+        self.mode = mode
+
+    def update(self) -> Status:
+        g, rng = self.services.graph, self.services.rng
+        plan = {"selection": self.mode}
+        if self.mode == "random":
+            nf = int(rng.integers(g.n_nodes))
+        else:
+            cand = self.get("candidates")
+            if self.mode == "random_candidate":
+                nf = int(cand[rng.integers(len(cand))])
+            else:
+                name = self.services.learned["selection"]["feature"]
+                values = self.services.features[name](g, self.get("situation"))[cand]
+                nf = int(cand[int(np.argmin(values))])
+                plan["selection_feature"] = name
+        if self.has("situation"):
+            s = self.get("situation")
+            plan["centre_features"] = {name: float(f(g, s)[nf]) for name, f in
+                                       self.services.features.items() if f.kind == "centre"}
+            plan["intersection_groups"] = {name: int(f(g, s)[nf]) for name, f in
+                                           self.services.features.items() if f.kind == "intersection"}
+        plan["final_node"] = nf
+        self.set("final_node", nf)
+        self.set("q_final", g.q[nf].copy())
+        self.set("plan", plan)
+        self.feedback_message = f"n_f = {nf}"
+        return Status.SUCCESS
+
+
+class CorrectWithJacobian(Leaf):
+    """q*_f = q_f + (c^t - c^p_f) Ĵ⁺(n_f), kept inside the joint ranges."""
+
+    reads = ("final_node", "target", "plan")
+    writes = ("q_final", "plan")
+
+    def update(self) -> Status:
+        g = self.services.graph
+        nf = self.get("final_node")
+        q = g.corrected_q(nf, self.get("target").centre)
+        lim = self.services.agent.info.limits
+        q = np.clip(q, lim[:, 0], lim[:, 1])
+        plan = dict(self.get("plan"))
+        plan["q_corrected"] = q.tolist()
+        plan["correction_norm"] = float(np.linalg.norm(q - g.q[nf]))
+        self.set("q_final", q)
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
+class PlanPath(Leaf):
+    """Shortest path home -> n_f; with ``avoid_target`` the non-final edges whose swept mask or
+    depth range meets the target are removed (relaxing to mask-and-depth, then to none)."""
+
+    reads = ("final_node", "situation", "plan")
+    writes = ("path", "plan")
+
+    def __init__(self, name: str = "PlanPath", avoid_target: bool = False):
+        super().__init__(name)
+        self.avoid_target = avoid_target
+
+    def update(self) -> Status:
+        g = self.services.graph
+        nf = self.get("final_node")
+        path, level = None, "none"
+        if self.avoid_target and self.has("situation"):
+            s = self.get("situation")
+            final_edges = np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
+            mask_hit = g.swept_intersects(s.target_mask, s.target_depth, need_depth=False)
+            depth_hit = g.swept_intersects(s.target_mask, s.target_depth, need_mask=False)
+            for level, bad in (("mask or depth", mask_hit | depth_hit), ("mask and depth", mask_hit & depth_hit)):
+                bad = bad.copy()
+                bad[final_edges] = False
+                path = g.shortest_path(nf, exclude_edges=np.nonzero(bad)[0])
+                if path is not None:
+                    break
+        if path is None:
+            level = "none"
+            path = g.shortest_path(nf)
+        if path is None:
+            self.feedback_message = f"no path to {nf}"
+            return Status.FAILURE
+        plan = dict(self.get("plan"))
+        plan["path"] = path
+        plan["edges_excluded"] = level
+        self.set("path", path)
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
+def _changed(home_rgb: np.ndarray, rgb: np.ndarray, masks: list[np.ndarray], w) -> bool:
+    diff = np.abs(rgb.astype(np.int16) - home_rgb.astype(np.int16)).max(axis=2) > w.pixel_threshold
+    for m in masks:
+        n = int(m.sum())
+        if n and int((diff & m).sum()) >= max(w.min_pixels, w.min_fraction * n):
+            return True
+    return False
+
+
+class MoveForwardWatching(Leaf):
+    """Follow the path (ending at q_final), watching the initial object masks for a significant
+    change; stop at the first change.  With ``resume``, first repeat the motion up to where the
+    previous pass stopped, ignoring changes, then continue watching."""
+
+    reads = ("path", "q_final", "home_senses", "objects", "forward")
+    writes = ("forward",)
+
+    def __init__(self, name: str = "MoveForwardWatching", resume: bool = False):
+        super().__init__(name)
+        self.resume = resume
+
+    def update(self) -> Status:
+        g, agent = self.services.graph, self.services.agent
+        path = self.get("path")
+        waypoints = [g.q[n] for n in path[1:-1]] + [self.get("q_final")]
+        if len(path) == 1:
+            waypoints = [self.get("q_final")]
+        home = self.get("home_senses").rgb
+        masks = [o.mask for o in self.get("objects").values()]
+        ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
+        seen = {"at": None}
+
+        def stop(i, senses):
+            if i <= ignore_until:
+                return False
+            if _changed(home, senses.rgb, masks, self.services.watch):
+                seen["at"] = i
+                return True
+            return False
+
+        res = agent.move_through(waypoints, self.services.aperture, stop_when=stop)
+        last = len(waypoints) - 1
+        # the final motion ends at the final pose, or where the reflex stopped it on the way
+        final_motion = res.reached == last or (res.stopped_by == "reflex" and res.reached == last - 1)
+        forward = {"waypoints": len(waypoints), "stopped_at": res.reached,
+                   "change_at": seen["at"], "reached_final": bool(final_motion),
+                   "reflex": res.reflex_fired, "stopped_by": res.stopped_by,
+                   "aperture_end": float(res.final.aperture) if res.final is not None else None,
+                   "passes": (self.get("forward")["passes"] + 1) if self.resume else 1,
+                   "q_end": res.q_end}
+        if self.resume:
+            forward["reflex"] = forward["reflex"] or self.get("forward")["reflex"]
+        self.set("forward", forward)
+        self.feedback_message = f"stopped at {res.reached}/{last} ({res.stopped_by})"
+        return Status.SUCCESS
+
+
+class ReturnHome(Leaf):
+    """Retrace the path from where the arm stopped back to home."""
+
+    reads = ("path", "forward")
+    writes = ("returned",)
+
+    def update(self) -> Status:
+        g = self.services.graph
+        path, fwd = self.get("path"), self.get("forward")
+        # waypoint k of the forward motion is path node k + 1; retrace the nodes passed
+        back = [g.q[n] for n in reversed(path[:fwd["stopped_at"] + 2])]
+        res = self.services.agent.move_through(back, self.services.aperture)
+        self.set("returned", {"waypoints": len(back), "reached_home": res.reached == len(back) - 1})
+        return Status.SUCCESS
+
+
+class ObserveOutcome(Leaf):
+    """At home: each initial object's IOU with its final mask (a vanished object has IOU 0), and
+    the learned detector's verdict (is the IOU in the rare cluster?)."""
+
+    reads = ("objects",)
+    writes = ("outcome",)
+
+    def update(self) -> Status:
+        s = self.services.agent.senses()
+        final = {o.label: o for o in self.services.perception.objects(s)}
+        ious = {label: (iou(o.mask, final[label].mask) if label in final else 0.0)
+                for label, o in self.get("objects").items()}
+        detector = self.services.learned.get("bump_detector")
+        bumps = {k: detector.is_rare(v) for k, v in ious.items()} if detector else {}
+        self.set("outcome", {"ious": ious, "bumps": bumps, "aperture": float(s.aperture)})
+        return Status.SUCCESS
+
+
+class NeedsRetry(Leaf):
+    """True when the pass stopped early on a change but the target's IOU is usual: the hand
+    only occluded the block, so the rest of the trajectory has not been tried."""
+
+    reads = ("forward", "outcome", "target")
+
+    def update(self) -> Status:
+        fwd, out = self.get("forward"), self.get("outcome")
+        label = self.get("target").label
+        if fwd["reached_final"] or fwd["change_at"] is None or out["bumps"].get(label, False):
+            return Status.FAILURE
+        if fwd["passes"] > self.services.max_retries:
+            return Status.FAILURE
+        return Status.SUCCESS
+
+
+class ClassifyReach(Leaf):
+    """The agent's verdict on a reach: a bump anywhere on the trajectory, and a bump at the final
+    node (the first change was seen only on arriving at the final pose)."""
+
+    reads = ("forward", "outcome", "target")
+    writes = ("result",)
+
+    def update(self) -> Status:
+        fwd, out = self.get("forward"), self.get("outcome")
+        label = self.get("target").label
+        bump = bool(out["bumps"].get(label, False))
+        at_final = bump and fwd["reached_final"]
+        self.set("result", {"bump_any": bump, "bump_final": at_final, "iou": out["ious"].get(label, 0.0)})
+        return Status.SUCCESS

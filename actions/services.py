@@ -1,0 +1,37 @@
+"""What a skill's behaviours may use: the agent's senses and motor command, its own PPS graph,
+its perception, the registered features, and what earlier stages learned.  No ground truth."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ppsframework.body import AgentView
+from ppsframework.graph import PPSGraph
+from ppsframework.representation import Perception
+
+
+@dataclass
+class WatchParams:
+    """The innate change detector used while moving (the learned part is the IOU boundary)."""
+
+    pixel_threshold: int = 40
+    """A pixel changed when a colour channel differs from the home percept by more than this."""
+    min_fraction: float = 0.15
+    """A mask changed significantly when this fraction of its pixels changed ..."""
+    min_pixels: int = 3
+    """... and at least this many."""
+
+
+@dataclass
+class Services:
+    agent: AgentView
+    graph: PPSGraph
+    perception: Perception
+    features: dict[str, Any]
+    learned: dict[str, Any]
+    rng: np.random.Generator
+    watch: WatchParams = field(default_factory=WatchParams)
+    aperture: float = 1.0
+    max_retries: int = 12

@@ -1,0 +1,99 @@
+"""Tree factories for the Explore and Reach skills, built from the leaves in ``behaviours``.
+
+A stage differs from the one before by the tree it builds (these factories' arguments) and the
+learned choices it hands in through ``Services.learned``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import py_trees
+
+from actions import behaviours as b
+from actions.services import Services
+
+
+def retry_if_occluded(max_retries: int) -> py_trees.behaviour.Behaviour:
+    """Up to ``max_retries`` times: if the hand only occluded the target, repeat the motion up to
+    where it stopped (ignoring changes), continue watching, return and look again."""
+    seq = py_trees.composites.Sequence("Retry", memory=True)
+    seq.add_children([b.NeedsRetry("NeedsRetry"),
+                      b.MoveForwardWatching("ResumeForward", resume=True),
+                      b.ReturnHome("ReturnHomeAgain"),
+                      b.ObserveOutcome("ObserveOutcomeAgain")])
+    maybe = py_trees.composites.Selector("MaybeRetry", memory=True,
+                                         children=[seq, py_trees.behaviours.Success("NoRetry")])
+    return py_trees.decorators.Repeat("RetryIfOccluded", child=maybe, num_success=max_retries)
+
+
+def create_explore_tree() -> py_trees.behaviour.Behaviour:
+    """Observe the blocks, go to a random node by the shortest path, stop on a change, return,
+    compare masks (the observe_bumps procedure)."""
+    root = py_trees.composites.Sequence("Explore", memory=True)
+    root.add_children([b.ObserveScene("ObserveScene"),
+                       b.ChooseFinalNode("RandomFinalNode", mode="random"),
+                       b.PlanPath("ShortestPath"),
+                       b.MoveForwardWatching("MoveForwardWatching"),
+                       b.ReturnHome("ReturnHome"),
+                       b.ObserveOutcome("ObserveOutcome")])
+    return root
+
+
+SELECTIONS = ("random", "candidates", "nearest")
+
+
+def create_reach_tree(selection: str = "random", jacobian: bool = False,
+                      retries: int = 12, label: str | None = None) -> py_trees.behaviour.Behaviour:
+    """Reach: ``random`` final node; ``candidates`` (random among the learned candidates, path
+    avoiding the target); ``nearest`` (the candidate the learned centre feature ranks first);
+    ``jacobian`` adds the local-Jacobian correction of the final pose."""
+    if selection not in SELECTIONS:
+        raise ValueError(f"reach selection {selection!r}; allowed: {', '.join(SELECTIONS)}")
+    name = "Reach" + {"random": "Random", "candidates": "Candidates", "nearest": "Nearest"}[selection]
+    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else ""), memory=True)
+    children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label)]
+    if selection == "random":
+        children.append(b.ChooseFinalNode("RandomFinalNode", mode="random"))
+    else:
+        children.append(b.SelectCandidates("SelectCandidates"))
+        mode = "random_candidate" if selection == "candidates" else "feature"
+        children.append(b.ChooseFinalNode("ChooseByFeature" if mode == "feature" else "RandomCandidate",
+                                          mode=mode))
+    if jacobian:
+        children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
+    children += [b.PlanPath("PlanPath", avoid_target=selection != "random"),
+                 b.MoveForwardWatching("MoveForwardWatching"),
+                 b.ReturnHome("ReturnHome"),
+                 b.ObserveOutcome("ObserveOutcome"),
+                 retry_if_occluded(retries),
+                 b.ClassifyReach("ClassifyReach")]
+    root.add_children(children)
+    return root
+
+
+def run_tree(root: py_trees.behaviour.Behaviour, services: Services) -> dict:
+    """Set up and tick ``root`` to completion; return the trial's blackboard values."""
+    py_trees.blackboard.Blackboard.storage.clear()
+    tree = py_trees.trees.BehaviourTree(root)
+    tree.setup(services=services)
+    for _ in range(10000):
+        tree.tick()
+        if root.status in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+            break
+    out = {k[len(b.NS):]: v for k, v in py_trees.blackboard.Blackboard.storage.items()
+           if k.startswith(b.NS)}
+    out["status"] = root.status.value
+    out["failed_at"] = None
+    if root.status == py_trees.common.Status.FAILURE:
+        for node in root.iterate():
+            if node.status == py_trees.common.Status.FAILURE and not node.children:
+                out["failed_at"] = f"{node.name}: {node.feedback_message}"
+                break
+    return out
+
+
+def write_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, name: str) -> None:
+    """The tree as text and as Graphviz dot, into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / f"{name}.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
+    (out_dir / f"{name}.dot").write_text(py_trees.display.dot_tree(root).to_string())

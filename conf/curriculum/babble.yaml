@@ -1,0 +1,5 @@
+# Only build the PPS graph (the paper's first stage).
+stages:
+  - name: babble
+    type: babble
+    params: {nodes: 3000, sigma_fraction: 0.1}

@@ -1,0 +1,1 @@
+"""Feature functions the learner chooses among (intersection groups, centre distances)."""

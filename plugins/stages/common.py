@@ -1,0 +1,90 @@
+"""Shared machinery of trial stages: the skill's services, placements, records of objects."""
+from __future__ import annotations
+
+import numpy as np
+
+from actions.services import Services, WatchParams
+from ppsframework.body import Placement
+from ppsframework.curriculum import StageContext
+from ppsframework.features import Situation
+from ppsframework.learning import TwoClusters
+from ppsframework.records import decode_mask, encode_mask, floats
+from ppsframework.representation import ObjectRep
+
+PLACEMENT_STREAMS = {"train": 1001, "test": 1002}
+
+
+def placements(ctx: StageContext, kind: str, n: int, n_blocks: int) -> list[Placement]:
+    """The seed's fixed training or test placements (the same in every stage)."""
+    if kind not in PLACEMENT_STREAMS:
+        raise ValueError(f"placements {kind!r}; allowed: {', '.join(PLACEMENT_STREAMS)}")
+    rng = np.random.default_rng([ctx.seed, PLACEMENT_STREAMS[kind]])
+    out = ctx.world.random_placements(rng, n, n_blocks)
+    other = "test" if kind == "train" else "train"
+    rng_o = np.random.default_rng([ctx.seed, PLACEMENT_STREAMS[other]])
+    others = {p.xy for p in ctx.world.random_placements(rng_o, n, n_blocks)}
+    if any(p.xy in others for p in out) or len({p.xy for p in out}) != len(out):
+        raise RuntimeError("training and test placements are not distinct")
+    return out
+
+
+def learned_choices(ctx: StageContext, sources: dict[str, str]) -> dict:
+    """Collect learned choices from finished stages: {key: stage name}."""
+    out = {}
+    for key, stage in sources.items():
+        if not stage:
+            continue
+        data = ctx.artifacts.learned(stage)
+        if key == "bump_detector":
+            out[key] = TwoClusters.from_dict(data["bump_detector"])
+        elif key in data:
+            out[key] = data[key]
+        else:
+            raise LookupError(f"stage {stage!r} learned no {key!r} (it learned: {', '.join(data) or 'nothing'})")
+    return out
+
+
+def services(ctx: StageContext, trial: int, learned: dict, watch: WatchParams,
+             aperture: float = 1.0, retries: int = 12) -> Services:
+    from ppsframework.features import FEATURE_KINDS, features_of_kind
+
+    feats = {}
+    for kind in FEATURE_KINDS:
+        feats.update(features_of_kind(ctx.plugins, kind))
+    return Services(ctx.agent, ctx.artifacts.graph, ctx.perception, feats, learned,
+                    ctx.rng(trial), watch, aperture, retries)
+
+
+def object_record(o: ObjectRep) -> dict:
+    return {"label": o.label, "mask": encode_mask(o.mask), "d_range": o.d_range,
+            "centre": o.centre, "o": o.o}
+
+
+def object_from_record(r: dict, shape) -> ObjectRep:
+    return ObjectRep(r["label"], decode_mask(r["mask"], shape), floats(r["d_range"]),
+                     floats(r["centre"]), floats(r["o"]))
+
+
+def situation_from_record(graph, r: dict, predecessor: np.ndarray) -> Situation:
+    o = object_from_record(r, graph.image_shape)
+    return Situation(o.mask, o.d_range, o.centre, predecessor)
+
+
+def predecessors(graph) -> np.ndarray:
+    from scipy.sparse import csgraph
+
+    _, pred = csgraph.dijkstra(graph._weights(), directed=False, indices=graph.home,
+                               return_predecessors=True)
+    return np.where(pred < 0, -1, pred)
+
+
+def stop_node(rec: dict) -> int:
+    """The node where the forward motion stopped (waypoint k is path node k + 1)."""
+    path, k = rec["plan"]["path"], rec["forward"]["stopped_at"]
+    return int(path[min(k + 1, len(path) - 1)]) if k >= 0 else int(path[0])
+
+
+def truth_of_blocks(gt) -> dict:
+    return {b.name: {"displaced": b.displaced, "displacement_mm": 1000 * b.displacement_m,
+                     "rotation_deg": b.rotation_deg, "on_table": b.on_table, "held": b.held,
+                     "position": b.position} for b in gt.blocks}

@@ -1,0 +1,77 @@
+"""The ``compare`` stage: the reliability of several finished stages side by side with the
+paper's numbers (the paper's reach and grasp result figures).  Runs no trials."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from ppsframework.curriculum import Stage, StageContext
+from ppsframework.hookspecs import hookimpl
+
+
+@dataclass
+class CompareRow:
+    stage: str = ""
+    label: str = ""
+    paper: Optional[float] = None
+
+
+@dataclass
+class CompareParams:
+    rows: list[CompareRow] = field(default_factory=list)
+    """Each row: a finished stage, its label and the paper's reliability (or null)."""
+    final: str = "observed_bump_final"
+    any: str = "observed_bump_any"
+    true: str = "true_bump"
+
+
+class CompareStage(Stage):
+    """Side-by-side reliabilities of finished stages and the paper's."""
+
+    needs_world = False
+
+    def run(self, ctx: StageContext) -> dict:
+        rows = self._rows(ctx.run_dir)
+        return {"rows": rows, "monotone": all(b["final"] >= a["final"] for a, b in zip(rows, rows[1:]))}
+
+    def _rows(self, run_dir) -> list[dict[str, Any]]:
+        p = self.params
+        rows = []
+        for row in p.rows:
+            path = run_dir / "checkpoints" / f"{row.stage}.json"
+            if not path.exists():
+                raise LookupError(f"compare: stage {row.stage!r} has not finished in {run_dir}")
+            s = json.loads(path.read_text())["summary"]
+            rows.append({"stage": row.stage, "label": row.label or row.stage, "trials": s["trials"],
+                         "final": s[p.final], "any": s[p.any], "true": s[p.true], "paper": row.paper})
+        return rows
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        from plugins.stages import reach_figures
+
+        rows = summary["rows"]
+        rel = reach_figures.reliability_bars(run_dir, name, rows)
+        lines = [f"## {name}", "", "| method | trials | observed at final | observed anywhere | "
+                 "ground truth | paper |", "|---|---|---|---|---|---|"]
+        for r in rows:
+            n = max(r["trials"], 1)
+            paper = f"{100 * r['paper']:.1f}%" if r["paper"] is not None else "–"
+            lines.append(f"| {r['label']} | {r['trials']} | {100 * r['final'] / n:.1f}% | "
+                         f"{100 * r['any'] / n:.1f}% | {100 * r['true'] / n:.1f}% | {paper} |")
+        if not summary["monotone"]:
+            drops = [f"{a['label']} -> {b['label']}" for a, b in zip(rows, rows[1:]) if b["final"] < a["final"]]
+            lines += ["", "Not every method is at least as reliable as the one before on the same "
+                      f"placements: {', '.join(drops)}. These are the measured numbers; each stage's "
+                      "records say which placements changed outcome."]
+        return lines + ["", f"![reliability]({rel})", ""]
+
+
+def make_compare(params: CompareParams) -> CompareStage:
+    """Reliability of several finished stages side by side, with the paper's numbers."""
+    return CompareStage(params)
+
+
+@hookimpl
+def pps_register_stages(registry) -> None:
+    registry.add("compare", make_compare, params=CompareParams)

@@ -1,0 +1,327 @@
+"""Stages of the paper's section "Learning a Reliable Reach Action".
+
+observe_bumps        random trajectories among three blocks until the rare IOU cluster has 20
+learn_intersection   P(bump | group) for every intersection feature -> the candidate criterion
+reach                one reach method on the training (or test) placements; the method is the
+                     tree it builds (selection random | candidates | nearest, jacobian on/off)
+learn_nearest        P(bump | f < k) for every centre feature -> the selection rule
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from actions.services import WatchParams
+from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
+from ppsframework.curriculum import Stage, StageContext
+from ppsframework.features import GROUP_NAMES, features_of_kind
+from ppsframework.hookspecs import hookimpl
+from ppsframework.learning import best_curve, group_table, p_below_k, two_clusters
+from plugins.stages import common
+
+
+# ---------------------------------------------------------------------------- observe_bumps
+@dataclass
+class ObserveBumpsParams:
+    min_rare: int = 20
+    """Stop when the smaller IOU cluster has this many members (the paper: 20)."""
+    max_trials: int = 1000
+    """Give up after this many trajectories (reported plainly if the cluster is still small)."""
+    min_trials: int = 10
+    n_blocks: int = 3
+    watch: WatchParams = field(default_factory=WatchParams)
+
+
+class ObserveBumpsStage(Stage):
+    """Random trajectories among three blocks; the IOU boundary becomes the bump detector."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        graph = ctx.artifacts.graph
+        tree = create_explore_tree()
+        write_tree(tree, ctx.run_dir / "trees", ctx.name)
+        ious = [v for r in ctx.records.records for v in r["observed"]["ious"].values()]
+        with ctx.progress(p.max_trials, initial=len(ctx.records)) as bar:
+            for i in range(len(ctx.records), p.max_trials):
+                if len(ious) >= 2 and i >= p.min_trials and two_clusters(ious).rare_count >= p.min_rare:
+                    break
+                placement = ctx.world.random_placements(ctx.rng(i, 1), 1, p.n_blocks)[0]
+                ctx.world.reset_arm(graph.q[graph.home], 1.0)
+                ctx.world.place_blocks(placement)
+                out = run_tree(create_explore_tree(), common.services(ctx, i, {}, p.watch))
+                truth = common.truth_of_blocks(ctx.world.ground_truth())
+                rec = {"i": i, "placement": placement.xy, "plan": out.get("plan", {}),
+                       "forward": out.get("forward"),
+                       "objects": [common.object_record(o) for o in out.get("objects", {}).values()],
+                       "observed": {"ious": out["outcome"]["ious"]}, "truth": truth}
+                ctx.records.append(rec)
+                ious += list(out["outcome"]["ious"].values())
+                bar.update(1)
+        clusters = two_clusters(ious)
+        truth_moves = sum(t["displaced"] for r in ctx.records.records for t in r["truth"].values())
+        rare_ok = clusters.rare_count >= p.min_rare
+        return {"trajectories": len(ctx.records), "iou_values": len(ious),
+                "rare_cluster": clusters.rare_count, "iou_boundary": round(clusters.boundary, 4),
+                "true_block_moves": int(truth_moves),
+                "note": "" if rare_ok else f"stopped at max_trials with only {clusters.rare_count} rare values",
+                "learned": {"bump_detector": clusters.as_dict()}}
+
+    def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
+        from plugins.stages import reach_figures
+
+        rel = reach_figures.iou_clusters(run_dir, name, records, summary)
+        return [f"## {name}: observing bumps", "",
+                f"{summary['trajectories']} trajectories, {summary['iou_values']} IOU values, "
+                f"{summary['rare_cluster']} in the rare cluster (boundary IOU "
+                f"{summary['iou_boundary']}); the ground truth saw {summary['true_block_moves']} "
+                "block moves. The paper: 102 trajectories, 306 IOU values, 21 rare.", "",
+                f"![IOU clusters]({rel})", ""]
+
+
+# ---------------------------------------------------------------------------- learn_intersection
+@dataclass
+class LearnIntersectionParams:
+    from_stage: str = "observe_bumps"
+    detector_from: str = "observe_bumps"
+    min_trials: int = 3
+    """A group needs this many examples to be chosen."""
+
+
+class LearnIntersectionStage(Stage):
+    """For every intersection feature and group, P(bump | group) over the explore records."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        graph = ctx.artifacts.graph
+        detector = common.learned_choices(ctx, {"bump_detector": p.detector_from})["bump_detector"]
+        records = _records_of(ctx, p.from_stage)
+        pred = common.predecessors(graph)
+        feats = features_of_kind(ctx.plugins, "intersection")
+        groups = {name: [] for name in feats}
+        bumps = []
+        for rec in records:
+            nf = common.stop_node(rec)
+            for obj in rec["objects"]:
+                s = common.situation_from_record(graph, obj, pred)
+                for name, f in feats.items():
+                    groups[name].append(int(f(graph, s)[nf]))
+                bumps.append(detector.is_rare(rec["observed"]["ious"].get(obj["label"], 0.0)))
+        tables = {name: group_table(g, bumps) for name, g in groups.items()}
+        best = None
+        for name, table in tables.items():
+            for g, row in table.items():
+                if row["trials"] >= p.min_trials and (best is None or row["p"] > best[2]):
+                    best = (name, g, row["p"])
+        if best is None:
+            raise RuntimeError(f"no intersection group has {p.min_trials} examples in {p.from_stage}")
+        feature = best[0]
+        order = [g for g, row in sorted(tables[feature].items(), key=lambda kv: -kv[1]["p"])
+                 if row["p"] > 0 and row["trials"] >= p.min_trials]
+        learned = {"intersection": {"feature": feature, "order": order + [None],
+                                    "names": [GROUP_NAMES[g] for g in order] + ["any node"]},
+                   "tables": {n: {GROUP_NAMES[g]: r for g, r in t.items()} for n, t in tables.items()}}
+        return {"examples": len(bumps), "bumps": int(sum(bumps)), "feature": feature,
+                "best_group": GROUP_NAMES[best[1]], "best_p": round(best[2], 3),
+                "fallbacks": " -> ".join(learned["intersection"]["names"][1:]), "learned": learned}
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        import json
+
+        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        lines = [f"## {name}: which intersections make a bump likely", "",
+                 "P(bump | group) over the observe_bumps examples (bumps / examples). The paper: "
+                 "p_f with mask and depth 64%, then depth only 14%, then any node 1%.", "",
+                 "| feature | " + " | ".join(GROUP_NAMES[g] for g in (3, 2, 1, 0)) + " |",
+                 "|---|---|---|---|---|"]
+        for feat, table in learned["tables"].items():
+            cells = []
+            for g in (3, 2, 1, 0):
+                r = table.get(GROUP_NAMES[g])
+                cells.append(f"{100 * r['p']:.0f}% ({r['bumps']}/{r['trials']})" if r else "–")
+            lines.append(f"| {feat} | " + " | ".join(cells) + " |")
+        lines += ["", f"Learned criterion: **{summary['feature']} / {summary['best_group']}**, "
+                  f"fallbacks: {summary['fallbacks']}.", ""]
+        return lines
+
+
+# ---------------------------------------------------------------------------- reach
+@dataclass
+class ReachParams:
+    selection: str = "random"
+    """random | candidates | nearest"""
+    jacobian: bool = False
+    placements: str = "train"
+    """train | test"""
+    trials: int = 40
+    aperture: float = 1.0
+    retries: int = 12
+    """Repeats after an occlusion (each replays the path up to where the last pass stopped)."""
+    detector_from: str = "observe_bumps"
+    intersection_from: str = ""
+    selection_from: str = ""
+    watch: WatchParams = field(default_factory=WatchParams)
+
+
+class ReachStage(Stage):
+    """Reach the single target block on each placement with the configured method."""
+
+    def __init__(self, params: ReachParams):
+        super().__init__(params)
+        create_reach_tree(params.selection, params.jacobian)  # validates the method
+        if params.selection != "random" and not params.intersection_from:
+            raise ValueError(f"reach selection {params.selection!r} needs intersection_from "
+                             "(the stage that learned the candidate criterion)")
+        if params.selection == "nearest" and not params.selection_from:
+            raise ValueError("reach selection 'nearest' needs selection_from (the stage that "
+                             "learned the centre feature)")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        graph = ctx.artifacts.graph
+        learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
+                                               "intersection": p.intersection_from,
+                                               "selection": p.selection_from})
+        write_tree(create_reach_tree(p.selection, p.jacobian, p.retries), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, p.placements, p.trials, 1)
+        with ctx.progress(p.trials, initial=len(ctx.records)) as bar:
+            for i in range(len(ctx.records), p.trials):
+                ctx.world.reset_arm(graph.q[graph.home], p.aperture)
+                ctx.world.place_blocks(places[i])
+                tree = create_reach_tree(p.selection, p.jacobian, p.retries)
+                out = run_tree(tree, common.services(ctx, i, learned, p.watch, p.aperture, p.retries))
+                gt = ctx.world.ground_truth()
+                truth = common.truth_of_blocks(gt)
+                target = out.get("target")
+                result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None}
+                label = target.label if target is not None else None
+                block = truth.get(label) if label else next(iter(truth.values()), None)
+                rec = {"i": i, "placement": places[i].xy, "status": out["status"],
+                       "failed_at": out["failed_at"], "plan": out.get("plan", {}),
+                       "candidate_group": out.get("candidate_group"),
+                       "target": common.object_record(target) if target is not None else None,
+                       "forward": out.get("forward"),
+                       "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
+                       "truth": {"bump": bool(block["displaced"]) if block else False,
+                                 "blocks": truth}}
+                ctx.records.append(rec)
+                bar.update(1)
+        return reach_summary(ctx.records.records, p)
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        from plugins.stages import reach_figures
+
+        rel = reach_figures.placement_map(run_dir, name, records)
+        return [f"## {name}", "", f"method: selection={summary['selection']}, "
+                f"jacobian={summary['jacobian']}, placements={summary['placements']}; "
+                f"observed bump at the final node {summary['observed_bump_final']}/{summary['trials']}, "
+                f"anywhere {summary['observed_bump_any']}, ground truth {summary['true_bump']}"
+                + (f"; no candidate for {summary['no_candidate']} placement(s)" if summary.get("no_candidate") else ""),
+                "", f"![placements]({rel})", ""]
+
+
+def reach_summary(records: list[dict], p: ReachParams) -> dict:
+    n = len(records)
+    fin = sum(r["observed"]["bump_final"] for r in records)
+    anyb = sum(r["observed"]["bump_any"] for r in records)
+    true = sum(r["truth"]["bump"] for r in records)
+    no_cand = sum(1 for r in records if (r.get("candidate_group") or {}).get("level", 0) > 0)
+    failed = [r["failed_at"] for r in records if r["status"] != "SUCCESS"]
+    return {"trials": n, "observed_bump_final": int(fin), "observed_bump_any": int(anyb),
+            "true_bump": int(true), "reliability_final": round(fin / n, 3) if n else 0.0,
+            "reliability_true": round(true / n, 3) if n else 0.0,
+            "false_negatives": int(sum(r["truth"]["bump"] and not r["observed"]["bump_any"] for r in records)),
+            "false_positives": int(sum(r["observed"]["bump_any"] and not r["truth"]["bump"] for r in records)),
+            "no_candidate": int(no_cand), "failed_trees": len(failed),
+            "selection": p.selection, "jacobian": p.jacobian, "placements": p.placements}
+
+
+def _records_of(ctx: StageContext, stage: str) -> list[dict]:
+    from ppsframework.records import read_records
+
+    path = ctx.run_dir / "records" / f"{stage}.jsonl"
+    recs = read_records(path)
+    if not recs:
+        raise LookupError(f"no records of stage {stage!r} in {ctx.run_dir}")
+    return recs
+
+
+# ---------------------------------------------------------------------------- learn_nearest
+@dataclass
+class LearnNearestParams:
+    from_stage: str = "reach_candidates"
+    detector_from: str = "observe_bumps"
+    quantiles: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
+    """Thresholds k at these quantiles of each feature's values (features differ in units)."""
+    min_trials: int = 3
+
+
+class LearnNearestStage(Stage):
+    """P(bump | f < k) for every centre feature over the candidate-reach records."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        graph = ctx.artifacts.graph
+        records = [r for r in _records_of(ctx, p.from_stage) if r.get("target")]
+        feats = features_of_kind(ctx.plugins, "centre")
+        bumps = [bool(r["observed"]["bump_any"]) for r in records]
+        values = {name: [] for name in feats}
+        for r in records:
+            s = common.situation_from_record(graph, r["target"], np.full(graph.n_nodes, -1))
+            nf = int(r["plan"]["final_node"])
+            for name, f in feats.items():
+                values[name].append(float(f(graph, s)[nf]))
+        curves, ks = {}, {}
+        for name, v in values.items():
+            arr = np.asarray(v)
+            finite = arr[np.isfinite(arr)]
+            k = np.quantile(finite, p.quantiles) * (1 + 1e-9) + 1e-12 if len(finite) else np.zeros(len(p.quantiles))
+            ks[name] = k.tolist()
+            curves[name] = p_below_k(arr, bumps, k)
+            for c, q in zip(curves[name], p.quantiles):
+                c["quantile"] = q
+        best = best_curve(curves, p.min_trials)
+        return {"examples": len(records), "bumps": int(sum(bumps)), "feature": best,
+                "learned": {"selection": {"feature": best, "rule": "nearest candidate by " + best},
+                            "curves": curves}}
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        import json
+
+        from plugins.stages import reach_figures
+
+        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        rel = reach_figures.feature_curves(run_dir, name, learned["curves"])
+        return [f"## {name}: which centre feature predicts a bump", "",
+                f"Learned selection rule: **{learned['selection']['rule']}** "
+                "(the paper chose f_c, the nearest candidate).", "", f"![P(bump | f)]({rel})", ""]
+
+
+# ---------------------------------------------------------------------------- registration
+def make_observe_bumps(params: ObserveBumpsParams) -> ObserveBumpsStage:
+    """Random trajectories among three blocks until the rare IOU cluster is big enough."""
+    return ObserveBumpsStage(params)
+
+
+def make_learn_intersection(params: LearnIntersectionParams) -> LearnIntersectionStage:
+    """Conditional bump probability of each intersection group -> the candidate criterion."""
+    return LearnIntersectionStage(params)
+
+
+def make_reach(params: ReachParams) -> ReachStage:
+    """Reach one target block on the training or test placements with a given method."""
+    return ReachStage(params)
+
+
+def make_learn_nearest(params: LearnNearestParams) -> LearnNearestStage:
+    """P(bump | f < k) for each centre feature -> the final-node selection rule."""
+    return LearnNearestStage(params)
+
+
+@hookimpl
+def pps_register_stages(registry) -> None:
+    registry.add("observe_bumps", make_observe_bumps, params=ObserveBumpsParams)
+    registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams)
+    registry.add("reach", make_reach, params=ReachParams)
+    registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams)

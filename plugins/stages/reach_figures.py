@@ -1,0 +1,108 @@
+"""Figures of the reach stages, rebuilt from records and checkpoints alone."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, run_dir: Path, name: str) -> str:
+    d = run_dir / "figures"
+    d.mkdir(exist_ok=True)
+    path = d / f"{name}.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return str(path.relative_to(run_dir))
+
+
+def iou_clusters(run_dir: Path, name: str, records: list[dict], summary: dict) -> str:
+    plt = _plt()
+    ious = np.array([v for r in records for v in r["observed"]["ious"].values()])
+    b = summary["iou_boundary"]
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    bins = np.linspace(0, 1, 41)
+    ax.hist(ious[ious < b], bins=bins, color="tab:red", label=f"rare cluster ({(ious < b).sum()})")
+    ax.hist(ious[ious >= b], bins=bins, color="tab:blue", label=f"usual cluster ({(ious >= b).sum()})")
+    ax.axvline(b, color="k", ls="--", lw=1, label=f"learned boundary {b:.2f}")
+    ax.set_yscale("log")
+    ax.set_xlabel("IOU of initial and final object masks")
+    ax.set_ylabel("count")
+    ax.set_title(f"{name}: {len(ious)} IOU values from {len(records)} trajectories")
+    ax.legend(fontsize=8)
+    return _save(fig, run_dir, f"{name}_iou")
+
+
+def feature_curves(run_dir: Path, name: str, curves: dict) -> str:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for feat, curve in sorted(curves.items()):
+        q = [c["quantile"] for c in curve]
+        p = [np.nan if c["p"] is None else c["p"] for c in curve]
+        ax.plot(q, p, "o-", label=feat)
+    ax.set_xlabel("k, as the fraction of candidate reaches with f < k")
+    ax.set_ylabel("P(bump | f < k)")
+    ax.set_ylim(0, 1.05)
+    ax.set_title(f"{name}: bump probability by centre feature")
+    ax.legend()
+    return _save(fig, run_dir, f"{name}_features")
+
+
+OUTCOME_COLOURS = {"bump at final node": "tab:green", "bump on the way": "tab:olive",
+                   "unobserved bump": "tab:orange", "miss": "tab:red"}
+
+
+def reach_outcome(r: dict) -> str:
+    if r["observed"]["bump_final"]:
+        return "bump at final node"
+    if r["observed"]["bump_any"]:
+        return "bump on the way"
+    return "unobserved bump" if r["truth"]["bump"] else "miss"
+
+
+def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_outcome,
+                  colours=OUTCOME_COLOURS) -> str:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.6, 4.6))
+    seen = set()
+    for r in records:
+        x, y = r["placement"][0]
+        o = outcome(r)
+        ax.scatter(y, x, color=colours[o], s=40, label=None if o in seen else o, edgecolors="k", lw=0.4)
+        seen.add(o)
+    ax.set_xlabel("y (m, robot frame; left is +y)")
+    ax.set_ylabel("x (m, forward)")
+    ax.invert_xaxis()
+    ax.set_aspect("equal")
+    ax.set_title(f"{name}: target placements by outcome (top view)")
+    ax.legend(fontsize=7, loc="best")
+    return _save(fig, run_dir, f"{name}_placements")
+
+
+def reliability_bars(run_dir: Path, name: str, rows: list[dict]) -> str:
+    """rows: {label, trials, final, any, true, paper} -> grouped bars, the paper's beside."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.4, 3.8))
+    x = np.arange(len(rows))
+    w = 0.2
+    for k, (key, label, colour) in enumerate((("final", "observed at final node", "tab:blue"),
+                                              ("any", "observed anywhere", "tab:cyan"),
+                                              ("true", "ground truth", "tab:gray"))):
+        ax.bar(x + (k - 1.5) * w, [r[key] / max(r["trials"], 1) for r in rows], w, label=label, color=colour)
+    ax.bar(x + 1.5 * w, [r["paper"] if r["paper"] is not None else 0 for r in rows], w,
+           label="paper (observed at final node)", color="white", edgecolor="k", hatch="//")
+    ax.set_xticks(x, [r["label"] for r in rows], fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("reliability")
+    ax.set_title("Reach reliability by method")
+    ax.legend(fontsize=7, loc="upper left")
+    return _save(fig, run_dir, f"{name}_reliability")

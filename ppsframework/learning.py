@@ -1,0 +1,105 @@
+"""What the agent learns from its records: the two-cluster bump boundary, conditional bump
+probabilities over feature groups, and P(bump | f < k) curves.  Pure functions over arrays."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TwoClusters:
+    """Two clusters of 1-D values (optimal k-means split).  ``rare_is_low`` says which side the
+    smaller cluster lies on; ``boundary`` is the midpoint between the clusters' facing ends."""
+
+    boundary: float
+    low_count: int
+    high_count: int
+    low_mean: float
+    high_mean: float
+
+    @property
+    def rare_count(self) -> int:
+        return min(self.low_count, self.high_count)
+
+    @property
+    def rare_is_low(self) -> bool:
+        return self.low_count <= self.high_count
+
+    def is_rare(self, value: float) -> bool:
+        """The learned detector: does ``value`` fall in the rare cluster?"""
+        return bool(value < self.boundary) if self.rare_is_low else bool(value > self.boundary)
+
+    def as_dict(self) -> dict:
+        return {"boundary": self.boundary, "low_count": self.low_count,
+                "high_count": self.high_count, "low_mean": self.low_mean,
+                "high_mean": self.high_mean, "rare_is_low": self.rare_is_low}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TwoClusters":
+        return cls(d["boundary"], d["low_count"], d["high_count"], d["low_mean"], d["high_mean"])
+
+
+def two_clusters(values) -> TwoClusters:
+    """Split sorted values where the summed within-cluster squared error is least.
+
+    >>> c = two_clusters([0.0, 0.1, 0.95, 1.0, 1.0, 0.98])
+    >>> (c.low_count, c.high_count, round(c.boundary, 3))
+    (2, 4, 0.525)
+    """
+    v = np.sort(np.asarray(values, float))
+    n = len(v)
+    if n < 2:
+        raise ValueError(f"two clusters need at least 2 values, got {n}")
+    cs, cs2 = np.cumsum(v), np.cumsum(v * v)
+    k = np.arange(1, n)  # low cluster = v[:k]
+    low_sse = cs2[k - 1] - cs[k - 1] ** 2 / k
+    high_sum = cs[-1] - cs[k - 1]
+    high_sse = (cs2[-1] - cs2[k - 1]) - high_sum ** 2 / (n - k)
+    best = int(np.argmin(low_sse + high_sse))
+    split = best + 1
+    low, high = v[:split], v[split:]
+    return TwoClusters(float((low[-1] + high[0]) / 2), len(low), len(high), float(low.mean()),
+                       float(high.mean()))
+
+
+def group_table(groups, bumps) -> dict[int, dict]:
+    """Per group value: trials, bumps and P(bump | group)."""
+    groups = np.asarray(groups)
+    bumps = np.asarray(bumps, bool)
+    out = {}
+    for g in sorted(set(groups.tolist())):
+        sel = groups == g
+        n, b = int(sel.sum()), int(bumps[sel].sum())
+        out[int(g)] = {"trials": n, "bumps": b, "p": b / n if n else 0.0}
+    return out
+
+
+def p_below_k(values, bumps, ks) -> list[dict]:
+    """P(bump | value < k) for each k, with the number of trials it rests on."""
+    values = np.asarray(values, float)
+    bumps = np.asarray(bumps, bool)
+    out = []
+    for k in ks:
+        sel = values < k
+        n = int(sel.sum())
+        out.append({"k": float(k), "trials": n, "p": float(bumps[sel].mean()) if n else None})
+    return out
+
+
+def best_curve(curves: dict[str, list[dict]], min_trials: int = 3) -> str:
+    """The feature whose P(bump | f < k) is highest on average over the thresholds where every
+    feature has at least ``min_trials`` trials (the paper: f_c is best for all k)."""
+    names = sorted(curves)
+    if not names:
+        raise ValueError("no feature curves to choose from")
+    n_k = len(curves[names[0]])
+    usable = [i for i in range(n_k) if all((curves[f][i]["trials"] or 0) >= min_trials for f in names)]
+    if not usable:
+        usable = list(range(n_k))
+
+    def score(f):
+        ps = [curves[f][i]["p"] for i in usable if curves[f][i]["p"] is not None]
+        return float(np.mean(ps)) if ps else -1.0
+
+    return max(names, key=lambda f: (score(f), f))

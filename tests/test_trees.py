@@ -1,0 +1,145 @@
+"""Skills as behaviour trees, ticked with a scripted agent (no simulator)."""
+from __future__ import annotations
+
+import numpy as np
+import py_trees
+import pytest
+
+from actions.services import Services
+from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
+from ppsframework.body import BodyInfo
+from ppsframework.learning import TwoClusters
+from ppsframework.representation import ObjectRep
+from ppsframework.senses import MoveResult, Senses
+from tests.test_graph import SHAPE, linear_graph
+
+
+class ScriptedAgent:
+    """Occludes the block at given forward waypoints; moves it at another."""
+
+    def __init__(self, occlude_at=(), bump_at=None):
+        self.info = BodyInfo("scripted", tuple(f"j{k}" for k in range(7)),
+                             np.tile([-9.0, 9.0], (7, 1)), np.zeros(7), (160, 120))
+        self.occlude_at, self.bump_at = set(occlude_at), bump_at
+        self.moved = False
+        self.mask = np.zeros(SHAPE, bool)
+        self.mask[50:60, 70:76] = True
+        self.calls = []
+
+    def _senses(self, occluded=False):
+        rgb = np.zeros((*SHAPE, 3), np.uint8)
+        if occluded:
+            rgb[self.mask] = 200
+        return Senses(np.zeros(7), 1.0, rgb, np.ones(SHAPE, np.float32), False)
+
+    def senses(self):
+        return self._senses()
+
+    def move_through(self, waypoints, aperture, record=False, stop_when=None):
+        forward = stop_when is not None
+        self.calls.append(("forward" if forward else "back", len(waypoints)))
+        for i in range(len(waypoints)):
+            if forward and i == self.bump_at:
+                self.moved = True
+            s = self._senses(occluded=forward and (i in self.occlude_at or (i == self.bump_at)))
+            if forward and stop_when(i, s):
+                return MoveResult(i, "callback", False, np.zeros(7), [], s)
+        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), [], None)
+
+
+class ScriptedPerception:
+    def __init__(self, agent):
+        self.agent = agent
+
+    def hand(self, senses):
+        return None
+
+    def objects(self, senses):
+        m = np.roll(self.agent.mask, 30, axis=1) if self.agent.moved else self.agent.mask
+        return [ObjectRep("green", m, np.array([1.9, 2.1]), np.array([72.5, 54.5, 2.0]), np.zeros(3))]
+
+
+def _services(agent, graph, learned=None, seed=0):
+    from ppsframework.features import FEATURE_KINDS, features_of_kind
+    from ppsframework.plugins import build_plugin_manager
+
+    plugins = build_plugin_manager()
+    feats = {k: v for kind in FEATURE_KINDS for k, v in features_of_kind(plugins, kind).items()}
+    return Services(agent, graph, ScriptedPerception(agent), feats, learned or {},
+                    np.random.default_rng(seed))
+
+
+@pytest.fixture(scope="module")
+def graph():
+    g, _ = linear_graph(300, seed=7)
+    return g
+
+
+
+
+def test_explore_stops_at_a_change_returns_and_compares(graph):
+    agent = ScriptedAgent(occlude_at={2})
+    root = create_explore_tree()
+    out = run_tree(root, _services(agent, graph, seed=3))
+    assert root.status == py_trees.common.Status.SUCCESS
+    fwd = out["forward"]
+    assert fwd["waypoints"] > 3, "seed 3 picks a final node 4+ waypoints away"
+    assert fwd["stopped_at"] == 2 and fwd["change_at"] == 2 and not fwd["reached_final"]
+    assert agent.calls[1] == ("back", 4), "retraces path[3], path[2], path[1], home"
+    assert out["outcome"]["ious"] == {"green": 1.0}
+
+
+def test_occlusion_is_retried_and_a_later_bump_is_seen_at_the_final_node(graph):
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    services = _services(ScriptedAgent(), graph, {"bump_detector": detector})
+    # find the random final node this seed picks, so the script knows the final waypoint
+    probe = run_tree(create_reach_tree("random"), services)
+    last = probe["forward"]["waypoints"] - 1
+    assert last >= 2, "the seeded final node needs a path of 3+ waypoints"
+    agent = ScriptedAgent(occlude_at={0}, bump_at=last)
+    root = create_reach_tree("random")
+    out = run_tree(root, _services(agent, graph, {"bump_detector": detector}))
+    assert out["forward"]["passes"] == 2 and out["forward"]["reached_final"]
+    assert out["result"] == {"bump_any": True, "bump_final": True, "iou": 0.0}
+    assert [c[0] for c in agent.calls] == ["forward", "back", "forward", "back"]
+
+
+def test_a_miss_is_a_miss(graph):
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    out = run_tree(create_reach_tree("random"), _services(ScriptedAgent(), graph, {"bump_detector": detector}))
+    assert out["result"] == {"bump_any": False, "bump_final": False, "iou": 1.0}
+
+
+def test_candidates_tree_uses_the_learned_criterion_and_falls_back(graph):
+    agent = ScriptedAgent()
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    learned = {"bump_detector": detector,
+               "intersection": {"feature": "p_f", "order": [3, 1, None]},
+               "selection": {"feature": "f_c"}}
+    root = create_reach_tree("nearest", jacobian=True)
+    out = run_tree(root, _services(agent, graph, learned))
+    assert out["status"] == "SUCCESS"
+    assert out["candidate_group"]["level"] in (0, 1, 2)
+    nf = out["final_node"]
+    assert nf in set(out["candidates"].tolist())
+    d = graph.centre_distances(np.array([72.5, 54.5, 2.0]))
+    assert d[nf] == d[out["candidates"]].min(), "the nearest candidate by the learned feature"
+    assert "q_corrected" in out["plan"]
+
+
+def test_leaves_need_their_services():
+    root = create_explore_tree()
+    tree = py_trees.trees.BehaviourTree(root)
+    with pytest.raises(KeyError, match="setup needs services"):
+        tree.setup()
+
+
+def test_unknown_selection_is_rejected():
+    with pytest.raises(ValueError, match="allowed: random, candidates, nearest"):
+        create_reach_tree("closest")
+
+
+def test_trees_are_written_as_text_and_dot(tmp_path):
+    write_tree(create_reach_tree("nearest", jacobian=True), tmp_path, "reach")
+    assert "CorrectWithJacobian" in (tmp_path / "reach.txt").read_text()
+    assert (tmp_path / "reach.dot").read_text().startswith(("digraph", "strict digraph"))
