@@ -18,7 +18,7 @@ from ppsframework.curriculum import ResumeMismatchError, Stage, run_curriculum
 from ppsframework.errors import UnknownPluginError
 from ppsframework.hookspecs import hookimpl
 from ppsframework.plugins import build_plugin_manager
-from tests.conftest import compose
+from tests.conftest import ROOT, compose
 
 BIN = Path(sys.executable).parent
 
@@ -124,26 +124,27 @@ def test_bad_curriculum_entries_are_named(tmp_path):
 
 def test_every_curriculum_composes_and_names_registered_stages():
     plugins = build_plugin_manager()
-    for option in ("paper", "quick"):
+    for option in sorted(p.stem for p in (ROOT / "conf" / "curriculum").glob("*.yaml")):
         cfg = compose([f"curriculum={option}"])
         assert cfg.curriculum.stages
         for s in cfg.curriculum.stages:
             assert s.type in plugins.registry("stage")
 
 
-# ------------------------------------------------------------------ the real babble stage (slow)
-NODES = 90
+# ------------------------------------------------------------------ the real stages (slow)
+NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a few trials
+TINY_STAGES = ("babble", "observe_bumps", "reach_random", "learn_intersection", "reach_candidates",
+               "learn_nearest", "reach_jacobian")
 
 
 def _pps_run(run_dir, *extra, wait=True):
-    args = [str(BIN / "pps-run"), f"hydra.run.dir={run_dir}", "curriculum=quick",
-            f"curriculum.stages.0.params.nodes={NODES}", *extra]
+    args = [str(BIN / "pps-run"), f"hydra.run.dir={run_dir}", "curriculum=tiny", *extra]
     if not wait:
         return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return subprocess.run(args, capture_output=True, text=True, timeout=600)
+    return subprocess.run(args, capture_output=True, text=True, timeout=900)
 
 
-def _wait_for_lines(path, n, proc, timeout=300):
+def _wait_for_lines(path, n, proc, timeout=600):
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         if path.exists() and len(path.read_bytes().splitlines()) >= n:
@@ -154,59 +155,87 @@ def _wait_for_lines(path, n, proc, timeout=300):
     raise AssertionError("the run made no progress")
 
 
+def _records(run_dir):
+    return {p.name: p.read_bytes() for p in sorted((run_dir / "records").glob("*.jsonl"))}
+
+
 @pytest.fixture(scope="module")
-def babble_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("babble") / "a"
+def tiny_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tiny") / "a"
     out = _pps_run(d)
     assert out.returncode == 0, out.stderr
     return d
 
 
 @pytest.mark.slow
-def test_babble_run_writes_graph_summary_and_report(babble_run):
+def test_babble_run_writes_graph_summary_and_report(tiny_run):
     from ppsframework.graph import PPSGraph
 
-    s = json.loads((babble_run / "summary.json").read_text())["stages"]["babble"]
+    s = json.loads((tiny_run / "summary.json").read_text())["stages"]
+    assert list(s) == list(TINY_STAGES)
+    b = s["babble"]
     for key in ("nodes", "chain_edges", "edges", "nodes_without_view", "rejections", "seconds"):
-        assert key in s
-    assert s["nodes"] == NODES and s["chain_edges"] == NODES - 1 and s["edges"] >= NODES - 1
-    g = PPSGraph.load(babble_run / "graph.npz")
+        assert key in b
+    assert b["nodes"] == NODES and b["chain_edges"] == NODES - 1 and b["edges"] >= NODES - 1
+    g = PPSGraph.load(tiny_run / "graph.npz")
     assert g.n_nodes == NODES and g.has_view[g.home]
-    assert int((~g.has_view).sum()) == s["nodes_without_view"]
-    rec = [json.loads(x) for x in (babble_run / "records" / "babble.jsonl").read_text().splitlines()]
+    assert int((~g.has_view).sum()) == b["nodes_without_view"]
+    rec = [json.loads(x) for x in (tiny_run / "records" / "babble.jsonl").read_text().splitlines()]
     assert len(rec) == NODES and rec[0]["i"] == 0
     np.testing.assert_allclose(g.q, [r["q"] for r in rec])
-    report = (babble_run / "report.md").read_text()
-    assert "babble" in report and "graph_image.png" in report and "graph_world.png" in report
-    assert (babble_run / "figures" / "babble_graph_world.png").stat().st_size > 0
+    report = (tiny_run / "report.md").read_text()
+    assert "graph_image.png" in report and "graph_world.png" in report
+    assert (tiny_run / "figures" / "babble_graph_world.png").stat().st_size > 0
 
 
 @pytest.mark.slow
-def test_same_seed_gives_identical_records(babble_run, tmp_path):
+def test_reach_stages_record_plan_observation_and_truth(tiny_run):
+    s = json.loads((tiny_run / "summary.json").read_text())["stages"]
+    for name in ("reach_random", "reach_candidates", "reach_jacobian"):
+        for key in ("trials", "observed_bump_final", "observed_bump_any", "true_bump"):
+            assert isinstance(s[name][key], int), (name, key)
+        assert s[name]["observed_bump_final"] <= s[name]["observed_bump_any"] <= s[name]["trials"]
+        rec = json.loads((tiny_run / "records" / f"{name}.jsonl").read_text().splitlines()[0])
+        assert {"plan", "observed", "truth", "placement"} <= set(rec)
+        assert "final_node" in rec["plan"] and "path" in rec["plan"]
+        assert (tiny_run / "trees" / f"{name}.txt").exists() and (tiny_run / "trees" / f"{name}.dot").exists()
+    assert "q_corrected" in json.loads((tiny_run / "records" / "reach_jacobian.jsonl").read_text()
+                                       .splitlines()[0])["plan"]
+    learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
+    assert learned["intersection"]["feature"] in learned["tables"]
+    placements = [tuple(map(tuple, json.loads(x)["placement"]))
+                  for x in (tiny_run / "records" / "reach_random.jsonl").read_text().splitlines()]
+    again = [tuple(map(tuple, json.loads(x)["placement"]))
+             for x in (tiny_run / "records" / "reach_candidates.jsonl").read_text().splitlines()]
+    assert placements == again[:len(placements)], "every stage reuses the training placements"
+
+
+@pytest.mark.slow
+def test_same_seed_gives_identical_records(tiny_run, tmp_path):
     out = _pps_run(tmp_path / "b")
     assert out.returncode == 0, out.stderr
-    assert (tmp_path / "b" / "records" / "babble.jsonl").read_bytes() == \
-        (babble_run / "records" / "babble.jsonl").read_bytes()
+    assert _records(tmp_path / "b") == _records(tiny_run)
 
 
 @pytest.mark.slow
-def test_sigkill_mid_stage_then_resume_gives_identical_records(babble_run, tmp_path):
+@pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("reach_candidates", 2)])
+def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
     d = tmp_path / "k"
     proc = _pps_run(d, wait=False)
-    _wait_for_lines(d / "records" / "babble.jsonl", NODES // 3, proc)
+    _wait_for_lines(d / "records" / f"{stage}.jsonl", lines, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    n = len((d / "records" / "babble.jsonl").read_bytes().splitlines())
-    assert n < NODES
+    assert not (d / "checkpoints" / f"{stage}.json").exists(), "killed before the stage finished"
     out = _pps_run(d)
     assert out.returncode == 0, out.stderr
     assert "resuming after" in out.stdout
-    assert (d / "records" / "babble.jsonl").read_bytes() == \
-        (babble_run / "records" / "babble.jsonl").read_bytes()
-    a = json.loads((d / "summary.json").read_text())["stages"]["babble"]
-    b = json.loads((babble_run / "summary.json").read_text())["stages"]["babble"]
-    for key in ("nodes", "edges", "nodes_without_view", "rejections", "home"):
-        assert a[key] == b[key]
+    assert _records(d) == _records(tiny_run)
+    a = json.loads((d / "summary.json").read_text())["stages"]
+    b = json.loads((tiny_run / "summary.json").read_text())["stages"]
+    for name in TINY_STAGES:
+        drop = {"seconds", "babble_seconds_this_session", "densify_seconds"}
+        assert {k: v for k, v in a[name].items() if k not in drop} == \
+            {k: v for k, v in b[name].items() if k not in drop}, name
 
 
 @pytest.mark.slow
@@ -223,15 +252,17 @@ def test_ctrl_c_stops_cleanly_with_exit_130(tmp_path):
 
 
 @pytest.mark.slow
-def test_pps_report_rebuilds_from_records_and_graph(babble_run, tmp_path):
+def test_pps_report_rebuilds_from_records_and_graph(tiny_run, tmp_path):
     import shutil
 
     d = tmp_path / "copy"
-    shutil.copytree(babble_run, d)
+    shutil.copytree(tiny_run, d)
     (d / "report.md").unlink()
     shutil.rmtree(d / "figures")
     out = subprocess.run([str(BIN / "pps-report"), str(d)], capture_output=True, text=True,
                          timeout=300, env={**os.environ})
     assert out.returncode == 0, out.stderr
-    assert "graph_world.png" in (d / "report.md").read_text()
+    report = (d / "report.md").read_text()
+    assert "graph_world.png" in report and "observe_bumps_iou.png" in report
     assert (d / "figures" / "babble_graph_image.png").exists()
+    assert (d / "figures" / "reach_random_placements.png").exists()

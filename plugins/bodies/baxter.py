@@ -64,6 +64,8 @@ class BaxterParams:
     shader: str = "minimal"
     """SAPIEN camera shader: "minimal" (fast; depth in whole millimetres, like a real sensor)
     or "default" (lit, float depth)."""
+    depth_range: list[float] = field(default_factory=lambda: [0.1, 3.0])
+    """The depth sensor's valid range (m); readings outside it are invalid (NaN disparity)."""
     fovy_deg: float = 50.0
     width: int = 160
     height: int = 120
@@ -346,7 +348,9 @@ class BaxterBody(Body):
         rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
         depth = self._depth()
         with np.errstate(divide="ignore"):
-            disparity = np.where(depth > 0, 1.0 / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
+            lo, hi = self.p.depth_range
+            valid = (depth >= lo) & (depth <= hi)
+            disparity = np.where(valid, 1.0 / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
 
     def _depth(self) -> np.ndarray:
