@@ -33,7 +33,7 @@ class CompareStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         rows = self._rows(ctx.run_dir)
-        return {"rows": rows, "monotone": all(b["final"] >= a["final"] for a, b in zip(rows, rows[1:]))}
+        return {"rows": rows, "monotone": not _drops(rows)}
 
     def _rows(self, run_dir) -> list[dict[str, Any]]:
         p = self.params
@@ -44,7 +44,8 @@ class CompareStage(Stage):
                 raise LookupError(f"compare: stage {row.stage!r} has not finished in {run_dir}")
             s = json.loads(path.read_text())["summary"]
             rows.append({"stage": row.stage, "label": row.label or row.stage, "trials": s["trials"],
-                         "final": s[p.final], "any": s[p.any], "true": s[p.true], "paper": row.paper})
+                         "final": s[p.final], "any": s[p.any], "true": s[p.true], "paper": row.paper,
+                         "placements": s.get("placements")})
         return rows
 
     def report(self, run_dir, name, summary, records) -> list[str]:
@@ -59,12 +60,18 @@ class CompareStage(Stage):
             paper = f"{100 * r['paper']:.1f}%" if r["paper"] is not None else "–"
             lines.append(f"| {r['label']} | {r['trials']} | {100 * r['final'] / n:.1f}% | "
                          f"{100 * r['any'] / n:.1f}% | {100 * r['true'] / n:.1f}% | {paper} |")
-        if not summary["monotone"]:
-            drops = [f"{a['label']} -> {b['label']}" for a, b in zip(rows, rows[1:]) if b["final"] < a["final"]]
+        drops = _drops(rows)
+        if drops:
             lines += ["", "Not every method is at least as reliable as the one before on the same "
                       f"placements: {', '.join(drops)}. These are the measured numbers; each stage's "
                       "records say which placements changed outcome."]
         return lines + ["", f"![reliability]({rel})", ""]
+
+
+def _drops(rows: list[dict]) -> list[str]:
+    """Consecutive rows on the same placements where the later method observed fewer bumps."""
+    same = [(a, b) for a, b in zip(rows, rows[1:]) if a.get("placements") == b.get("placements")]
+    return [f"{a['label']} -> {b['label']}" for a, b in same if b["final"] < a["final"]]
 
 
 def make_compare(params: CompareParams) -> CompareStage:
