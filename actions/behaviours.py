@@ -182,7 +182,7 @@ class PlanPath(Leaf):
     """Shortest path home -> n_f; with ``avoid_target`` the non-final edges whose swept mask or
     depth range meets the target are removed (relaxing to mask-and-depth, then to none)."""
 
-    reads = ("final_node", "situation", "plan")
+    reads = ("final_node", "path_goal", "situation", "plan")
     writes = ("path", "plan")
 
     def __init__(self, name: str = "PlanPath", avoid_target: bool = False):
@@ -191,7 +191,7 @@ class PlanPath(Leaf):
 
     def update(self) -> Status:
         g = self.services.graph
-        nf = self.get("final_node")
+        nf = self.get("path_goal") if self.has("path_goal") else self.get("final_node")
         path, level = None, "none"
         if self.avoid_target and self.has("situation"):
             s = self.get("situation")
@@ -218,6 +218,19 @@ class PlanPath(Leaf):
         return Status.SUCCESS
 
 
+def with_wrist(leaf: Leaf, waypoints: list) -> list:
+    """Replace the last joint (the distal wrist roll) of every waypoint by the trial's chosen
+    value, when one was chosen (the paper's wrist orientation from past successes)."""
+    if not leaf.has("wrist"):
+        return waypoints
+    out = []
+    for q in waypoints:
+        q = np.array(q, dtype=float)
+        q[-1] = leaf.get("wrist")
+        out.append(q)
+    return out
+
+
 def _changed(home_rgb: np.ndarray, rgb: np.ndarray, masks: list[np.ndarray], w) -> bool:
     diff = np.abs(rgb.astype(np.int16) - home_rgb.astype(np.int16)).max(axis=2) > w.pixel_threshold
     for m in masks:
@@ -232,7 +245,7 @@ class MoveForwardWatching(Leaf):
     change; stop at the first change.  With ``resume``, first repeat the motion up to where the
     previous pass stopped, ignoring changes, then continue watching."""
 
-    reads = ("path", "q_final", "home_senses", "objects", "forward")
+    reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
     writes = ("forward",)
 
     def __init__(self, name: str = "MoveForwardWatching", resume: bool = False):
@@ -242,9 +255,11 @@ class MoveForwardWatching(Leaf):
     def update(self) -> Status:
         g, agent = self.services.graph, self.services.agent
         path = self.get("path")
-        waypoints = [g.q[n] for n in path[1:-1]] + [self.get("q_final")]
-        if len(path) == 1:
-            waypoints = [self.get("q_final")]
+        if self.has("approach"):  # pre-shaped: the whole path, then q*_p and q*_f
+            waypoints = [g.q[n] for n in path[1:]] + list(self.get("approach"))
+        else:
+            waypoints = [g.q[n] for n in path[1:-1]] + [self.get("q_final")]
+        waypoints = with_wrist(self, waypoints)
         home = self.get("home_senses").rgb
         masks = [o.mask for o in self.get("objects").values()]
         ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
@@ -258,7 +273,8 @@ class MoveForwardWatching(Leaf):
                 return True
             return False
 
-        res = agent.move_through(waypoints, self.services.aperture, stop_when=stop)
+        res = agent.move_through(waypoints, self.services.aperture, stop_when=stop,
+                                 stop_on_reflex=self.services.stop_on_reflex)
         last = len(waypoints) - 1
         # the final motion ends at the final pose, or where the reflex stopped it on the way
         final_motion = res.reached == last or (res.stopped_by == "reflex" and res.reached == last - 1)
@@ -276,18 +292,51 @@ class MoveForwardWatching(Leaf):
 
 
 class ReturnHome(Leaf):
-    """Retrace the path from where the arm stopped back to home."""
+    """Retrace the path from where the arm stopped back to home; with ``watch`` keep the
+    percept P'' at every node of the return (for the grasp check)."""
 
-    reads = ("path", "forward")
+    reads = ("path", "forward", "wrist")
     writes = ("returned",)
+
+    def __init__(self, name: str = "ReturnHome", watch: bool = False):
+        super().__init__(name)
+        self.watch = watch
 
     def update(self) -> Status:
         g = self.services.graph
         path, fwd = self.get("path"), self.get("forward")
         # waypoint k of the forward motion is path node k + 1; retrace the nodes passed
-        back = [g.q[n] for n in reversed(path[:fwd["stopped_at"] + 2])]
-        res = self.services.agent.move_through(back, self.services.aperture)
-        self.set("returned", {"waypoints": len(back), "reached_home": res.reached == len(back) - 1})
+        nodes = list(reversed(path[:min(fwd["stopped_at"] + 2, len(path))]))
+        res = self.services.agent.move_through(with_wrist(self, [g.q[n] for n in nodes]),
+                                               self.services.aperture, record=self.watch)
+        self.set("returned", {"nodes": nodes, "reached_home": res.reached == len(nodes) - 1,
+                              "senses": res.senses})
+        return Status.SUCCESS
+
+
+class CheckGrasp(Leaf):
+    """The paper's grasp test: at every node of the return, the node's stored hand mask and
+    depth range intersect the target's current mask and depth range (the block moves with the
+    hand).  A target not seen at a node fails the test there."""
+
+    reads = ("returned", "target")
+    writes = ("grasp_check",)
+
+    def update(self) -> Status:
+        from ppsframework.graph import depth_overlaps
+
+        g, per = self.services.graph, self.services.perception
+        ret, label = self.get("returned"), self.get("target").label
+        per_node = []
+        for n, senses in zip(ret["nodes"], ret["senses"]):
+            objs = {o.label: o for o in per.objects(senses)}
+            t = objs.get(label)
+            ok = bool(t is not None and g.has_view[n]
+                      and g.hand.intersects(t.mask, np.array([n]))[0]
+                      and depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0])
+            per_node.append(ok)
+        self.set("grasp_check", {"per_node": per_node,
+                                 "held": bool(per_node) and all(per_node) and ret["reached_home"]})
         return Status.SUCCESS
 
 
@@ -326,10 +375,12 @@ class NeedsRetry(Leaf):
 
 
 class ClassifyReach(Leaf):
-    """The agent's verdict on a reach: a bump anywhere on the trajectory, and a bump at the final
-    node (the first change was seen only on arriving at the final pose)."""
+    """The agent's verdict: a bump anywhere on the trajectory; a bump at the final node (the
+    final motion was completed, or stopped by the reflex); a Palmar bump (a bump during which
+    the reflex closed the fingers, felt as a drop of aperture); a grasp (a Palmar bump whose
+    target moved with the hand all the way home).  Outcome: miss, bump, palmar_bump or grasp."""
 
-    reads = ("forward", "outcome", "target")
+    reads = ("forward", "outcome", "target", "grasp_check")
     writes = ("result",)
 
     def update(self) -> Status:
@@ -337,5 +388,120 @@ class ClassifyReach(Leaf):
         label = self.get("target").label
         bump = bool(out["bumps"].get(label, False))
         at_final = bump and fwd["reached_final"]
-        self.set("result", {"bump_any": bump, "bump_final": at_final, "iou": out["ious"].get(label, 0.0)})
+        palmar = bump and bool(fwd["reflex"])
+        grasp = palmar and self.has("grasp_check") and self.get("grasp_check")["held"]
+        outcome = "grasp" if grasp else "palmar_bump" if palmar else "bump" if bump else "miss"
+        self.set("result", {"bump_any": bump, "bump_final": at_final, "iou": out["ious"].get(label, 0.0),
+                            "palmar_bump": palmar, "grasp": bool(grasp), "outcome": outcome})
+        return Status.SUCCESS
+
+
+def cosine(a: np.ndarray, b: np.ndarray) -> float:
+    """Cosine similarity of two vectors (0 when either is zero or undefined)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if not (np.isfinite(na) and np.isfinite(nb)) or na == 0 or nb == 0:
+        return 0.0
+    return float(np.dot(a, b) / (na * nb))
+
+
+class ChooseByCosine(Leaf):
+    """n_f: the candidate whose gripper vector makes the learned cosine with the target's major
+    axis o (the paper: |C(g_f, o)| minimal, i.e. fingers across the block), limited to
+    candidates within the learned final-motion length when one was learned."""
+
+    reads = ("candidates", "target", "situation")
+    writes = ("final_node", "q_final", "plan")
+
+    def update(self) -> Status:
+        g = self.services.graph
+        rule = self.services.learned["approach"]
+        cand = np.asarray(self.get("candidates"))
+        t = self.get("target")
+        limit = self.services.learned.get("final_motion_limit")
+        if limit:
+            near = cand[g.centre_distances(t.centre)[cand] < limit]
+            cand = near if len(near) else cand
+        o = t.o
+        cos = np.array([cosine(g.g[n], o) for n in cand])
+        score = np.abs(cos - rule["g_f~o"])
+        nf = int(cand[int(np.argmin(score))])
+        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[int(np.argmin(score))]),
+                "centre_features": {name: float(f(g, self.get("situation"))[nf])
+                                    for name, f in self.services.features.items() if f.kind == "centre"}}
+        self.set("final_node", nf)
+        self.set("q_final", g.q[nf].copy())
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
+class Preshape(Leaf):
+    """q*_p = q*_f moved back along the gripper vector by the learned length (image space,
+    through Ĵ⁺(n_f)); the path will end home -> n_n (the node nearest q*_p) -> q*_p -> q*_f."""
+
+    reads = ("final_node", "q_final", "plan")
+    writes = ("approach", "path_goal", "plan")
+
+    def update(self) -> Status:
+        g = self.services.graph
+        nf = self.get("final_node")
+        length = float(self.services.learned["approach"]["preshape_length"])
+        _, Jp, m = g.jacobian(nf)
+        gf = g.g[nf].astype(float)
+        norm = np.linalg.norm(gf)
+        q_f = np.asarray(self.get("q_final"), float)
+        if m == 0 or not np.isfinite(norm) or norm == 0:
+            return Status.FAILURE
+        lim = self.services.agent.info.limits
+        q_p = np.clip(q_f + (-length * gf / norm) @ Jp, lim[:, 0], lim[:, 1])
+        n_n = int(np.argmin(np.linalg.norm(g.q - q_p, axis=1)))
+        plan = dict(self.get("plan"))
+        plan.update({"q_preshape": q_p.tolist(), "preshape_node": n_n, "preshape_length": length})
+        self.set("approach", [q_p, q_f])
+        self.set("path_goal", n_n)
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
+class WristFromExamples(Leaf):
+    """The last joint's value for the whole trajectory: copied from the nearest past success
+    (distance over the other joints of q*_f)."""
+
+    reads = ("q_final", "plan")
+    writes = ("wrist", "plan")
+
+    def update(self) -> Status:
+        examples = self.services.learned.get("wrist_examples") or []
+        if not examples:
+            self.feedback_message = "no example grasp yet"
+            return Status.SUCCESS
+        q = np.asarray(self.get("q_final"), float)
+        qs = np.array([e["q"] for e in examples], float)
+        k = int(np.argmin(np.linalg.norm(qs[:, :-1] - q[:-1], axis=1)))
+        plan = dict(self.get("plan"))
+        plan.update({"wrist": examples[k]["wrist"], "wrist_example": k})
+        self.set("wrist", float(examples[k]["wrist"]))
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
+class OffsetTarget(Leaf):
+    """Aim at the perceived centre moved by a learned offset, in units of the target's
+    major-axis length (u, v, d components)."""
+
+    reads = ("target", "situation")
+    writes = ("target",)
+
+    def update(self) -> Status:
+        off = self.services.learned.get("target_offset")
+        if not off:
+            return Status.SUCCESS
+        t = self.get("target")
+        from dataclasses import replace
+
+        # u and v in major-axis lengths (px); d in the disparity change along the major axis
+        length = float(np.linalg.norm(t.o[:2]))
+        scale = np.array([length, length, abs(float(t.o[2]))])
+        moved = replace(t, centre=t.centre + np.asarray(off, float) * scale)
+        self.set("target", moved)
         return Status.SUCCESS

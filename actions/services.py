@@ -35,3 +35,5 @@ class Services:
     watch: WatchParams = field(default_factory=WatchParams)
     aperture: float = 1.0
     max_retries: int = 12
+    stop_on_reflex: bool | None = None
+    """Stop the arm when the reflex fires (None: the body's default)."""

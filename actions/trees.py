@@ -19,7 +19,7 @@ def retry_if_occluded(max_retries: int) -> py_trees.behaviour.Behaviour:
     seq = py_trees.composites.Sequence("Retry", memory=True)
     seq.add_children([b.NeedsRetry("NeedsRetry"),
                       b.MoveForwardWatching("ResumeForward", resume=True),
-                      b.ReturnHome("ReturnHomeAgain"),
+                      b.ReturnHome("ReturnHomeAgain", watch=True),
                       b.ObserveOutcome("ObserveOutcomeAgain")])
     maybe = py_trees.composites.Selector("MaybeRetry", memory=True,
                                          children=[seq, py_trees.behaviours.Success("NoRetry")])
@@ -61,12 +61,45 @@ def create_reach_tree(selection: str = "random", jacobian: bool = False,
                                           mode=mode))
     if jacobian:
         children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
-    children += [b.PlanPath("PlanPath", avoid_target=selection != "random"),
-                 b.MoveForwardWatching("MoveForwardWatching"),
-                 b.ReturnHome("ReturnHome"),
-                 b.ObserveOutcome("ObserveOutcome"),
-                 retry_if_occluded(retries),
-                 b.ClassifyReach("ClassifyReach")]
+    children += [b.PlanPath("PlanPath", avoid_target=selection != "random"), *act_and_classify(retries)]
+    root.add_children(children)
+    return root
+
+
+def act_and_classify(retries: int) -> list:
+    """Move watching, come back watching the target, look again, retry after occlusions,
+    check for a grasp and classify: the tail every reach and grasp shares."""
+    return [b.MoveForwardWatching("MoveForwardWatching"),
+            b.ReturnHome("ReturnHome", watch=True),
+            b.ObserveOutcome("ObserveOutcome"),
+            retry_if_occluded(retries),
+            b.CheckGrasp("CheckGrasp"),
+            b.ClassifyReach("Classify")]
+
+
+def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bool = False,
+                      offset: bool = False, retries: int = 12,
+                      label: str | None = None) -> py_trees.behaviour.Behaviour:
+    """Grasp: candidates by the learned criterion; n_f by the learned cosine rule (or the
+    nearest, ``approach="nearest"``); optionally an offset aim point; the Jacobian correction;
+    optionally the wrist roll of the nearest past success; optionally a pre-shape pose."""
+    if approach not in ("cosine", "nearest"):
+        raise ValueError(f"grasp approach {approach!r}; allowed: cosine, nearest")
+    name = "Grasp" + approach.capitalize() + ("Preshape" if preshape else "") + \
+        ("Wrist" if wrist else "") + ("Offset" if offset else "")
+    root = py_trees.composites.Sequence(name, memory=True)
+    children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label),
+                b.SelectCandidates("SelectCandidates"),
+                b.ChooseByCosine("ChooseByCosine") if approach == "cosine"
+                else b.ChooseFinalNode("ChooseByFeature", mode="feature")]
+    if offset:
+        children.append(b.OffsetTarget("OffsetTarget"))
+    children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
+    if wrist:
+        children.append(b.WristFromExamples("WristFromExamples"))
+    if preshape:
+        children.append(b.Preshape("Preshape"))
+    children += [b.PlanPath("PlanPath", avoid_target=True), *act_and_classify(retries)]
     root.add_children(children)
     return root
 

@@ -85,12 +85,14 @@ class Body(abc.ABC):
 
     @abc.abstractmethod
     def move_through(self, waypoints: Sequence[np.ndarray] | np.ndarray, aperture: float, *,
-                     record: bool = False, stop_when: StopWhen | None = None) -> MoveResult:
+                     record: bool = False, stop_when: StopWhen | None = None,
+                     stop_on_reflex: bool | None = None) -> MoveResult:
         """Move through joint-space waypoints by linear interpolation under PD control.
 
         The gripper is driven to ``aperture`` (in [0, 1]) first.  With ``record`` the percept at
         each waypoint is returned.  Stops early when ``stop_when`` says so, or when the Palmar
-        reflex fires (the fingers close and, if configured, the arm stops where it is).
+        reflex fires (the fingers close and, if ``stop_on_reflex`` -- default: the body's
+        configuration -- the arm stops where it is).
         """
 
     # --- body's own safety check for babbling (may use the simulator's kinematics) ------------
@@ -135,8 +137,9 @@ class AgentView:
         return self._body.senses()
 
     def move_through(self, waypoints, aperture: float, *, record: bool = False,
-                     stop_when: StopWhen | None = None) -> MoveResult:
-        return self._body.move_through(waypoints, aperture, record=record, stop_when=stop_when)
+                     stop_when: StopWhen | None = None, stop_on_reflex: bool | None = None) -> MoveResult:
+        return self._body.move_through(waypoints, aperture, record=record, stop_when=stop_when,
+                                       stop_on_reflex=stop_on_reflex)
 
 
 def check_joint_targets(q: np.ndarray, info: BodyInfo, tol: float = 1e-6) -> np.ndarray:

@@ -35,7 +35,7 @@ class ScriptedAgent:
     def senses(self):
         return self._senses()
 
-    def move_through(self, waypoints, aperture, record=False, stop_when=None):
+    def move_through(self, waypoints, aperture, record=False, stop_when=None, stop_on_reflex=None):
         forward = stop_when is not None
         self.calls.append(("forward" if forward else "back", len(waypoints)))
         for i in range(len(waypoints)):
@@ -44,7 +44,8 @@ class ScriptedAgent:
             s = self._senses(occluded=forward and (i in self.occlude_at or (i == self.bump_at)))
             if forward and stop_when(i, s):
                 return MoveResult(i, "callback", False, np.zeros(7), [], s)
-        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), [], None)
+        shots = [self._senses() for _ in waypoints] if record else []
+        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), shots, None)
 
 
 class ScriptedPerception:
@@ -100,14 +101,16 @@ def test_occlusion_is_retried_and_a_later_bump_is_seen_at_the_final_node(graph):
     root = create_reach_tree("random")
     out = run_tree(root, _services(agent, graph, {"bump_detector": detector}))
     assert out["forward"]["passes"] == 2 and out["forward"]["reached_final"]
-    assert out["result"] == {"bump_any": True, "bump_final": True, "iou": 0.0}
+    assert out["result"]["bump_any"] and out["result"]["bump_final"] and out["result"]["iou"] == 0.0
+    assert out["result"]["outcome"] == "bump", "no reflex: a bump, not a Palmar bump"
     assert [c[0] for c in agent.calls] == ["forward", "back", "forward", "back"]
 
 
 def test_a_miss_is_a_miss(graph):
     detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
     out = run_tree(create_reach_tree("random"), _services(ScriptedAgent(), graph, {"bump_detector": detector}))
-    assert out["result"] == {"bump_any": False, "bump_final": False, "iou": 1.0}
+    assert out["result"] == {"bump_any": False, "bump_final": False, "iou": 1.0, "palmar_bump": False,
+                             "grasp": False, "outcome": "miss"}
 
 
 def test_candidates_tree_uses_the_learned_criterion_and_falls_back(graph):

@@ -36,3 +36,39 @@ stages:
         - {stage: reach_nearest, label: "(3) nearest candidate", paper: 0.775}
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
         - {stage: reach_test, label: "(4) on test placements", paper: null}
+  - name: palmar_monitoring
+    type: palmar_monitoring
+    params: {from_stage: reach_jacobian}
+  - name: aperture_sweep
+    type: aperture_sweep
+    params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 40}
+  - name: learn_cosine
+    type: learn_cosine
+    params: {from_stages: [reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
+  - name: grasp_cosine
+    type: grasp
+    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  - name: wrist_search
+    type: wrist_search
+    params: {from_stage: grasp_cosine, values: 9, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  - name: grasp_wrist
+    type: grasp
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+  - name: fine_tune
+    type: fine_tune
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+  - name: grasp_test
+    type: grasp
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+  - name: grasp_methods
+    type: compare
+    params:
+      columns: [grasp, palmar_bump, true_grasp]
+      labels: [grasp (agent), Palmar bump without grasp, held (ground truth)]
+      title: Grasp reliability by method
+      rows:
+        - {stage: reach_jacobian, label: "final reach", paper: 0.125}
+        - {stage: grasp_cosine, label: "cosine approach", paper: 0.35}
+        - {stage: grasp_wrist, label: "+ wrist", paper: 0.5}
+        - {stage: fine_tune, label: "fine-tuned", paper: 0.725}
+        - {stage: grasp_test, label: "fine-tuned, test", paper: 0.475}

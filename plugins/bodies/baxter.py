@@ -366,8 +366,9 @@ class BaxterBody(Body):
         return self.camera.get_picture("Segmentation")[..., 1]
 
     def move_through(self, waypoints, aperture: float, *, record: bool = False,
-                     stop_when=None) -> MoveResult:
+                     stop_when=None, stop_on_reflex: bool | None = None) -> MoveResult:
         aperture = check_aperture(aperture)
+        stops = self.p.reflex_stops_arm if stop_on_reflex is None else bool(stop_on_reflex)
         wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
         wps = np.stack([check_joint_targets(w, self.info) for w in wps])
         p = self.p
@@ -380,11 +381,12 @@ class BaxterBody(Body):
         reached, stopped_by, fired = -1, "end", False
         for i, wp in enumerate(wps):
             n = max(1, int(math.ceil(np.max(np.abs(wp - start) / max_step))))
-            fired = self._run_segment(start, wp, n, reflex_armed)
-            if fired:
-                stopped_by = "reflex" if p.reflex_stops_arm else stopped_by
+            fired_here = self._run_segment(start, wp, n, reflex_armed, stops)
+            if fired_here:
+                fired = True
+                stopped_by = "reflex" if stops else stopped_by
                 reflex_armed = False
-                if p.reflex_stops_arm:
+                if stops:
                     break
             reached = i
             start = wp
@@ -421,11 +423,12 @@ class BaxterBody(Body):
     #: experimenter resets the arm: the grasp holds through the return trip.
     _fingers_closed_by_reflex = False
 
-    def _run_segment(self, start, goal, n: int, reflex_armed: bool) -> bool:
+    def _run_segment(self, start, goal, n: int, reflex_armed: bool, stops: bool) -> bool:
         """Interpolate drive targets from ``start`` to ``goal`` in ``n`` steps, then settle.
         Returns True when the reflex fired (fingers closed; arm held if configured)."""
         p = self.p
         scene = self.scene
+        fired = False
         # velocity feed-forward: the drive's damping term tracks the segment's constant velocity
         # instead of lagging behind the moving position target
         self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
@@ -434,26 +437,34 @@ class BaxterBody(Body):
             scene.step()
             if reflex_armed and self.beam_broken():
                 self._set_arm_velocity_targets(np.zeros(len(_ARM)))
-                self._reflex()
-                return True
+                self._reflex(stops)
+                if stops:
+                    return True
+                reflex_armed = False
+                self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
+                fired = True
         self._set_arm_velocity_targets(np.zeros(len(_ARM)))
         for _ in range(p.max_settle_steps):
             if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
                 break
             scene.step()
             if reflex_armed and self.beam_broken():
-                self._reflex()
-                return True
-        return False
+                self._reflex(stops)
+                if stops:
+                    return True
+                reflex_armed = False
+                fired = True
+        return fired
 
-    def _reflex(self) -> None:
-        """Palmar reflex: close the fingers; stop the arm where it is (when configured)."""
-        if self.p.reflex_stops_arm:
-            self._set_arm_targets(self._arm_q())
+    def _reflex(self, stop_arm: bool) -> None:
+        """Palmar reflex: close the fingers.  When the arm stops too, hold it where it is while
+        the fingers close; otherwise the fingers close as the arm moves on."""
         self._set_finger_targets(0.0)
         self._fingers_closed_by_reflex = True
-        for _ in range(self.p.finger_close_steps):
-            self.scene.step()
+        if stop_arm:
+            self._set_arm_targets(self._arm_q())
+            for _ in range(self.p.finger_close_steps):
+                self.scene.step()
 
     # ------------------------------------------------------------------ safety (body's FK)
     def is_safe(self, q: np.ndarray) -> SafetyVerdict:

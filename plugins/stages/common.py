@@ -45,14 +45,14 @@ def learned_choices(ctx: StageContext, sources: dict[str, str]) -> dict:
 
 
 def services(ctx: StageContext, trial: int, learned: dict, watch: WatchParams,
-             aperture: float = 1.0, retries: int = 12) -> Services:
+             aperture: float = 1.0, retries: int = 12, stop_on_reflex: bool | None = None) -> Services:
     from ppsframework.features import FEATURE_KINDS, features_of_kind
 
     feats = {}
     for kind in FEATURE_KINDS:
         feats.update(features_of_kind(ctx.plugins, kind))
     return Services(ctx.agent, ctx.artifacts.graph, ctx.perception, feats, learned,
-                    ctx.rng(trial), watch, aperture, retries)
+                    ctx.rng(trial), watch, aperture, retries, stop_on_reflex)
 
 
 def object_record(o: ObjectRep) -> dict:

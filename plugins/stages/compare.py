@@ -21,9 +21,12 @@ class CompareRow:
 class CompareParams:
     rows: list[CompareRow] = field(default_factory=list)
     """Each row: a finished stage, its label and the paper's reliability (or null)."""
-    final: str = "observed_bump_final"
-    any: str = "observed_bump_any"
-    true: str = "true_bump"
+    columns: list[str] = field(default_factory=lambda: ["observed_bump_final", "observed_bump_any",
+                                                        "true_bump"])
+    """The three summary figures compared (the first is the one the paper's number is for)."""
+    labels: list[str] = field(default_factory=lambda: ["observed at final node", "observed anywhere",
+                                                       "ground truth"])
+    title: str = "Reach reliability by method"
 
 
 class CompareStage(Stage):
@@ -37,6 +40,8 @@ class CompareStage(Stage):
 
     def _rows(self, run_dir) -> list[dict[str, Any]]:
         p = self.params
+        if len(p.columns) != 3:
+            raise ValueError(f"compare.params.columns = {p.columns}; allowed: three summary figure names")
         rows = []
         for row in p.rows:
             path = run_dir / "checkpoints" / f"{row.stage}.json"
@@ -44,7 +49,7 @@ class CompareStage(Stage):
                 raise LookupError(f"compare: stage {row.stage!r} has not finished in {run_dir}")
             s = json.loads(path.read_text())["summary"]
             rows.append({"stage": row.stage, "label": row.label or row.stage, "trials": s["trials"],
-                         "final": s[p.final], "any": s[p.any], "true": s[p.true], "paper": row.paper,
+                         **dict(zip(("final", "any", "true"), (s[c] for c in p.columns))), "paper": row.paper,
                          "placements": s.get("placements")})
         return rows
 
@@ -52,9 +57,10 @@ class CompareStage(Stage):
         from plugins.stages import reach_figures
 
         rows = summary["rows"]
-        rel = reach_figures.reliability_bars(run_dir, name, rows)
-        lines = [f"## {name}", "", "| method | trials | observed at final | observed anywhere | "
-                 "ground truth | paper |", "|---|---|---|---|---|---|"]
+        p = self.params
+        rel = reach_figures.reliability_bars(run_dir, name, rows, p.labels, p.title)
+        lines = [f"## {name}", "", f"| method | trials | {' | '.join(p.labels)} | paper |",
+                 "|---|---|---|---|---|---|"]
         for r in rows:
             n = max(r["trials"], 1)
             paper = f"{100 * r['paper']:.1f}%" if r["paper"] is not None else "–"

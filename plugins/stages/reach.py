@@ -179,34 +179,13 @@ class ReachStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        graph = ctx.artifacts.graph
         learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
                                                "intersection": p.intersection_from,
                                                "selection": p.selection_from})
-        write_tree(create_reach_tree(p.selection, p.jacobian, p.retries), ctx.run_dir / "trees", ctx.name)
+        make = lambda: create_reach_tree(p.selection, p.jacobian, p.retries)  # noqa: E731
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
-        with ctx.progress(p.trials, initial=len(ctx.records)) as bar:
-            for i in range(len(ctx.records), p.trials):
-                ctx.world.reset_arm(graph.q[graph.home], p.aperture)
-                ctx.world.place_blocks(places[i])
-                tree = create_reach_tree(p.selection, p.jacobian, p.retries)
-                out = run_tree(tree, common.services(ctx, i, learned, p.watch, p.aperture, p.retries))
-                gt = ctx.world.ground_truth()
-                truth = common.truth_of_blocks(gt)
-                target = out.get("target")
-                result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None}
-                label = target.label if target is not None else None
-                block = truth.get(label) if label else next(iter(truth.values()), None)
-                rec = {"i": i, "placement": places[i].xy, "status": out["status"],
-                       "failed_at": out["failed_at"], "plan": out.get("plan", {}),
-                       "candidate_group": out.get("candidate_group"),
-                       "target": common.object_record(target) if target is not None else None,
-                       "forward": out.get("forward"),
-                       "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
-                       "truth": {"bump": bool(block["displaced"]) if block else False,
-                                 "blocks": truth}}
-                ctx.records.append(rec)
-                bar.update(1)
+        run_trials(ctx, places, make, learned, p)
         return reach_summary(ctx.records.records, p)
 
     def report(self, run_dir, name, summary, records) -> list[str]:
@@ -219,6 +198,43 @@ class ReachStage(Stage):
                 f"anywhere {summary['observed_bump_any']}, ground truth {summary['true_bump']}"
                 + (f"; no candidate for {summary['no_candidate']} placement(s)" if summary.get("no_candidate") else ""),
                 "", f"![placements]({rel})", ""]
+
+
+def run_trials(ctx: StageContext, places, make_tree, learned: dict, p, *, aperture: float | None = None,
+               first: int = 0, extra=None, after=None) -> None:
+    """Run (and record) one trial per placement with a fresh tree each, from where the records
+    end.  ``extra(i)`` adds fields to a record; ``after(record)`` sees each finished record."""
+    graph = ctx.artifacts.graph
+    aperture = p.aperture if aperture is None else aperture
+    n = first + len(places)
+    with ctx.progress(n, initial=len(ctx.records)) as bar:
+        for i in range(len(ctx.records), n):
+            place = places[i - first]
+            ctx.world.reset_arm(graph.q[graph.home], aperture)
+            ctx.world.place_blocks(place)
+            out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
+                                                        getattr(p, "stop_on_reflex", None)))
+            truth = common.truth_of_blocks(ctx.world.ground_truth())
+            target = out.get("target")
+            result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None,
+                                           "palmar_bump": False, "grasp": False, "outcome": "miss"}
+            block = truth.get(target.label) if target is not None else next(iter(truth.values()), None)
+            fwd = out.get("forward") or {}
+            rec = {"i": i, "placement": place.xy, "aperture": aperture, "status": out["status"],
+                   "failed_at": out["failed_at"], "plan": out.get("plan", {}),
+                   "candidate_group": out.get("candidate_group"),
+                   "target": common.object_record(target) if target is not None else None,
+                   "forward": {k: v for k, v in fwd.items()},
+                   "grasp_check": out.get("grasp_check"),
+                   "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
+                   "truth": {"bump": bool(block["displaced"]) if block else False,
+                             "grasp": bool(block["held"]) if block else False, "blocks": truth}}
+            if extra is not None:
+                rec.update(extra(i))
+            ctx.records.append(rec)
+            if after is not None:
+                after(rec)
+            bar.update(1)
 
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
@@ -234,7 +250,17 @@ def reach_summary(records: list[dict], p: ReachParams) -> dict:
             "false_negatives": int(sum(r["truth"]["bump"] and not r["observed"]["bump_any"] for r in records)),
             "false_positives": int(sum(r["observed"]["bump_any"] and not r["truth"]["bump"] for r in records)),
             "no_candidate": int(no_cand), "failed_trees": len(failed),
+            **outcome_counts(records),
             "selection": p.selection, "jacobian": p.jacobian, "placements": p.placements}
+
+
+def outcome_counts(records: list[dict]) -> dict:
+    """miss, bump, palmar_bump, grasp (the agent's classification) and true_grasp."""
+    out = {k: 0 for k in ("miss", "bump", "palmar_bump", "grasp")}
+    for r in records:
+        out[r["observed"].get("outcome", "miss")] += 1
+    out["true_grasp"] = int(sum(r["truth"].get("grasp", False) for r in records))
+    return out
 
 
 def _records_of(ctx: StageContext, stage: str) -> list[dict]:

@@ -88,21 +88,23 @@ def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_o
     return _save(fig, run_dir, f"{name}_placements")
 
 
-def reliability_bars(run_dir: Path, name: str, rows: list[dict]) -> str:
+def reliability_bars(run_dir: Path, name: str, rows: list[dict],
+                     labels=("observed at final node", "observed anywhere", "ground truth"),
+                     title: str = "Reach reliability by method") -> str:
     """rows: {label, trials, final, any, true, paper} -> grouped bars, the paper's beside."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.4, 3.8))
     x = np.arange(len(rows))
     w = 0.2
-    for k, (key, label, colour) in enumerate((("final", "observed at final node", "tab:blue"),
-                                              ("any", "observed anywhere", "tab:cyan"),
-                                              ("true", "ground truth", "tab:gray"))):
+    for k, (key, label, colour) in enumerate((("final", labels[0], "tab:blue"),
+                                              ("any", labels[1], "tab:cyan"),
+                                              ("true", labels[2], "tab:gray"))):
         ax.bar(x + (k - 1.5) * w, [r[key] / max(r["trials"], 1) for r in rows], w, label=label, color=colour)
     ax.bar(x + 1.5 * w, [r["paper"] if r["paper"] is not None else 0 for r in rows], w,
-           label="paper (observed at final node)", color="white", edgecolor="k", hatch="//")
+           label=f"paper ({labels[0]})", color="white", edgecolor="k", hatch="//")
     ax.set_xticks(x, [r["label"] for r in rows], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("reliability")
-    ax.set_title("Reach reliability by method")
+    ax.set_title(title)
     ax.legend(fontsize=7, loc="upper left")
     return _save(fig, run_dir, f"{name}_reliability")

@@ -1,0 +1,469 @@
+"""Stages of the paper's section "Learning a Reliable Grasp Action".
+
+palmar_monitoring  Palmar bumps and accidental grasps among the final reaches (no new trials)
+aperture_sweep     the final reaches at several apertures -> the aperture that maximises Palmar bumps
+learn_cosine       Palmar-bump rate by discretised cosine of every vector pair -> the approach rule
+grasp              a grasp method on the training or test placements: the cosine approach with a
+                   pre-shape, optionally the wrist roll of the nearest past success and the
+                   fine-tuned choices
+wrist_search       for each successful grasp, a sweep of the wrist roll -> the centre of the longest
+                   successful range
+fine_tune          learns the final-motion limit, stop-on-reflex (A/B) and an aim-point offset
+"""
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from actions.behaviours import cosine
+from actions.services import WatchParams
+from actions.trees import create_grasp_tree, create_reach_tree, write_tree
+from ppsframework.curriculum import Stage, StageContext
+from ppsframework.hookspecs import hookimpl
+from ppsframework.records import floats
+from plugins.stages import common
+from plugins.stages.reach import _records_of, outcome_counts, run_trials
+
+COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
+VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
+
+
+def grasp_summary(records: list[dict], **extra) -> dict:
+    n = len(records)
+    counts = outcome_counts(records)
+    return {"trials": n, **counts,
+            "observed_bump_final": int(sum(r["observed"]["bump_final"] for r in records)),
+            "observed_bump_any": int(sum(r["observed"]["bump_any"] for r in records)),
+            "true_bump": int(sum(r["truth"]["bump"] for r in records)),
+            "grasp_rate": round(counts["grasp"] / n, 3) if n else 0.0,
+            "true_grasp_rate": round(counts["true_grasp"] / n, 3) if n else 0.0, **extra}
+
+
+# ---------------------------------------------------------------------------- palmar_monitoring
+@dataclass
+class PalmarParams:
+    from_stage: str = "reach_jacobian"
+
+
+class PalmarMonitoringStage(Stage):
+    """Counts Palmar bumps (the reflex closed the fingers during a bump, felt as a drop of the
+    aperture) and accidental grasps among a finished stage's reaches."""
+
+    needs_world = False
+
+    def run(self, ctx: StageContext) -> dict:
+        recs = _records_of(ctx, self.params.from_stage)
+        return grasp_summary(recs, source=self.params.from_stage,
+                             palmar_bumps_total=int(sum(r["observed"]["palmar_bump"] for r in recs)))
+
+    def report(self, run_dir, name, summary, records):
+        return [f"## {name}", "", f"Among the {summary['trials']} reaches of {summary['source']}: "
+                f"{summary['palmar_bumps_total']} Palmar bumps, {summary['grasp']} accidental grasps "
+                f"(ground truth: {summary['true_grasp']} held). The paper: 12 Palmar bumps and 5 grasps "
+                "(12.5%) in 40 reaches.", ""]
+
+
+# ---------------------------------------------------------------------------- shared grasp params
+@dataclass
+class GraspParams:
+    approach: str = "cosine"
+    """cosine (the learned cosine rule) | nearest (the reach policy)"""
+    preshape: bool = True
+    wrist: bool = False
+    offset: bool = False
+    placements: str = "train"
+    trials: int = 40
+    aperture: float = 1.0
+    retries: int = 12
+    stop_on_reflex: Optional[bool] = None
+    detector_from: str = "observe_bumps"
+    intersection_from: str = "learn_intersection"
+    selection_from: str = "learn_nearest"
+    aperture_from: str = ""
+    approach_from: str = ""
+    wrist_from: str = ""
+    fine_from: str = ""
+    watch: WatchParams = field(default_factory=WatchParams)
+
+
+def _learned(ctx: StageContext, p: GraspParams) -> dict:
+    learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
+                                           "intersection": p.intersection_from,
+                                           "selection": p.selection_from})
+    for key, stage in (("aperture", p.aperture_from), ("approach", p.approach_from),
+                       ("wrist_examples", p.wrist_from)):
+        if stage:
+            learned.update(common.learned_choices(ctx, {key: stage}))
+    if p.fine_from:
+        fine = ctx.artifacts.learned(p.fine_from)
+        for key in ("final_motion_limit", "target_offset", "stop_on_reflex"):
+            if key in fine:
+                learned[key] = fine[key]
+    return learned
+
+
+def _aperture(p, learned) -> float:
+    return float(learned.get("aperture", p.aperture))
+
+
+def _tree_factory(p: GraspParams):
+    return lambda: create_grasp_tree(p.approach, p.preshape, p.wrist, p.offset, p.retries)
+
+
+# ---------------------------------------------------------------------------- aperture_sweep
+@dataclass
+class ApertureSweepParams:
+    apertures: list[float] = field(default_factory=lambda: [0.0, 0.25, 0.5, 0.75, 1.0])
+    trials: int = 40
+    retries: int = 12
+    aperture: float = 1.0
+    detector_from: str = "observe_bumps"
+    intersection_from: str = "learn_intersection"
+    selection_from: str = "learn_nearest"
+    watch: WatchParams = field(default_factory=WatchParams)
+
+
+class ApertureSweepStage(Stage):
+    """The final reach policy at each aperture; keeps the one with the most Palmar bumps."""
+
+    def __init__(self, params: ApertureSweepParams):
+        super().__init__(params)
+        bad = [a for a in params.apertures if not 0 <= a <= 1]
+        if bad or not params.apertures:
+            raise ValueError(f"aperture_sweep.params.apertures = {params.apertures}; allowed: "
+                             "a non-empty list of values in [0, 1]")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
+                                               "intersection": p.intersection_from,
+                                               "selection": p.selection_from})
+        make = lambda: create_reach_tree("nearest", True, p.retries)  # noqa: E731
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, "train", p.trials, 1)
+        for k, a in enumerate(p.apertures):
+            if len(ctx.records) >= (k + 1) * p.trials:
+                continue
+            run_trials(ctx, places, make, learned, p, aperture=float(a), first=k * p.trials)
+        per = {}
+        for a in p.apertures:
+            recs = [r for r in ctx.records.records if r["aperture"] == float(a)]
+            per[str(a)] = {"trials": len(recs),
+                           "observed_bump": int(sum(r["observed"]["bump_any"] for r in recs)),
+                           "true_bump": int(sum(r["truth"]["bump"] for r in recs)),
+                           "palmar_bump": int(sum(r["observed"]["palmar_bump"] for r in recs)),
+                           "grasp": int(sum(r["observed"]["grasp"] for r in recs))}
+        best = max(p.apertures, key=lambda a: (per[str(a)]["palmar_bump"], a))
+        return {"trials": len(ctx.records), "per_aperture": per, "aperture": best,
+                "learned": {"aperture": float(best)}}
+
+    def report(self, run_dir, name, summary, records):
+        from plugins.stages import grasp_figures
+
+        rel = grasp_figures.aperture_sweep(run_dir, name, summary["per_aperture"])
+        return [f"## {name}", "", f"Learned aperture: **{summary['aperture']}** (most Palmar bumps).",
+                "", f"![aperture sweep]({rel})", ""]
+
+
+# ---------------------------------------------------------------------------- learn_cosine
+@dataclass
+class LearnCosineParams:
+    from_stages: list[str] = field(default_factory=lambda: ["reach_jacobian", "aperture_sweep"])
+    min_trials: int = 3
+    aperture_from: str = "aperture_sweep"
+
+
+def trial_vectors(graph, rec: dict) -> dict | None:
+    """g_p, g_f, m_pf, m_pt, m_ft and o of a recorded trial (from the agent's own graph)."""
+    path = rec["plan"].get("path") or []
+    if rec.get("target") is None or len(path) < 2:
+        return None
+    n_p, n_f = int(path[-2]), int(path[-1])
+    if not (graph.has_view[n_p] and graph.has_view[n_f]):
+        return None
+    c_t = np.asarray(floats(rec["target"]["centre"]), float)
+    cp, cf = graph.c_palm[n_p].astype(float), graph.c_palm[n_f].astype(float)
+    return {"g_p": graph.g[n_p].astype(float), "g_f": graph.g[n_f].astype(float), "m_pf": cf - cp,
+            "m_pt": c_t - cp, "m_ft": c_t - cf, "o": np.asarray(floats(rec["target"]["o"]), float)}
+
+
+def discretise(c: float) -> float:
+    return float(COS_VALUES[int(np.argmin([abs(c - v) for v in COS_VALUES]))])
+
+
+class LearnCosineStage(Stage):
+    """For every pair of {g_p, g_f, m_pf, m_pt, m_ft, o}: the Palmar-bump rate of each rounded
+    cosine; the approach rule takes the best value of each pair."""
+
+    needs_world = False
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        graph = ctx.artifacts.graph
+        aperture = ctx.artifacts.learned(p.aperture_from).get("aperture") if p.aperture_from else None
+        recs = [r for s in p.from_stages for r in _records_of(ctx, s)
+                if aperture is None or r.get("aperture", 1.0) == aperture]
+        rows = [(trial_vectors(graph, r), bool(r["observed"]["palmar_bump"]), r) for r in recs]
+        rows = [(v, pb, r) for v, pb, r in rows if v is not None]
+        table: dict[str, dict[str, dict]] = {}
+        best: dict[str, float] = {}
+        for a, b in itertools.combinations(VECTORS, 2):
+            key = f"{a}~{b}"
+            groups: dict[float, list[bool]] = {}
+            for v, pb, _ in rows:
+                groups.setdefault(discretise(cosine(v[a], v[b])), []).append(pb)
+            table[key] = {str(c): {"trials": len(x), "palmar": int(sum(x)), "rate": sum(x) / len(x)}
+                          for c, x in sorted(groups.items())}
+            ok = {c: sum(x) / len(x) for c, x in groups.items() if len(x) >= p.min_trials}
+            best[key] = max(ok, key=lambda c: (ok[c], -abs(c))) if ok else 0.0
+        lengths = [float(np.linalg.norm(v["m_pf"][:2])) for v, pb, _ in rows if pb]
+        length = float(np.mean(lengths)) if lengths else 20.0
+        rule = {"g_f~o": best["g_f~o"], "g_f~m_pf": best["g_f~m_pf"],
+                "preshape": best["g_f~m_pf"] >= 0.5, "preshape_length": length}
+        return {"examples": len(rows), "palmar_bumps": int(sum(pb for _, pb, _ in rows)),
+                "rule_gf_o": rule["g_f~o"], "rule_gf_mpf": rule["g_f~m_pf"],
+                "preshape_length": round(length, 2),
+                "learned": {"approach": rule, "best": best, "table": table}}
+
+    def report(self, run_dir, name, summary, records):
+        import json
+
+        from plugins.stages import grasp_figures
+
+        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        rel = grasp_figures.cosine_heatmap(run_dir, name, learned["table"])
+        return [f"## {name}", "", f"Approach rule: C(g_f, o) ≈ {summary['rule_gf_o']}, "
+                f"C(g_f, m_pf) ≈ {summary['rule_gf_mpf']}; pre-shape length "
+                f"{summary['preshape_length']} px (the paper: all motion and gripper vectors parallel, "
+                "all perpendicular to o; length 21).", "", f"![cosine table]({rel})", ""]
+
+
+# ---------------------------------------------------------------------------- grasp
+class GraspStage(Stage):
+    """A grasp method on the training or test placements."""
+
+    def __init__(self, params: GraspParams):
+        super().__init__(params)
+        _tree_factory(params)()  # validates the method
+        if params.approach == "cosine" and not params.approach_from:
+            raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
+        if params.wrist and not params.wrist_from:
+            raise ValueError("grasp with wrist needs wrist_from (the stage that found the examples)")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _learned(ctx, p)
+        if "stop_on_reflex" in learned and p.stop_on_reflex is None:
+            p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
+        examples = list(learned.get("wrist_examples", []))
+        for r in ctx.records.records:  # successes of this stage so far join the examples
+            examples += _new_example(r)
+        learned["wrist_examples"] = examples
+        make = _tree_factory(p)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, p.placements, p.trials, 1)
+        run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
+                   after=lambda rec: examples.extend(_new_example(rec)) if p.wrist else None)
+        return grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
+
+    def report(self, run_dir, name, summary, records):
+        from plugins.stages import grasp_figures
+
+        rel = grasp_figures.grasp_map(run_dir, name, records)
+        return [f"## {name}", "", f"{summary['method']} on the {summary['placements']} placements: "
+                f"grasp {summary['grasp']}, Palmar bump {summary['palmar_bump']}, bump {summary['bump']}, "
+                f"miss {summary['miss']} (ground truth: {summary['true_grasp']} held).", "",
+                f"![grasp placements]({rel})", ""]
+
+
+def grasp_params(p, **changes) -> GraspParams:
+    """The GraspParams part of a stage's params (which may extend them), with changes."""
+    names = {f.name for f in dataclasses.fields(GraspParams)}
+    return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
+
+
+def _new_example(rec: dict) -> list[dict]:
+    if not rec["observed"].get("grasp"):
+        return []
+    q = rec["plan"].get("q_corrected")
+    if q is None:
+        return []
+    wrist = rec["plan"].get("wrist", q[-1])
+    return [{"q": q, "wrist": float(wrist)}]
+
+
+# ---------------------------------------------------------------------------- wrist_search
+@dataclass
+class WristSearchParams(GraspParams):
+    from_stage: str = "grasp_cosine"
+    values: int = 9
+    """Wrist-roll values in the sweep, evenly over the last joint's range."""
+
+
+class WristSearchStage(Stage):
+    """Repeat every successful grasp over a sweep of the wrist roll; keep the centre of the
+    longest continuous successful range."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _learned(ctx, p)
+        lim = ctx.agent.info.limits[-1]
+        values = np.linspace(lim[0], lim[1], p.values)
+        successes = [r for r in _records_of(ctx, p.from_stage) if r["observed"].get("grasp")]
+        places = common.placements(ctx, "train", p.trials, 1)
+        sweep = grasp_params(p, wrist=True)
+        make = _tree_factory(sweep)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        for j, rec in enumerate(successes):
+            q = rec["plan"]["q_corrected"]
+            for k, v in enumerate(values):
+                i = j * len(values) + k
+                if i < len(ctx.records):
+                    continue
+                trial_learned = {**learned, "wrist_examples": [{"q": q, "wrist": float(v)}]}
+                run_trials(ctx, [places[rec["i"]]], make, trial_learned, sweep,
+                           aperture=_aperture(p, learned), first=i,
+                           extra=lambda _i, j=j, v=v: {"example": j, "wrist": float(v)})
+        examples = []
+        for j, rec in enumerate(successes):
+            ok = [bool(r["observed"]["grasp"]) for r in ctx.records.records if r["example"] == j]
+            run = _longest_run(ok)
+            centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec["plan"]["q_corrected"][-1])
+            examples.append({"q": rec["plan"]["q_corrected"], "wrist": centre,
+                             "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None})
+        return {"examples": len(examples), "trials": len(ctx.records),
+                "learned": {"wrist_examples": examples}}
+
+
+def _longest_run(ok: list[bool]) -> tuple[int, int] | None:
+    best, start = None, None
+    for k, x in enumerate(ok + [False]):
+        if x and start is None:
+            start = k
+        if not x and start is not None:
+            if best is None or k - start > best[1] - best[0]:
+                best = (start, k)
+            start = None
+    return best
+
+
+# ---------------------------------------------------------------------------- fine_tune
+@dataclass
+class FineTuneParams(GraspParams):
+    from_stages: list[str] = field(default_factory=lambda: ["grasp_cosine", "grasp_wrist"])
+    offsets_v: list[float] = field(default_factory=lambda: [-0.125, -0.25])
+    offsets_u: list[float] = field(default_factory=lambda: [0.125, -0.125])
+    offsets_d: list[float] = field(default_factory=lambda: [0.125, -0.125])
+
+
+class FineTuneStage(Stage):
+    """Learns (a) the final-motion limit from the successes' lengths, (b) whether to stop the
+    arm on the reflex (A/B on the training placements), (c) an aim-point offset in major-axis
+    lengths by a coordinate search; the summary is the tuned policy on the training placements."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        base = _learned(ctx, p)
+        succ = [r for s in p.from_stages for r in _records_of(ctx, s) if r["observed"].get("grasp")]
+        lengths = [r["plan"]["centre_features"]["f_c"] for r in succ if "f_c" in r["plan"].get("centre_features", {})]
+        limit = float(max(lengths)) * 1.05 if lengths else None
+        places = common.placements(ctx, "train", p.trials, 1)
+        configs: list[dict] = []
+        results: dict[str, int] = {}
+
+        def trial_set(tag: str, stop: bool, offset) -> int:
+            k = len(configs)
+            configs.append({"tag": tag, "stop_on_reflex": stop, "offset": offset})
+            learned = {**base, "final_motion_limit": limit, "target_offset": offset}
+            params = grasp_params(p, offset=True, stop_on_reflex=stop)
+            make = _tree_factory(params)
+            if k == 0:
+                write_tree(make(), ctx.run_dir / "trees", ctx.name)
+            run_trials(ctx, places, make, learned, params, aperture=_aperture(p, base),
+                       first=k * p.trials, extra=lambda _i: {"config": k})
+            grasps = sum(r["observed"]["grasp"] for r in ctx.records.records if r["config"] == k)
+            results[tag] = int(grasps)
+            return int(grasps)
+
+        zero = [0.0, 0.0, 0.0]
+        g_stop = trial_set("stop on reflex", True, zero)
+        g_go = trial_set("carry on after reflex", False, zero)
+        stop = g_stop >= g_go
+        best, offset = max(g_stop, g_go), list(zero)
+        for axis, values in ((1, p.offsets_v), (0, p.offsets_u), (2, p.offsets_d)):
+            for v in values:
+                cand = list(offset)
+                cand[axis] = v
+                g = trial_set(f"offset {cand}", stop, cand)
+                if g > best:
+                    best, offset = g, cand
+                    break
+        best_cfg = next(k for k, c in enumerate(configs)
+                        if c["stop_on_reflex"] == stop and c["offset"] == offset)
+        recs = [r for r in ctx.records.records if r["config"] == best_cfg]
+        learned = {"final_motion_limit": limit, "stop_on_reflex": stop, "target_offset": offset,
+                   "configs": configs, "grasps_by_config": results}
+        return grasp_summary(recs, final_motion_limit=round(limit, 2) if limit else None,
+                             stop_on_reflex=stop, target_offset=offset, placements="train",
+                             learned=learned)
+
+    def report(self, run_dir, name, summary, records):
+        import json
+
+        from plugins.stages import grasp_figures
+
+        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        best = [k for k, c in enumerate(learned["configs"]) if c["stop_on_reflex"] == learned["stop_on_reflex"]
+                and c["offset"] == learned["target_offset"]][0]
+        rel = grasp_figures.grasp_map(run_dir, name, [r for r in records if r["config"] == best])
+        lines = [f"## {name}", "", f"Learned: final-motion limit ||c^t - c^p_f|| < {summary['final_motion_limit']}"
+                 f" px (the paper: 21), stop on reflex: {summary['stop_on_reflex']}, aim offset "
+                 f"(u, v, d) = {summary['target_offset']} major-axis units (the paper: +1/8, -1/4, -1/8).",
+                 "", "| configuration | grasps (of 40) |", "|---|---|"]
+        lines += [f"| {tag} | {g} |" for tag, g in learned["grasps_by_config"].items()]
+        return lines + ["", f"![fine-tuned grasp]({rel})", ""]
+
+
+# ---------------------------------------------------------------------------- registration
+def make_palmar(params: PalmarParams) -> PalmarMonitoringStage:
+    """Palmar bumps and accidental grasps among finished reaches."""
+    return PalmarMonitoringStage(params)
+
+
+def make_sweep(params: ApertureSweepParams) -> ApertureSweepStage:
+    """The final reaches at several apertures -> the aperture with most Palmar bumps."""
+    return ApertureSweepStage(params)
+
+
+def make_cosine(params: LearnCosineParams) -> LearnCosineStage:
+    """Palmar-bump rate by rounded cosine of vector pairs -> the approach rule."""
+    return LearnCosineStage(params)
+
+
+def make_grasp(params: GraspParams) -> GraspStage:
+    """A grasp method (cosine approach, pre-shape, wrist, fine-tuning) on a placement set."""
+    return GraspStage(params)
+
+
+def make_wrist(params: WristSearchParams) -> WristSearchStage:
+    """Wrist-roll sweep of each successful grasp -> the centre of its successful range."""
+    return WristSearchStage(params)
+
+
+def make_fine(params: FineTuneParams) -> FineTuneStage:
+    """Learn the final-motion limit, stop-on-reflex and an aim offset on the training set."""
+    return FineTuneStage(params)
+
+
+@hookimpl
+def pps_register_stages(registry) -> None:
+    registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
+    registry.add("aperture_sweep", make_sweep, params=ApertureSweepParams)
+    registry.add("learn_cosine", make_cosine, params=LearnCosineParams)
+    registry.add("grasp", make_grasp, params=GraspParams)
+    registry.add("wrist_search", make_wrist, params=WristSearchParams)
+    registry.add("fine_tune", make_fine, params=FineTuneParams)
