@@ -24,3 +24,5 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_world.py
+	$(VENV)/bin/python benchmarks/bench_graph.py
+	$(VENV)/bin/python benchmarks/bench_protocol.py

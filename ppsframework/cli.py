@@ -74,8 +74,10 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     lines = ["# ppsframework run report", ""]
     if started:
         lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
+                  f"commit {started.get('commit', '?')}, machine {started.get('machine', '?')}, "
                   f"started {started.get('started')}", ""]
-    lines += ["| stage | figures |", "|---|---|"]
+        lines += headline(summary, _stage_specs(cfg))
+    lines += ["## Every stage's figures", "", "| stage | figures |", "|---|---|"]
     for stage, figs in summary.get("stages", {}).items():
         flat = ", ".join(f"{k}={v}" for k, v in figs.items() if not isinstance(v, (dict, list)))
         lines.append(f"| {stage} | {flat} |")
@@ -84,6 +86,27 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     out = run_dir / "report.md"
     out.write_text("\n".join(lines) + "\n")
     return out
+
+
+def headline(summary: dict, specs: list[dict]) -> list[str]:
+    """The opening table: each stage's key figures beside the paper's."""
+    rows = []
+    for spec in specs:
+        figs = summary.get("stages", {}).get(spec["name"])
+        for key, paper in (spec.get("paper") or {}).items():
+            mine = figs.get(key, "–") if figs else "(not run)"
+            rows.append(f"| {spec['name']} | {key} | {_fmt(key, mine)} | {_fmt(key, paper)} |")
+    if not rows:
+        return []
+    return ["| stage | figure | this run | paper |", "|---|---|---|---|", *rows, ""]
+
+
+def _fmt(key: str, v) -> str:
+    """Rates and probabilities as percentages, everything else as it is."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and \
+            (key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")):
+        return f"{100 * v:.1f}%"
+    return str(v)
 
 
 def look(cfg: DictConfig, run_dir: Path) -> dict:

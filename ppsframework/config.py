@@ -61,6 +61,8 @@ class StageSpec:
     name: str = MISSING
     type: str = MISSING
     params: dict[str, Any] = field(default_factory=dict)
+    paper: dict[str, Any] = field(default_factory=dict)
+    """The paper's value of some of this stage's summary figures, shown beside the run's."""
 
 
 @dataclass

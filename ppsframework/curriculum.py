@@ -171,7 +171,28 @@ def check_resume(cfg: DictConfig, run_dir: Path) -> None:
                 f"{run_dir} was started with another configuration (differs in: "
                 f"{', '.join(diff)}); use another hydra.run.dir or the original overrides")
     else:
-        write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S")})
+        write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+                                 "commit": _commit(), "machine": _machine()})
+
+
+def _commit() -> str:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parent, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
+        return out.stdout.strip() + ("+changes" if dirty else "") if out.returncode == 0 else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _machine() -> str:
+    import os
+    import platform
+
+    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
 
 
 def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world: Callable,

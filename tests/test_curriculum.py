@@ -134,7 +134,8 @@ def test_every_curriculum_composes_and_names_registered_stages():
 # ------------------------------------------------------------------ the real stages (slow)
 NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a few trials
 TINY_STAGES = ("babble", "observe_bumps", "reach_random", "learn_intersection", "reach_candidates",
-               "learn_nearest", "reach_jacobian")
+               "learn_nearest", "reach_jacobian", "palmar_monitoring", "aperture_sweep",
+               "learn_cosine", "grasp_cosine", "wrist_search", "fine_tune", "grasp_test")
 
 
 def _pps_run(run_dir, *extra, wait=True):
@@ -201,6 +202,15 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
         assert (tiny_run / "trees" / f"{name}.txt").exists() and (tiny_run / "trees" / f"{name}.dot").exists()
     assert "q_corrected" in json.loads((tiny_run / "records" / "reach_jacobian.jsonl").read_text()
                                        .splitlines()[0])["plan"]
+    for name in ("grasp_cosine", "fine_tune", "grasp_test"):
+        for key in ("trials", "miss", "bump", "palmar_bump", "grasp", "true_grasp"):
+            assert isinstance(s[name][key], int), (name, key)
+        assert s[name]["miss"] + s[name]["bump"] + s[name]["palmar_bump"] + s[name]["grasp"] == s[name]["trials"]
+    assert s["aperture_sweep"]["aperture"] in (0.5, 1.0)
+    fine = json.loads((tiny_run / "checkpoints" / "fine_tune.json").read_text())["learned"]
+    assert {"final_motion_limit", "stop_on_reflex", "target_offset"} <= set(fine)
+    rule = json.loads((tiny_run / "checkpoints" / "learn_cosine.json").read_text())["learned"]["approach"]
+    assert rule["g_f~o"] in (-1.0, -0.5, 0.0, 0.5, 1.0) and rule["preshape_length"] > 0
     learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
     assert learned["intersection"]["feature"] in learned["tables"]
     placements = [tuple(map(tuple, json.loads(x)["placement"]))
@@ -218,7 +228,8 @@ def test_same_seed_gives_identical_records(tiny_run, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("reach_candidates", 2)])
+@pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("reach_candidates", 2),
+                                         ("fine_tune", 3)])
 def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
     d = tmp_path / "k"
     proc = _pps_run(d, wait=False)

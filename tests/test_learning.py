@@ -122,3 +122,52 @@ def test_a_new_intersection_feature_plugin_takes_part_and_wins(tmp_path):
     assert out["feature"] == "oracle_b" and out["best_p"] == 1.0
     assert out["learned"]["intersection"]["order"][0] == 3
     assert out["learned"]["intersection"]["order"][-1] is None, "the last fallback is any node"
+
+
+def test_longest_successful_wrist_range():
+    from plugins.stages.grasp import _longest_run
+
+    assert _longest_run([False, True, True, False, True, True, True, False]) == (4, 7)
+    assert _longest_run([True, True]) == (0, 2)
+    assert _longest_run([False, False]) is None
+
+
+def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
+    from plugins.stages.grasp import LearnCosineParams, LearnCosineStage
+
+    graph, _ = linear_graph(120, seed=5)  # every node's gripper vector is (0, 2, 0): along v
+    rng = np.random.default_rng(2)
+    log = RecordLog(tmp_path / "records" / "reach_jacobian.jsonl")
+    for i in range(40):
+        nf = int(rng.integers(1, graph.n_nodes))
+        path = graph.shortest_path(nf)
+        across = i % 2 == 0  # target axis along u: perpendicular to the fingers
+        log.append({"i": i, "aperture": 1.0, "plan": {"path": path, "final_node": nf},
+                    "target": {"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
+                    "observed": {"palmar_bump": across}})
+    log.close()
+    params = LearnCosineParams(from_stages=["reach_jacobian"], aperture_from="")
+    out = LearnCosineStage(params).run(_ctx(tmp_path, build_plugin_manager(), graph))
+    assert out["rule_gf_o"] == 0.0, "fingers across the block's major axis"
+    table = out["learned"]["table"]["g_f~o"]
+    assert table["0.0"]["rate"] == 1.0 and table["-1.0"]["rate"] == 0.0
+    assert out["learned"]["approach"]["preshape_length"] > 0
+
+
+def test_compare_reports_drops_only_on_the_same_placements(tmp_path):
+    from plugins.stages.compare import CompareParams, CompareRow, CompareStage
+    from ppsframework.records import write_json_atomic
+
+    for name, final, kind in (("a", 10, "train"), ("b", 8, "train"), ("c", 5, "test")):
+        write_json_atomic(tmp_path / "checkpoints" / f"{name}.json", {"summary": {
+            "trials": 40, "observed_bump_final": final, "observed_bump_any": final,
+            "true_bump": final, "placements": kind}})
+    stage = CompareStage(CompareParams(rows=[CompareRow("a", "A", 0.5), CompareRow("b", "B", None),
+                                             CompareRow("c", "C", None)]))
+    out = stage.run(_ctx(tmp_path, build_plugin_manager(), linear_graph(10)[0], name="cmp"))
+    assert not out["monotone"]
+    lines = "\n".join(stage.report(tmp_path, "cmp", out, []))
+    assert "A -> B" in lines and "B -> C" not in lines and "| A | 40 | 25.0% |" in lines
+    with pytest.raises(LookupError, match="'zzz' has not finished"):
+        CompareStage(CompareParams(rows=[CompareRow("zzz")])).run(_ctx(tmp_path / "x", build_plugin_manager(),
+                                                                       linear_graph(10)[0], name="cmp"))

@@ -146,3 +146,77 @@ def test_trees_are_written_as_text_and_dot(tmp_path):
     write_tree(create_reach_tree("nearest", jacobian=True), tmp_path, "reach")
     assert "CorrectWithJacobian" in (tmp_path / "reach.txt").read_text()
     assert (tmp_path / "reach.dot").read_text().startswith(("digraph", "strict digraph"))
+
+
+class GraspingAgent(ScriptedAgent):
+    """The reflex fires during the final motion and the block then moves with the hand."""
+
+    def __init__(self, graph):
+        super().__init__()
+        self.graph = graph
+        self.held = False
+
+    def move_through(self, waypoints, aperture, record=False, stop_when=None, stop_on_reflex=None):
+        forward = stop_when is not None
+        self.calls.append(("forward" if forward else "back", len(waypoints)))
+        if forward:
+            for i in range(len(waypoints) - 1):
+                if stop_when(i, self._senses()):
+                    return MoveResult(i, "callback", False, np.zeros(7), [], None)
+            self.moved = self.held = True
+            return MoveResult(len(waypoints) - 2, "reflex", True, np.asarray(waypoints[-1]), [], None)
+        shots = [Senses(np.asarray(q, float), 0.3, np.zeros((*SHAPE, 3), np.uint8),
+                        np.ones(SHAPE, np.float32), True) for q in waypoints] if record else []
+        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), shots, None)
+
+
+class GraspingPerception(ScriptedPerception):
+    def objects(self, senses):
+        if not self.agent.held:
+            return super().objects(senses)
+        g = self.agent.graph
+        n = int(np.argmin(np.linalg.norm(g.q - senses.q, axis=1)))
+        return [ObjectRep("green", g.hand.get(n), g.d_hand[n].astype(float), g.c_hand[n].astype(float), np.zeros(3))]
+
+
+def test_a_palmar_bump_that_carries_the_block_home_is_a_grasp(graph):
+    agent = GraspingAgent(graph)
+    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
+    services.perception = GraspingPerception(agent)
+    out = run_tree(create_reach_tree("random"), services)
+    assert out["forward"]["reflex"] and out["forward"]["reached_final"]
+    assert out["grasp_check"]["held"] and all(out["grasp_check"]["per_node"])
+    assert out["result"]["outcome"] == "grasp" and out["result"]["bump_final"]
+
+
+class DroppingPerception(GraspingPerception):
+    """The block moves with the hand, but is gone (dropped) by the time the hand is home."""
+
+    def objects(self, senses):
+        home = self.agent.graph.q[self.agent.graph.home]
+        if self.agent.held and np.allclose(senses.q, home):
+            return []
+        return super().objects(senses)
+
+
+def test_a_palmar_bump_that_drops_the_block_is_not_a_grasp(graph):
+    agent = GraspingAgent(graph)
+    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
+    services.perception = DroppingPerception(agent)
+    out = run_tree(create_reach_tree("random"), services)
+    assert out["result"]["palmar_bump"] and not out["grasp_check"]["held"]
+    assert out["grasp_check"]["per_node"][-1] is False and all(out["grasp_check"]["per_node"][:-1])
+    assert out["result"]["outcome"] == "palmar_bump"
+
+
+def test_grasp_tree_factory_options():
+    from actions.trees import create_grasp_tree
+
+    names = [n.name for n in create_grasp_tree("cosine", preshape=True, wrist=True, offset=True).iterate()]
+    for leaf in ("ChooseByCosine", "OffsetTarget", "CorrectWithJacobian", "WristFromExamples", "Preshape",
+                 "CheckGrasp", "Classify"):
+        assert leaf in names
+    plain = [n.name for n in create_grasp_tree("nearest", preshape=False).iterate()]
+    assert "Preshape" not in plain and "ChooseByFeature" in plain
+    with pytest.raises(ValueError, match="allowed: cosine, nearest"):
+        create_grasp_tree("sideways")

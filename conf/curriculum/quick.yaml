@@ -2,7 +2,7 @@
 stages:
   - name: babble
     type: babble
-    params: {nodes: 300, sigma_fraction: 0.1}
+    params: {nodes: 300, sigma_fraction: 0.1, densify_factor: 1.5}
   - name: observe_bumps
     type: observe_bumps
     params: {min_rare: 5, max_trials: 8, n_blocks: 3}

@@ -2,7 +2,7 @@
 stages:
   - name: babble
     type: babble
-    params: {nodes: 120, sigma_fraction: 0.1}
+    params: {nodes: 120, sigma_fraction: 0.1, densify_factor: 1.5}
   - name: observe_bumps
     type: observe_bumps
     params: {min_rare: 3, max_trials: 6, min_trials: 6, n_blocks: 3}
@@ -21,3 +21,24 @@ stages:
   - name: reach_jacobian
     type: reach
     params: {selection: nearest, jacobian: true, trials: 3, intersection_from: learn_intersection, selection_from: learn_nearest}
+  - name: palmar_monitoring
+    type: palmar_monitoring
+    params: {from_stage: reach_jacobian}
+  - name: aperture_sweep
+    type: aperture_sweep
+    params: {apertures: [0.5, 1.0], trials: 2}
+  - name: learn_cosine
+    type: learn_cosine
+    params: {from_stages: [reach_jacobian, aperture_sweep], aperture_from: aperture_sweep, min_trials: 1}
+  - name: grasp_cosine
+    type: grasp
+    params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  - name: wrist_search
+    type: wrist_search
+    params: {from_stage: grasp_cosine, values: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  - name: fine_tune
+    type: fine_tune
+    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+  - name: grasp_test
+    type: grasp
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 2, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}

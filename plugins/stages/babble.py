@@ -36,6 +36,9 @@ class BabbleParams:
     """Proposals per step before giving up with an error (a body that is never safe)."""
     aperture: float = 1.0
     densify: bool = True
+    densify_factor: float = 1.0
+    """Edges join nodes closer than this times the mean chain-edge length (the paper: 1).  Small
+    smoke-test graphs use more, so that their paths stay short."""
 
 
 def _hand_record(hand: HandRep | None) -> dict | None:
@@ -65,6 +68,8 @@ class BabbleStage(Stage):
             raise ValueError(f"babble.params.nodes = {params.nodes}; allowed: >= 2")
         if not 0 < params.sigma_fraction <= 1:
             raise ValueError(f"babble.params.sigma_fraction = {params.sigma_fraction}; allowed: (0, 1]")
+        if params.densify_factor <= 0:
+            raise ValueError(f"babble.params.densify_factor = {params.densify_factor}; allowed: > 0")
         if params.path_checks < 0:
             raise ValueError(f"babble.params.path_checks = {params.path_checks}; allowed: >= 0")
 
@@ -126,7 +131,9 @@ class BabbleStage(Stage):
         babble_seconds = time.perf_counter() - t0
         ctx.world.hold_marker(False)
         t1 = time.perf_counter()
-        graph.finish(densify=p.densify)
+        graph.finish(densify=False)
+        if p.densify:
+            graph.densify(p.densify_factor * graph.mean_chain_length())
         home = graph.choose_home(info.rest_q)
         densify_seconds = time.perf_counter() - t1
         ctx.artifacts.save_graph(graph)
