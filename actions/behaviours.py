@@ -246,7 +246,7 @@ class MoveForwardWatching(Leaf):
     previous pass stopped, ignoring changes, then continue watching."""
 
     reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
-    writes = ("forward",)
+    writes = ("forward", "forward_frames")
 
     def __init__(self, name: str = "MoveForwardWatching", resume: bool = False):
         super().__init__(name)
@@ -264,8 +264,10 @@ class MoveForwardWatching(Leaf):
         masks = [o.mask for o in self.get("objects").values()]
         ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
         seen = {"at": None}
+        frames = []
 
         def stop(i, senses):
+            frames.append(senses.rgb)
             if i <= ignore_until:
                 return False
             if _changed(home, senses.rgb, masks, self.services.watch):
@@ -286,7 +288,10 @@ class MoveForwardWatching(Leaf):
                    "q_end": res.q_end}
         if self.resume:
             forward["reflex"] = forward["reflex"] or self.get("forward")["reflex"]
+        if res.final is not None and (not frames or res.final.rgb is not frames[-1]):
+            frames.append(res.final.rgb)
         self.set("forward", forward)
+        self.set("forward_frames", frames)
         self.feedback_message = f"stopped at {res.reached}/{last} ({res.stopped_by})"
         return Status.SUCCESS
 

@@ -171,3 +171,14 @@ def test_compare_reports_drops_only_on_the_same_placements(tmp_path):
     with pytest.raises(LookupError, match="'zzz' has not finished"):
         CompareStage(CompareParams(rows=[CompareRow("zzz")])).run(_ctx(tmp_path / "x", build_plugin_manager(),
                                                                        linear_graph(10)[0], name="cmp"))
+
+
+def test_frame_strip_of_a_grasp(tmp_path):
+    from plugins.stages.grasp_figures import frame_strip
+
+    assert frame_strip(tmp_path, "grasp_x") is None
+    (tmp_path / "frames").mkdir()
+    frames = np.zeros((8, 12, 16, 3), np.uint8)
+    np.savez_compressed(tmp_path / "frames" / "grasp_x_7.npz", forward=frames, back=frames[:3])
+    rel = frame_strip(tmp_path, "grasp_x")
+    assert rel == "figures/grasp_x_frames.png" and (tmp_path / rel).stat().st_size > 0

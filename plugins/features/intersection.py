@@ -46,7 +46,6 @@ class SweptIntersection(FeatureFunction):
         return out
 
 
-
 @hookimpl
 def pps_register_features(registry) -> None:
     registry.add("p_f", NodeMaskIntersection("palm"), doc="palm mask and depth range of n_f vs the target")

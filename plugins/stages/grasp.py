@@ -274,10 +274,11 @@ class GraspStage(Stage):
         from plugins.stages import grasp_figures
 
         rel = grasp_figures.grasp_map(run_dir, name, records)
+        strip = grasp_figures.frame_strip(run_dir, name)
         return [f"## {name}", "", f"{summary['method']} on the {summary['placements']} placements: "
                 f"grasp {summary['grasp']}, Palmar bump {summary['palmar_bump']}, bump {summary['bump']}, "
                 f"miss {summary['miss']} (ground truth: {summary['true_grasp']} held).", "",
-                f"![grasp placements]({rel})", ""]
+                f"![grasp placements]({rel})", "", *([f"![a successful grasp]({strip})", ""] if strip else [])]
 
 
 def grasp_params(p, **changes) -> GraspParams:

@@ -59,3 +59,29 @@ def grasp_outcome(r: dict) -> str:
 
 def grasp_map(run_dir: Path, name: str, records: list[dict]) -> str:
     return placement_map(run_dir, name, records, outcome=grasp_outcome, colours=GRASP_COLOURS)
+
+
+def frame_strip(run_dir: Path, name: str) -> str | None:
+    """Forward and return RGB percepts of the stage's first successful grasp, two rows."""
+    files = sorted((run_dir / "frames").glob(f"{name}_*.npz")) if (run_dir / "frames").exists() else []
+    if not files:
+        return None
+    plt = _plt()
+    with np.load(files[0]) as z:
+        rows = [list(z["forward"]), list(z["back"])]
+    n = max(len(r) for r in rows)
+    if n == 0:
+        return None
+    keep = lambda r: r if len(r) <= 6 else r[:3] + r[-3:]  # noqa: E731 - the paper omits middles
+    rows = [keep(r) for r in rows]
+    n = max(len(r) for r in rows)
+    fig, axes = plt.subplots(2, n, figsize=(1.8 * n, 3.2), squeeze=False)
+    for i, (row, label) in enumerate(zip(rows, ("forward P'", "return P''"))):
+        for j in range(n):
+            ax = axes[i][j]
+            ax.axis("off")
+            if j < len(row):
+                ax.imshow(row[j])
+        axes[i][0].set_title(label, fontsize=8, loc="left")
+    fig.suptitle(f"{name}: a successful grasp (trial {files[0].stem.rsplit('_', 1)[1]})", fontsize=9)
+    return _save(fig, run_dir, f"{name}_frames")

@@ -231,10 +231,24 @@ def run_trials(ctx: StageContext, places, make_tree, learned: dict, p, *, apertu
                              "grasp": bool(block["held"]) if block else False, "blocks": truth}}
             if extra is not None:
                 rec.update(extra(i))
+            if result["outcome"] == "grasp":
+                _keep_frames(ctx, i, out)
             ctx.records.append(rec)
             if after is not None:
                 after(rec)
             bar.update(1)
+
+
+def _keep_frames(ctx: StageContext, i: int, out: dict) -> None:
+    """The RGB percepts of the stage's first successful grasp, forward and return (for the
+    report's strip of frames)."""
+    d = ctx.run_dir / "frames"
+    if d.exists() and any(d.glob(f"{ctx.name}_*.npz")):
+        return
+    d.mkdir(exist_ok=True)
+    back = [s.rgb for s in (out.get("returned") or {}).get("senses", [])]
+    np.savez_compressed(d / f"{ctx.name}_{i}.npz", forward=np.array(out.get("forward_frames") or []),
+                        back=np.array(back))
 
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
