@@ -179,6 +179,10 @@ class BaxterBody(Body):
         self._arm_link_names = {n for n in self._check_links
                                 if n.startswith("left_") or n.startswith("l_gripper")}
         self._arm_link_names.discard("left_arm_mount")
+        # the rest of the body never moves relative to itself: no contacts among its links
+        for name, link in self._check_links.items():
+            if name not in self._arm_link_names:
+                sw.set_collision_id(link, 1, 2)
 
         self.reset_arm(rest, aperture=1.0)
         self.scene.step()
