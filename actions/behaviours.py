@@ -182,7 +182,7 @@ class PlanPath(Leaf):
     """Shortest path home -> n_f; with ``avoid_target`` the non-final edges whose swept mask or
     depth range meets the target are removed (relaxing to mask-and-depth, then to none)."""
 
-    reads = ("final_node", "path_goal", "situation", "plan")
+    reads = ("final_node", "path_goal", "approach", "situation", "plan")
     writes = ("path", "plan")
 
     def __init__(self, name: str = "PlanPath", avoid_target: bool = False):
@@ -195,7 +195,10 @@ class PlanPath(Leaf):
         path, level = None, "none"
         if self.avoid_target and self.has("situation"):
             s = self.get("situation")
-            final_edges = np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
+            # the final edge may meet the target; with a pre-shape the final motion is off the
+            # graph, so every edge of the path should keep clear of it
+            final_edges = [] if self.has("approach") else \
+                np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
             mask_hit = g.swept_intersects(s.target_mask, s.target_depth, need_depth=False)
             depth_hit = g.swept_intersects(s.target_mask, s.target_depth, need_mask=False)
             for level, bad in (("mask or depth", mask_hit | depth_hit), ("mask and depth", mask_hit & depth_hit)):
@@ -444,7 +447,7 @@ class Preshape(Leaf):
     """q*_p = q*_f moved back along the gripper vector by the learned length (image space,
     through Ĵ⁺(n_f)); the path will end home -> n_n (the node nearest q*_p) -> q*_p -> q*_f."""
 
-    reads = ("final_node", "q_final", "plan")
+    reads = ("final_node", "q_final", "plan", "situation")
     writes = ("approach", "path_goal", "plan")
 
     def update(self) -> Status:
@@ -459,7 +462,13 @@ class Preshape(Leaf):
             return Status.FAILURE
         lim = self.services.agent.info.limits
         q_p = np.clip(q_f + (-length * gf / norm) @ Jp, lim[:, 0], lim[:, 1])
-        n_n = int(np.argmin(np.linalg.norm(g.q - q_p, axis=1)))
+        # n_n: the node nearest q*_p among those whose hand would not already meet the target
+        # (visiting such a node would bump the block before the approach)
+        d = np.linalg.norm(g.q - q_p, axis=1)
+        if self.has("situation"):
+            s = self.get("situation")
+            d[g.candidates(s.target_mask, s.target_depth, which="hand")] = np.inf
+        n_n = int(np.argmin(d))
         plan = dict(self.get("plan"))
         plan.update({"q_preshape": q_p.tolist(), "preshape_node": n_n, "preshape_length": length})
         self.set("approach", [q_p, q_f])
