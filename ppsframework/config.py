@@ -71,6 +71,13 @@ class CurriculumConfig:
 
 
 @dataclass
+class ParallelConfig:
+    workers: int = 2
+    """Worker processes for independent trials (joblib); 1 runs every trial in this process.
+    The records are the same either way."""
+
+
+@dataclass
 class Config:
     seed: int = 0
     body: PluginChoice = field(default_factory=PluginChoice)
@@ -78,6 +85,7 @@ class Config:
     scene: SceneConfig = field(default_factory=SceneConfig)
     look: LookConfig = field(default_factory=LookConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    parallel: ParallelConfig = field(default_factory=ParallelConfig)
 
 
 def register_configs() -> None:

@@ -101,6 +101,8 @@ class StageContext:
     records: RecordLog
     artifacts: Artifacts
     show_progress: bool = False
+    workers: int = 1
+    """Processes a stage may run independent trials in (``parallel.workers``)."""
     extra: dict = field(default_factory=dict)
 
     def rng(self, *key: int) -> np.random.Generator:
@@ -154,8 +156,8 @@ def _stage_specs(cfg: DictConfig) -> list[dict]:
 
 def _fingerprint(cfg: DictConfig) -> dict:
     c = OmegaConf.to_container(cfg, resolve=True)
-    c.pop("hydra", None)
-    c.pop("look", None)
+    for key in ("hydra", "look", "parallel"):  # none of these changes what a run records
+        c.pop(key, None)
     return c
 
 
@@ -223,7 +225,8 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
         ctx = StageContext(name, index, int(cfg.seed), run_dir,
                            AgentView(body) if body else None, body.is_safe if body else None,
                            world.perception if body else None, plugins,
-                           Experimenter(body) if body else None, records, artifacts, show)
+                           Experimenter(body) if body else None, records, artifacts, show,
+                           workers=int(cfg.get("parallel", {}).get("workers", 1)))
         t0 = time.perf_counter()
         try:
             result = stage.run(ctx)

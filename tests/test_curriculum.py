@@ -221,8 +221,9 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
 
 
 @pytest.mark.slow
-def test_same_seed_gives_identical_records(tiny_run, tmp_path):
-    out = _pps_run(tmp_path / "b")
+def test_same_seed_gives_identical_records_in_one_process_or_two(tiny_run, tmp_path):
+    # tiny_run used the default two worker processes; this run does every trial in one
+    out = _pps_run(tmp_path / "b", "parallel.workers=1")
     assert out.returncode == 0, out.stderr
     assert _records(tmp_path / "b") == _records(tiny_run)
 

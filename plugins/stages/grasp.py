@@ -13,6 +13,7 @@ fine_tune          learns the final-motion limit, stop-on-reflex (A/B) and an ai
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from dataclasses import dataclass, field
 from typing import Optional
@@ -111,7 +112,7 @@ def _aperture(p, learned) -> float:
 
 
 def _tree_factory(p: GraspParams):
-    return lambda: create_grasp_tree(p.approach, p.preshape, p.wrist, p.offset, p.retries)
+    return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -142,7 +143,7 @@ class ApertureSweepStage(Stage):
         learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
                                                "intersection": p.intersection_from,
                                                "selection": p.selection_from})
-        make = lambda: create_reach_tree("nearest", True, p.retries)  # noqa: E731
+        make = functools.partial(create_reach_tree, "nearest", True, p.retries)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, "train", p.trials, 1)
         for k, a in enumerate(p.apertures):

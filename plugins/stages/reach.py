@@ -8,6 +8,7 @@ learn_nearest        P(bump | f < k) for every centre feature -> the selection r
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import best_curve, group_table, p_below_k, two_clusters
+from ppsframework.records import jsonable
 from plugins.stages import common
 
 
@@ -182,7 +184,7 @@ class ReachStage(Stage):
         learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
                                                "intersection": p.intersection_from,
                                                "selection": p.selection_from})
-        make = lambda: create_reach_tree(p.selection, p.jacobian, p.retries)  # noqa: E731
+        make = functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         run_trials(ctx, places, make, learned, p)
@@ -202,53 +204,69 @@ class ReachStage(Stage):
 
 def run_trials(ctx: StageContext, places, make_tree, learned: dict, p, *, aperture: float | None = None,
                first: int = 0, extra=None, after=None) -> None:
-    """Run (and record) one trial per placement with a fresh tree each, from where the records
-    end.  ``extra(i)`` adds fields to a record; ``after(record)`` sees each finished record."""
-    graph = ctx.artifacts.graph
+    """Run (and record, in order) one trial per placement with a fresh tree each, from where the
+    records end.  ``extra(i)`` adds fields to a record; ``after(record)`` sees each finished
+    record (and makes the trials sequential, since it may change what the next one uses).
+    With ``ctx.workers`` > 1 the trials run in that many joblib worker processes, each with its
+    own world; a trial depends only on its index, placement and the learned choices, so the
+    records are the same as a sequential run's."""
     aperture = p.aperture if aperture is None else aperture
     n = first + len(places)
+    todo = list(range(len(ctx.records), n))
+    if ctx.workers > 1 and after is None and len(todo) > 1:
+        from plugins.stages.workers import parallel_trials
+
+        results = parallel_trials(ctx, [(i, places[i - first]) for i in todo], make_tree, learned, p, aperture)
+    else:
+        results = (one_trial(ctx, i, places[i - first], make_tree, learned, p, aperture) for i in todo)
     with ctx.progress(n, initial=len(ctx.records)) as bar:
-        for i in range(len(ctx.records), n):
-            place = places[i - first]
-            ctx.world.reset_arm(graph.q[graph.home], aperture)
-            ctx.world.place_blocks(place)
-            out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
-                                                        getattr(p, "stop_on_reflex", None)))
-            truth = common.truth_of_blocks(ctx.world.ground_truth())
-            target = out.get("target")
-            result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None,
-                                           "palmar_bump": False, "grasp": False, "outcome": "miss"}
-            block = truth.get(target.label) if target is not None else next(iter(truth.values()), None)
-            fwd = out.get("forward") or {}
-            rec = {"i": i, "placement": place.xy, "aperture": aperture, "status": out["status"],
-                   "failed_at": out["failed_at"], "plan": out.get("plan", {}),
-                   "candidate_group": out.get("candidate_group"),
-                   "target": common.object_record(target) if target is not None else None,
-                   "forward": {k: v for k, v in fwd.items()},
-                   "grasp_check": out.get("grasp_check"),
-                   "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
-                   "truth": {"bump": bool(block["displaced"]) if block else False,
-                             "grasp": bool(block["held"]) if block else False, "blocks": truth}}
+        for i, (rec, frames) in zip(todo, results):
             if extra is not None:
                 rec.update(extra(i))
-            if result["outcome"] == "grasp":
-                _keep_frames(ctx, i, out)
+            if frames is not None:
+                _keep_frames(ctx, i, frames)
             ctx.records.append(rec)
             if after is not None:
                 after(rec)
             bar.update(1)
 
 
-def _keep_frames(ctx: StageContext, i: int, out: dict) -> None:
+def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float):
+    """One trial from a reset world: the record, and the frames when it was a grasp."""
+    graph = ctx.artifacts.graph
+    ctx.world.reset_arm(graph.q[graph.home], aperture)
+    ctx.world.place_blocks(place)
+    out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
+                                                getattr(p, "stop_on_reflex", None)))
+    truth = common.truth_of_blocks(ctx.world.ground_truth())
+    target = out.get("target")
+    result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None,
+                                   "palmar_bump": False, "grasp": False, "outcome": "miss"}
+    block = truth.get(target.label) if target is not None else next(iter(truth.values()), None)
+    rec = {"i": i, "placement": place.xy, "aperture": aperture, "status": out["status"],
+           "failed_at": out["failed_at"], "plan": out.get("plan", {}),
+           "candidate_group": out.get("candidate_group"),
+           "target": common.object_record(target) if target is not None else None,
+           "forward": dict(out.get("forward") or {}),
+           "grasp_check": out.get("grasp_check"),
+           "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
+           "truth": {"bump": bool(block["displaced"]) if block else False,
+                     "grasp": bool(block["held"]) if block else False, "blocks": truth}}
+    frames = None
+    if result["outcome"] == "grasp":
+        frames = {"forward": np.array(out.get("forward_frames") or []),
+                  "back": np.array([s.rgb for s in (out.get("returned") or {}).get("senses", [])])}
+    return jsonable(rec), frames
+
+
+def _keep_frames(ctx: StageContext, i: int, frames: dict) -> None:
     """The RGB percepts of the stage's first successful grasp, forward and return (for the
     report's strip of frames)."""
     d = ctx.run_dir / "frames"
     if d.exists() and any(d.glob(f"{ctx.name}_*.npz")):
         return
     d.mkdir(exist_ok=True)
-    back = [s.rgb for s in (out.get("returned") or {}).get("senses", [])]
-    np.savez_compressed(d / f"{ctx.name}_{i}.npz", forward=np.array(out.get("forward_frames") or []),
-                        back=np.array(back))
+    np.savez_compressed(d / f"{ctx.name}_{i}.npz", **frames)
 
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
