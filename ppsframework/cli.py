@@ -71,6 +71,8 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     summary = json.loads((run_dir / "summary.json").read_text())
     started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
     cfg = OmegaConf.create(started.get("config", {}))
+    if "curriculum" in started.get("config", {}):
+        _add_paper_numbers(cfg)
     lines = ["# ppsframework run report", ""]
     if started:
         lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
@@ -88,6 +90,18 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     return out
 
 
+def _add_paper_numbers(cfg) -> None:
+    """The paper's numbers come from the current curriculum file of the same stages (they are
+    not part of a run's configuration)."""
+    names = [s.name for s in cfg.curriculum.stages]
+    for option in sorted(Path(CONF_DIR, "curriculum").glob("*.yaml")):
+        stages = OmegaConf.load(option).get("stages") or []
+        if [s.get("name") for s in stages] == names:
+            for mine, theirs in zip(cfg.curriculum.stages, stages):
+                mine["paper"] = theirs.get("paper") or {}
+            return
+
+
 def headline(summary: dict, specs: list[dict]) -> list[str]:
     """The opening table: each stage's key figures beside the paper's."""
     rows = []
@@ -103,6 +117,8 @@ def headline(summary: dict, specs: list[dict]) -> list[str]:
 
 def _fmt(key: str, v) -> str:
     """Rates and probabilities as percentages, everything else as it is."""
+    if v is None:
+        return "–"
     if isinstance(v, (int, float)) and not isinstance(v, bool) and \
             (key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")):
         return f"{100 * v:.1f}%"

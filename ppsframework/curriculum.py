@@ -158,6 +158,8 @@ def _fingerprint(cfg: DictConfig) -> dict:
     c = OmegaConf.to_container(cfg, resolve=True)
     for key in ("hydra", "look", "parallel"):  # none of these changes what a run records
         c.pop(key, None)
+    for stage in (c.get("curriculum") or {}).get("stages") or []:
+        stage.pop("paper", None)  # the paper's numbers are for the report only
     return c
 
 

@@ -11,7 +11,7 @@ stages:
   - name: reach_random
     type: reach
     params: {selection: random, trials: 40}
-    paper: {reliability_final: 0.2}
+    paper: {reliability_final: 0.2, reliability_true: null}
   - name: learn_intersection
     type: learn_intersection
     params: {from_stage: observe_bumps}
@@ -19,7 +19,7 @@ stages:
   - name: reach_candidates
     type: reach
     params: {selection: candidates, trials: 40, intersection_from: learn_intersection}
-    paper: {reliability_final: 0.525}
+    paper: {reliability_final: 0.525, reliability_true: null}
   - name: learn_nearest
     type: learn_nearest
     params: {from_stage: reach_candidates}
@@ -27,14 +27,15 @@ stages:
   - name: reach_nearest
     type: reach
     params: {selection: nearest, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
-    paper: {reliability_final: 0.775}
+    paper: {reliability_final: 0.775, reliability_true: null}
   - name: reach_jacobian
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
-    paper: {reliability_final: 1.0}
+    paper: {reliability_final: 1.0, reliability_true: null}
   - name: reach_test
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest}
+    paper: {reliability_final: null, reliability_true: null}
   - name: reach_methods
     type: compare
     params:
@@ -59,22 +60,22 @@ stages:
   - name: grasp_cosine
     type: grasp
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
-    paper: {grasp: 14, grasp_rate: 0.35}
+    paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: grasp_cosine, values: 9, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: grasp_wrist
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
-    paper: {grasp: 20, grasp_rate: 0.5}
+    paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   - name: fine_tune
     type: fine_tune
     params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
-    paper: {grasp: 29, grasp_rate: 0.725, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
+    paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   - name: grasp_test
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
-    paper: {grasp: 19, grasp_rate: 0.475}
+    paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   - name: grasp_methods
     type: compare
     params:
