@@ -138,10 +138,17 @@ TINY_STAGES = ("babble", "observe_bumps", "reach_random", "learn_intersection", 
                "learn_cosine", "grasp_cosine", "wrist_search", "fine_tune", "grasp_test")
 
 
+def _default_sigint():
+    # a job started in the background (as CI may start this suite) inherits an ignored SIGINT;
+    # give the child the disposition an interactive user's Ctrl-C meets
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _pps_run(run_dir, *extra, wait=True):
     args = [str(BIN / "pps-run"), f"hydra.run.dir={run_dir}", "curriculum=tiny", *extra]
     if not wait:
-        return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=_default_sigint)
     return subprocess.run(args, capture_output=True, text=True, timeout=900)
 
 
