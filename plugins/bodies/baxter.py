@@ -159,6 +159,7 @@ class BaxterBody(Body):
         self.marker = self._build_marker()
         self._marker_held = False
         self.blocks = [self._build_block(b, k) for k, b in enumerate(self.scene_cfg.blocks)]
+        self._in_scene = [False] * len(self.blocks)
         self._placed: list[np.ndarray | None] = [None] * len(self.blocks)
 
         self.camera = self.scene.add_camera("pps_camera", params.width, params.height,
@@ -252,15 +253,8 @@ class BaxterBody(Body):
         b.add_box_visual(half_size=half, material=sapien.render.RenderMaterial(
             base_color=[*spec.rgb, 1.0]))
         blk = b.build(name=f"block_{spec.name}")
-        self._park(blk, k)
+        self.scene.remove_entity(blk)  # a block is in the scene only while it is placed
         return blk
-
-    def _park(self, blk, k: int):
-        import sapien
-
-        rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
-        rb.kinematic = True
-        blk.set_pose(sapien.Pose([-3.0 - k, 3.0, -0.5]))
 
     # ------------------------------------------------------------------ state helpers
     def _arm_q(self) -> np.ndarray:
@@ -545,31 +539,37 @@ class BaxterBody(Body):
                              f"y in [{lo[1]:.3f}, {hi[1]:.3f}]")
 
     def place_blocks(self, placement: Placement | None) -> None:
+        """Put the blocks at ``placement`` exactly.  Every block is first taken out of the
+        physics scene and the placed ones are added back in block order, so the simulator's
+        state (actor order, contact caches) no longer depends on earlier trials: the same
+        placement and motions give the same result in any process."""
         import sapien
 
         if placement is not None and len(placement.xy) > len(self.blocks):
             raise ValueError(f"placement has {len(placement.xy)} positions; the scene has "
                              f"{len(self.blocks)} blocks")
+        xy = [] if placement is None else list(placement.xy)
+        for k in range(len(xy)):
+            self._check_xy(k, xy[k])
         for k, blk in enumerate(self.blocks):
-            if placement is None or k >= len(placement.xy):
-                self._park(blk, k)
-                self._placed[k] = None
-                continue
-            self._check_xy(k, placement.xy[k])
-            x, y = placement.xy[k]
+            if self._in_scene[k]:
+                self.scene.remove_entity(blk)
+                self._in_scene[k] = False
+            self._placed[k] = None
+        for k, (x, y) in enumerate(xy):
+            blk = self.blocks[k]
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
-            rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
-            rb.kinematic = False
             blk.set_pose(sapien.Pose([x, y, z]))
+            self.scene.add_entity(blk)
+            self._in_scene[k] = True
+            rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
             rb.set_linear_velocity([0, 0, 0])
             rb.set_angular_velocity([0, 0, 0])
             self._placed[k] = np.array([x, y, z])
         for _ in range(10):
             self.scene.step()
-        for k, blk in enumerate(self.blocks):
-            if self._placed[k] is not None:
-                self._placed_pose = getattr(self, "_placed_pose", {})
-                self._placed_pose[k] = (blk.pose.p.copy(), blk.pose.q.copy())
+        self._placed_pose = {k: (self.blocks[k].pose.p.copy(), self.blocks[k].pose.q.copy())
+                             for k in range(len(xy))}
 
     def _block_corners(self, k: int, xy) -> np.ndarray:
         sx, sy, sz = self.scene_cfg.blocks[k].size
