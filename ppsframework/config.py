@@ -72,9 +72,11 @@ class CurriculumConfig:
 
 @dataclass
 class ParallelConfig:
-    workers: int = 2
-    """Worker processes for independent trials (joblib); 1 runs every trial in this process.
-    The records are the same either way."""
+    workers: int = 1
+    """Worker processes for independent trials (joblib).  1 (the default) runs every trial in
+    this process and is bitwise reproducible.  2 uses both cores: every trial outcome agreed with
+    the sequential run in the comparisons made (525 trials), but the simulator carries a little
+    state from trial to trial, so a few contact-rich trials differ in the last digits."""
 
 
 @dataclass

@@ -228,11 +228,27 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
 
 
 @pytest.mark.slow
-def test_same_seed_gives_identical_records_in_one_process_or_two(tiny_run, tmp_path):
-    # tiny_run used the default two worker processes; this run does every trial in one
-    out = _pps_run(tmp_path / "b", "parallel.workers=1")
+def test_same_seed_gives_identical_records(tiny_run, tmp_path):
+    out = _pps_run(tmp_path / "b")
     assert out.returncode == 0, out.stderr
     assert _records(tmp_path / "b") == _records(tiny_run)
+
+
+def _outcomes(run_dir):
+    out = {}
+    for name, raw in _records(run_dir).items():
+        for line in raw.splitlines():
+            r = json.loads(line)
+            obs = r.get("observed") or {}
+            out[(name, r["i"])] = (obs.get("outcome"), obs.get("bump_final"), (r.get("truth") or {}).get("bump"))
+    return out
+
+
+@pytest.mark.slow
+def test_two_worker_processes_give_the_same_trial_outcomes(tiny_run, tmp_path):
+    out = _pps_run(tmp_path / "p", "parallel.workers=2")
+    assert out.returncode == 0, out.stderr
+    assert _outcomes(tmp_path / "p") == _outcomes(tiny_run)
 
 
 @pytest.mark.slow
