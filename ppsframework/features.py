@@ -38,12 +38,8 @@ class Situation:
 
     @classmethod
     def from_object(cls, graph: PPSGraph, obj) -> "Situation":
-        from scipy.sparse import csgraph
-
-        _, pred = csgraph.dijkstra(graph._weights(), directed=False, indices=graph.home,
-                                   return_predecessors=True)
-        pred = np.where(pred < 0, -1, pred)
-        return cls(obj.mask, np.asarray(obj.d_range, float), np.asarray(obj.centre, float), pred)
+        return cls(obj.mask, np.asarray(obj.d_range, float), np.asarray(obj.centre, float),
+                   graph.predecessors())
 
 
 class FeatureFunction:

@@ -260,6 +260,14 @@ class PPSGraph:
             path.append(int(pred[path[-1]]))
         return path[::-1]
 
+    def predecessors(self, source: int | None = None) -> np.ndarray:
+        """Per node, the node before it on the shortest path from ``source`` (default home);
+        -1 for the source and for unreachable nodes."""
+        source = self.home if source is None else int(source)
+        _, pred = csgraph.dijkstra(self._weights(), directed=False, indices=source,
+                                   return_predecessors=True)
+        return np.where(pred < 0, -1, pred)
+
     def _weights(self, exclude_edges=None) -> sparse.csr_matrix:
         keep = np.ones(len(self.edges), bool)
         if exclude_edges is not None and len(exclude_edges):

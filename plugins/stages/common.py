@@ -70,14 +70,6 @@ def situation_from_record(graph, r: dict, predecessor: np.ndarray) -> Situation:
     return Situation(o.mask, o.d_range, o.centre, predecessor)
 
 
-def predecessors(graph) -> np.ndarray:
-    from scipy.sparse import csgraph
-
-    _, pred = csgraph.dijkstra(graph._weights(), directed=False, indices=graph.home,
-                               return_predecessors=True)
-    return np.where(pred < 0, -1, pred)
-
-
 def stop_node(rec: dict) -> int:
     """The node where the forward motion stopped (waypoint k is path node k + 1)."""
     path, k = rec["plan"]["path"], rec["forward"]["stopped_at"]

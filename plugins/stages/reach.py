@@ -99,7 +99,7 @@ class LearnIntersectionStage(Stage):
         graph = ctx.artifacts.graph
         detector = common.learned_choices(ctx, {"bump_detector": p.detector_from})["bump_detector"]
         records = _records_of(ctx, p.from_stage)
-        pred = common.predecessors(graph)
+        pred = graph.predecessors()
         feats = features_of_kind(ctx.plugins, "intersection")
         groups = {name: [] for name in feats}
         bumps = []
