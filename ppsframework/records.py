@@ -6,7 +6,7 @@ import base64
 import json
 import os
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -57,30 +57,24 @@ class RecordLog:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.records = list(self._read_and_repair())
+        self.records = self._read_and_repair()
         self._f = open(self.path, "a", encoding="utf-8")
 
-    def _read_and_repair(self) -> Iterator[dict]:
+    def _read_and_repair(self) -> list[dict]:
         if not self.path.exists():
-            return
+            return []
         raw = self.path.read_bytes()
-        good_end = 0
-        out = []
-        for line in raw.splitlines(keepends=True):
-            if not line.endswith(b"\n"):
-                break  # the trial in flight when the process died
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                break
-            good_end += len(line)
+        out, good_end = _complete_records(raw)
         if good_end != len(raw):
             with open(self.path, "r+b") as f:
                 f.truncate(good_end)
-        yield from out
+        return out
 
     def append(self, record: dict) -> None:
-        self._f.write(json.dumps(jsonable(record), separators=(",", ":")) + "\n")
+        """Write and flush one record; kept in memory as written (plain JSON values), the same
+        as a resumed run reads it back."""
+        record = jsonable(record)
+        self._f.write(json.dumps(record, separators=(",", ":")) + "\n")
         self._f.flush()
         self.records.append(record)
 
@@ -95,17 +89,22 @@ class RecordLog:
 def read_records(path: str | Path) -> list[dict]:
     """All complete records of a file (a partial last line is ignored, not repaired)."""
     path = Path(path)
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines(keepends=True):
-        if not line.endswith("\n"):
+    return _complete_records(path.read_bytes())[0] if path.exists() else []
+
+
+def _complete_records(raw: bytes) -> tuple[list[dict], int]:
+    """The records of every complete line, and the byte offset where they end (a last line
+    without its newline, or one that does not parse, is the trial in flight at a crash)."""
+    out, good_end = [], 0
+    for line in raw.splitlines(keepends=True):
+        if not line.endswith(b"\n"):
             break
         try:
             out.append(json.loads(line))
         except json.JSONDecodeError:
             break
-    return out
+        good_end += len(line)
+    return out, good_end
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
