@@ -8,7 +8,7 @@ from ppsframework.body import Placement
 from ppsframework.curriculum import StageContext
 from ppsframework.features import Situation
 from ppsframework.learning import TwoClusters
-from ppsframework.records import decode_mask, encode_mask, floats
+from ppsframework.records import decode_mask, encode_mask, floats, read_records
 from ppsframework.representation import ObjectRep
 
 PLACEMENT_STREAMS = {"train": 1001, "test": 1002}
@@ -80,3 +80,11 @@ def truth_of_blocks(gt) -> dict:
     return {b.name: {"displaced": b.displaced, "displacement_mm": 1000 * b.displacement_m,
                      "rotation_deg": b.rotation_deg, "on_table": b.on_table, "held": b.held,
                      "position": b.position} for b in gt.blocks}
+
+
+def records_of(ctx: StageContext, stage: str) -> list[dict]:
+    """The records of a finished (or running) stage of this run; an error when there are none."""
+    recs = read_records(ctx.run_dir / "records" / f"{stage}.jsonl")
+    if not recs:
+        raise LookupError(f"no records of stage {stage!r} in {ctx.run_dir}")
+    return recs

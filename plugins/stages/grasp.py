@@ -27,7 +27,7 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import floats
 from plugins.stages import common
-from plugins.stages.reach import _records_of, outcome_counts, run_trials
+from plugins.stages.reach import outcome_counts, run_trials
 
 COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
 VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
@@ -57,7 +57,7 @@ class PalmarMonitoringStage(Stage):
     needs_world = False
 
     def run(self, ctx: StageContext) -> dict:
-        recs = _records_of(ctx, self.params.from_stage)
+        recs = common.records_of(ctx, self.params.from_stage)
         return grasp_summary(recs, source=self.params.from_stage,
                              palmar_bumps_total=int(sum(r["observed"]["palmar_bump"] for r in recs)))
 
@@ -206,7 +206,7 @@ class LearnCosineStage(Stage):
         p = self.params
         graph = ctx.artifacts.graph
         aperture = ctx.artifacts.learned(p.aperture_from).get("aperture") if p.aperture_from else None
-        recs = [r for s in p.from_stages for r in _records_of(ctx, s)
+        recs = [r for s in p.from_stages for r in common.records_of(ctx, s)
                 if aperture is None or r.get("aperture", 1.0) == aperture]
         rows = [(trial_vectors(graph, r), bool(r["observed"]["palmar_bump"]), r) for r in recs]
         rows = [(v, pb, r) for v, pb, r in rows if v is not None]
@@ -315,7 +315,7 @@ class WristSearchStage(Stage):
         learned = _learned(ctx, p)
         lim = ctx.agent.info.limits[-1]
         values = np.linspace(lim[0], lim[1], p.values)
-        successes = [r for r in _records_of(ctx, p.from_stage) if r["observed"].get("grasp")]
+        successes = [r for r in common.records_of(ctx, p.from_stage) if r["observed"].get("grasp")]
         places = common.placements(ctx, "train", p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         make = _tree_factory(sweep)
@@ -370,7 +370,7 @@ class FineTuneStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         base = _learned(ctx, p)
-        succ = [r for s in p.from_stages for r in _records_of(ctx, s) if r["observed"].get("grasp")]
+        succ = [r for s in p.from_stages for r in common.records_of(ctx, s) if r["observed"].get("grasp")]
         lengths = [r["plan"]["centre_features"]["f_c"] for r in succ if "f_c" in r["plan"].get("centre_features", {})]
         limit = float(max(lengths)) * 1.05 if lengths else None
         places = common.placements(ctx, "train", p.trials, 1)

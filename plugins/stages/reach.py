@@ -98,7 +98,7 @@ class LearnIntersectionStage(Stage):
         p = self.params
         graph = ctx.artifacts.graph
         detector = common.learned_choices(ctx, {"bump_detector": p.detector_from})["bump_detector"]
-        records = _records_of(ctx, p.from_stage)
+        records = common.records_of(ctx, p.from_stage)
         pred = graph.predecessors()
         feats = features_of_kind(ctx.plugins, "intersection")
         groups = {name: [] for name in feats}
@@ -295,16 +295,6 @@ def outcome_counts(records: list[dict]) -> dict:
     return out
 
 
-def _records_of(ctx: StageContext, stage: str) -> list[dict]:
-    from ppsframework.records import read_records
-
-    path = ctx.run_dir / "records" / f"{stage}.jsonl"
-    recs = read_records(path)
-    if not recs:
-        raise LookupError(f"no records of stage {stage!r} in {ctx.run_dir}")
-    return recs
-
-
 # ---------------------------------------------------------------------------- learn_nearest
 @dataclass
 class LearnNearestParams:
@@ -321,7 +311,7 @@ class LearnNearestStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        records = [r for r in _records_of(ctx, p.from_stage) if r.get("target")]
+        records = [r for r in common.records_of(ctx, p.from_stage) if r.get("target")]
         feats = features_of_kind(ctx.plugins, "centre")
         bumps = [bool(r["observed"]["bump_any"]) for r in records]
         values = {name: [] for name in feats}
