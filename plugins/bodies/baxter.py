@@ -134,6 +134,7 @@ class BaxterBody(Body):
         self.scene.add_directional_light([0.4, 0.2, -1.0], [0.75, 0.75, 0.75])
         self.robot = self._load_robot(self.scene, self_collision=False)
         self.links = {l.name: l for l in self.robot.get_links()}
+        self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
         self.joints = {j.name: j for j in self.robot.get_active_joints()}
         names = [j.name for j in self.robot.get_active_joints()]
         self._arm_idx = np.array([names.index(n) for n in _ARM])
@@ -329,13 +330,6 @@ class BaxterBody(Body):
             if remaining <= 0:
                 return False
         return False
-
-    @property
-    def _robot_entity_ids(self) -> set[int]:
-        ids = getattr(self, "_robot_ids", None)
-        if ids is None:
-            ids = self._robot_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
-        return ids
 
     # ------------------------------------------------------------------ agent side
     def senses(self) -> Senses:
@@ -646,9 +640,8 @@ class BaxterBody(Body):
             disp = float(np.linalg.norm(pose.p - p0))
             dot = abs(float(np.dot(pose.q, q0)))
             rot = float(np.degrees(2 * np.arccos(min(1.0, dot))))
-            c, s = p.table_center, p.table_size
-            on_table = (abs(pose.p[0] - c[0]) <= s[0] / 2 and abs(pose.p[1] - c[1]) <= s[1] / 2
-                        and pose.p[2] > self._table_top)
+            on_table = (abs(pose.p[0] - c[0]) <= sz[0] / 2 and abs(pose.p[1] - c[1]) <= sz[1] / 2
+                        and pose.p[2] > z)
             eid = blk.per_scene_id
             touching = set()
             for ct in contacts:
@@ -670,8 +663,9 @@ class BaxterBody(Body):
             gt.masks["robot"] = np.isin(seg, robot_ids)
             gt.masks["marker"] = seg == self.marker.per_scene_id
             gt.masks["hand"] = np.isin(seg, hand_ids) | gt.masks["marker"]
-            for k, blk in enumerate(self.blocks):
-                gt.masks[f"block_{self.scene_cfg.blocks[k].name}"] = seg == blk.per_scene_id
+            for k, blk in enumerate(self.blocks):  # a block not placed is not in the picture
+                gt.masks[f"block_{self.scene_cfg.blocks[k].name}"] = \
+                    (seg == blk.per_scene_id) if self._in_scene[k] else np.zeros(seg.shape, bool)
         return gt
 
     def close(self) -> None:
