@@ -159,17 +159,29 @@ class ChooseFinalNode(Leaf):
 
 
 class CorrectWithJacobian(Leaf):
-    """q*_f = q_f + (c^t - c^p_f) Ĵ⁺(n_f), kept inside the joint ranges."""
+    """q*_f: q_f moved so the palm centre meets the target centre, kept inside the joint ranges.
+
+    The paper takes one step, q*_f = q_f + (c^t - c^p_f) Ĵ⁺(n_f).  Here the correction is cut
+    into steps of at most ``step_px`` (each through the damped pseudo-inverse of the Jacobian at
+    the node nearest the current q: ``PPSGraph.translated_q``), so that a long correction, as
+    needed when no node's palm met the target, follows the hand's real path; ``step_px = 0``
+    gives the paper's single step."""
 
     reads = ("final_node", "target", "plan")
     writes = ("q_final", "plan")
+    step_px = 4.0
+    damping = 5.0
 
     def update(self) -> Status:
         g = self.services.graph
         nf = self.get("final_node")
-        q = g.corrected_q(nf, self.get("target").centre)
         lim = self.services.agent.info.limits
-        q = np.clip(q, lim[:, 0], lim[:, 1])
+        target = np.asarray(self.get("target").centre, float)
+        if self.step_px > 0:
+            q = g.translated_q(g.q[nf], target - g.c_palm[nf].astype(float), step_px=self.step_px,
+                               damping=self.damping, limits=lim)
+        else:
+            q = np.clip(g.corrected_q(nf, target), lim[:, 0], lim[:, 1])
         plan = dict(self.get("plan"))
         plan["q_corrected"] = q.tolist()
         plan["correction_norm"] = float(np.linalg.norm(q - g.q[nf]))
@@ -444,8 +456,10 @@ class ChooseByCosine(Leaf):
 
 
 class Preshape(Leaf):
-    """q*_p = q*_f moved back along the gripper vector by the learned length (image space,
-    through Ĵ⁺(n_f)); the path will end home -> n_n (the node nearest q*_p) -> q*_p -> q*_f."""
+    """q*_p = q*_f moved back along the gripper vector by the learned length in image space
+    (the paper uses Ĵ⁺(n_f) once; here in short steps, each through the damped pseudo-inverse of
+    the Jacobian at the nearest node, so a long translation stays on the hand's real path); the
+    path will end home -> n_n (the node nearest q*_p) -> q*_p -> q*_f."""
 
     reads = ("final_node", "q_final", "plan", "situation")
     writes = ("approach", "path_goal", "plan")
@@ -454,14 +468,12 @@ class Preshape(Leaf):
         g = self.services.graph
         nf = self.get("final_node")
         length = float(self.services.learned["approach"]["preshape_length"])
-        _, Jp, m = g.jacobian(nf)
         gf = g.g[nf].astype(float)
         norm = np.linalg.norm(gf)
         q_f = np.asarray(self.get("q_final"), float)
-        if m == 0 or not np.isfinite(norm) or norm == 0:
+        if g.jacobian(nf)[2] == 0 or not np.isfinite(norm) or norm == 0:
             return Status.FAILURE
-        lim = self.services.agent.info.limits
-        q_p = np.clip(q_f + (-length * gf / norm) @ Jp, lim[:, 0], lim[:, 1])
+        q_p = g.translated_q(q_f, -length * gf / norm, limits=self.services.agent.info.limits)
         # n_n: the node nearest q*_p among those whose hand would not already meet the target
         # (visiting such a node would bump the block before the approach)
         d = np.linalg.norm(g.q - q_p, axis=1)

@@ -70,6 +70,7 @@ class PPSGraph:
         self.edge_d = np.zeros((0, 2), np.float32)
         self.edge_m = np.zeros((0, 3), np.float32)
         self._adj = None
+        self._vtree = None
 
     # ---------------------------------------------------------------------------- building
     def add_node(self, q: np.ndarray, aperture: float, hand: HandRep | None) -> int:
@@ -147,6 +148,7 @@ class PPSGraph:
         self.edge_d = np.stack([lo, hi], 1).astype(np.float32)
         self.edge_m = (self.c_palm[j] - self.c_palm[i]).astype(np.float32)
         self._adj = None
+        self._vtree = None
 
     # ---------------------------------------------------------------------------- structure
     @property
@@ -279,22 +281,46 @@ class PPSGraph:
         return sparse.csr_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n))
 
     # ---------------------------------------------------------------------------- Jacobian
+    #: joint-space neighbours used for a local Jacobian (besides the node's graph edges)
+    jacobian_neighbours = 32
+
     def jacobian(self, i: int) -> tuple[np.ndarray, np.ndarray, int]:
-        """Local Jacobian Ĵ (n_joints x 3), least squares of ΔQ Ĵ = ΔC over the neighbour edges
-        whose endpoints both saw the hand; its pseudo-inverse Ĵ⁺ (3 x n_joints); and m, the
-        number of edges used.
+        """Local Jacobian Ĵ (n_joints x 3), weighted least squares of ΔQ Ĵ = ΔC over the viewed
+        nodes near n_i (its graph neighbours and its ``jacobian_neighbours`` nearest nodes in
+        joint space, weighted by a Gaussian of the joint distance whose width is their median
+        distance); its pseudo-inverse Ĵ⁺ (3 x n_joints); and m, the number of nodes used.
+        An edge-only fit has about 8 samples for 7 unknowns per coordinate and follows the
+        centre's pixel noise; the nearest nodes give the fit enough samples to average it out.
 
         >>> # with c = q @ A for a 7x3 A, Ĵ recovers A once m >= 7 neighbours are independent
         """
-        nb = self.neighbours(i)
-        nb = nb[self.has_view[nb]]
-        if not self.has_view[i] or len(nb) == 0:
+        if not self.has_view[i]:
+            z = np.zeros((self.n_joints, 3))
+            return z, z.T.copy(), 0
+        nb = set(self.neighbours(i).tolist())
+        k = min(self.jacobian_neighbours + 1, int(self.has_view.sum()))
+        if k > 1:
+            _, idx = self._view_tree().query(self.q[i], k)
+            nb.update(self._viewed[np.atleast_1d(idx)].tolist())
+        nb.discard(i)
+        nb = np.array(sorted(nb), np.int64)
+        nb = nb[self.has_view[nb]] if len(nb) else nb
+        if len(nb) == 0:
             z = np.zeros((self.n_joints, 3))
             return z, z.T.copy(), 0
         dq = self.q[nb] - self.q[i]
         dc = self.c_palm[nb].astype(float) - self.c_palm[i].astype(float)
-        J, *_ = np.linalg.lstsq(dq, dc, rcond=None)
+        dist = np.linalg.norm(dq, axis=1)
+        width = max(float(np.median(dist)), 1e-9)
+        w = np.exp(-0.5 * (dist / width) ** 2)[:, None]
+        J, *_ = np.linalg.lstsq(dq * w, dc * w, rcond=None)
         return J, np.linalg.pinv(J), len(nb)
+
+    def _view_tree(self) -> cKDTree:
+        if getattr(self, "_vtree", None) is None or len(self._viewed) != int(self.has_view.sum()):
+            self._viewed = np.flatnonzero(self.has_view)
+            self._vtree = cKDTree(self.q[self._viewed])
+        return self._vtree
 
     def corrected_q(self, i: int, c_target: np.ndarray) -> np.ndarray:
         """q* = q_i + (c^t - c^p_i) Ĵ⁺(n_i): the paper's final-pose correction."""
@@ -302,6 +328,33 @@ class PPSGraph:
         if m == 0:
             return self.q[i].copy()
         return self.q[i] + (np.asarray(c_target, float) - self.c_palm[i].astype(float)) @ Jp
+
+    def translated_q(self, q: np.ndarray, delta_c: np.ndarray, *, step_px: float = 4.0,
+                     damping: float = 5.0, limits: np.ndarray | None = None) -> np.ndarray:
+        """q moved so that the palm centre would move by ``delta_c`` in (u, v, d).
+
+        A single pseudo-inverse step holds only near the node it was estimated at, so the
+        translation is cut into steps of at most ``step_px``; each uses the damped pseudo-inverse
+        (J^T J + λ²I)⁻¹ J^T of the local Jacobian at the viewed node nearest the current q
+        (λ = ``damping``, px/rad), which keeps nearly singular directions from asking for large
+        joint changes.  Joint angles are kept inside ``limits`` (n_joints x 2) when given."""
+        q = np.asarray(q, float).copy()
+        delta_c = np.asarray(delta_c, float)
+        length = float(np.linalg.norm(delta_c))
+        if length == 0 or not np.isfinite(length):
+            return q
+        steps = max(1, int(np.ceil(length / step_px)))
+        tree = self._view_tree()
+        for _ in range(steps):
+            node = int(self._viewed[tree.query(q)[1]])
+            J, _, m = self.jacobian(node)
+            if m == 0:
+                break
+            Jd = np.linalg.solve(J.T @ J + damping ** 2 * np.eye(J.shape[1]), J.T)
+            q = q + (delta_c / steps) @ Jd
+            if limits is not None:
+                q = np.clip(q, limits[:, 0], limits[:, 1])
+        return q
 
     # ---------------------------------------------------------------------------- memory
     def nbytes(self) -> int:

@@ -74,6 +74,35 @@ def test_correction_moves_the_predicted_centre_onto_the_target():
     np.testing.assert_allclose(predicted, target, atol=1e-3)
 
 
+def test_translation_in_steps_moves_a_linear_map_exactly():
+    g, A = linear_graph(500, seed=4, threshold=0.45)
+    delta = np.array([12.0, -7.0, 0.05])
+    q = g.translated_q(g.q[10], delta, step_px=3.0, damping=0.0)
+    np.testing.assert_allclose((q - g.q[10]) @ A, delta, atol=1e-3)
+
+
+def test_damping_keeps_a_weakly_sensed_coordinate_from_asking_for_huge_joint_moves():
+    # d hardly depends on q (as disparity in 1/m did): the plain pseudo-inverse answers a small
+    # change of the perceived gripper vector's d with radians of joint motion
+    A = np.random.default_rng(6).normal(size=(7, 3)) * [20, 20, 0.02]
+    g, _ = linear_graph(500, seed=6, A=A, threshold=0.45)
+    delta = np.array([-20.0, 5.0, 0.5])
+    plain = g.corrected_q(10, g.c_palm[10].astype(float) + delta) - g.q[10]
+    damped = g.translated_q(g.q[10], delta, damping=5.0) - g.q[10]
+    assert np.linalg.norm(plain) > 5.0
+    assert np.linalg.norm(damped) < 2.0
+    # the well-sensed image coordinates still move most of the way
+    np.testing.assert_allclose((damped @ A)[:2], delta[:2], rtol=0.2)
+
+
+def test_translation_keeps_joint_limits_and_zero_is_no_move():
+    g, _ = linear_graph(500, seed=5, threshold=0.45)
+    lim = np.array([[-0.2, 0.2]] * 7)
+    q = g.translated_q(g.q[3], [500.0, 0.0, 0.0], limits=lim)
+    assert np.all(q >= -0.2) and np.all(q <= 0.2)
+    np.testing.assert_array_equal(g.translated_q(g.q[3], [0.0, 0.0, 0.0]), g.q[3])
+
+
 def test_jacobian_at_a_node_without_view_is_zero():
     g, _ = linear_graph(50, view_every=7)
     J, Jp, m = g.jacobian(7)
