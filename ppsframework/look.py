@@ -39,7 +39,7 @@ def overlay_figure(senses: Senses, hand: HandRep | None, objects: list[ObjectRep
     axes[0].imshow(senses.rgb)
     axes[0].set_title("RGB")
     im = axes[1].imshow(senses.disparity, cmap="turbo")
-    axes[1].set_title("disparity (1/m, larger = nearer)")
+    axes[1].set_title("disparity (larger = nearer)")
     fig.colorbar(im, ax=axes[1], fraction=0.04)
     ax = axes[2]
     ax.imshow((senses.rgb * 0.45).astype(np.uint8))

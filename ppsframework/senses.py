@@ -17,7 +17,8 @@ class Senses:
     q: joint angles of the arm (rad), shape (n_joints,).
     aperture: gripper opening in [0, 1] (0 closed, 1 fully open), from proprioception.
     rgb: uint8 image, shape (H, W, 3).
-    disparity: float32 image, shape (H, W); larger = nearer (1 / metres along the optical axis);
+    disparity: float32 image, shape (H, W); larger = nearer; the body documents its
+        units (Baxter: pixels, f·b/z);
         pixels with no depth reading are NaN.
     beam_broken: the break-beam between the fingers is interrupted.
     """

@@ -31,6 +31,25 @@ def test_disparity_is_larger_for_nearer_things(body, world):
     assert hand is not None and hand.c_palm[2] > table_far
 
 
+def test_disparity_is_focal_length_times_baseline_over_depth(body, world):
+    # d = f·b/z in pixels (b = 1 m by default): checked at the palm against the camera geometry
+    from plugins.bodies import sapien_world as sw
+
+    body.hold_marker(True)
+    s = body.senses()
+    hand = world.perception.hand(s)
+    _, z = sw.project(body.ground_truth().hand_position[None], body._cam_matrix, body._K)
+    expected = body._K[1, 1] * body.p.disparity_baseline / float(z[0])
+    assert hand.c_palm[2] == pytest.approx(expected, rel=0.05)
+
+
+def test_bad_disparity_baseline_is_named():
+    from plugins.bodies.baxter import BaxterBody, BaxterParams
+
+    with pytest.raises(ValueError, match=r"disparity_baseline = 0.0; allowed: > 0"):
+        BaxterBody(BaxterParams(disparity_baseline=0.0))
+
+
 def test_seeded_placements_and_reset_are_reproducible(body):
     a = body.random_placements(np.random.default_rng(7), 3)
     b = body.random_placements(np.random.default_rng(7), 3)
@@ -118,6 +137,39 @@ def test_beam_breaks_and_reflex_closes_fingers_and_stops_arm(tall_block_body):
     # the fingers stay closed through the next command (the grasp holds on the way back)
     res2 = body.move_through([q], 1.0)
     assert body.senses().aperture < 0.8 and not res2.reflex_fired
+
+
+def _contact_trial(body, dx: float) -> np.ndarray:
+    """Home, a block between the fingers, a swing that fires the reflex, the way back: the
+    block's pose and the arm's joint angles at the end, as raw bits."""
+    body.reset_arm(aperture=1.0)
+    hand = body.ground_truth().hand_position
+    body.place_blocks(Placement(((float(hand[0]) + dx, float(hand[1])),)))
+    q = body.info.rest_q.copy()
+    body.move_through([q + np.array([0.3, 0, 0, 0, 0, 0, 0])], 1.0)
+    body.move_through([q + np.array([0.0, -0.2, 0, 0, 0, 0, 0]), q], 1.0)
+    gt = body.ground_truth()
+    return np.concatenate([gt.blocks[0].position, gt.blocks[0].quaternion, body.senses().q])
+
+
+def test_a_trial_does_not_depend_on_the_trials_before_it(tall_block_body):
+    # parallel workers and resumed runs replay a trial in a process with another history;
+    # the physics must give the same bits (each placement starts a new physical world)
+    from omegaconf import OmegaConf
+
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    after_history = [_contact_trial(tall_block_body, dx) for dx in (0.0, 0.004, 0.008)][-1]
+    cfg = compose(["scene=one_block"])
+    OmegaConf.update(cfg, "scene.blocks", [{"name": "green", "size": [0.03, 0.03, 0.24],
+                                            "rgb": [0.1, 0.7, 0.2]}])
+    fresh = build_world(cfg).body
+    try:
+        alone = _contact_trial(fresh, 0.008)
+    finally:
+        fresh.close()
+    np.testing.assert_array_equal(after_history, alone)
 
 
 def test_reflex_can_be_configured_not_to_stop_the_arm(tall_block_body):

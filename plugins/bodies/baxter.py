@@ -66,6 +66,11 @@ class BaxterParams:
     or "default" (lit, float depth)."""
     depth_range: list[float] = field(default_factory=lambda: [0.1, 3.0])
     """The depth sensor's valid range (m); readings outside it are invalid (NaN disparity)."""
+    disparity_baseline: float = 1.0
+    """The depth sensor reports disparity d = f·b/z in pixels (f the focal length in pixels, z
+    the depth), as a stereo or structured-light sensor with baseline b (m) would.  With b = 1 m
+    a step of 1 cm along the optical axis and 1 cm sideways at 1 m change (u, v, d) by about the
+    same amount, so distances and Jacobians over (u, v, d) weigh depth like the image axes."""
     fovy_deg: float = 50.0
     width: int = 160
     height: int = 120
@@ -119,6 +124,8 @@ class BaxterBody(Body):
 
         self.p = params
         self.scene_cfg = scene_cfg or SceneConfig()
+        if not params.disparity_baseline > 0:
+            raise ValueError(f"body.params.disparity_baseline = {params.disparity_baseline}; allowed: > 0")
         if not 0 < params.mesh_ratio <= 1:
             raise ValueError(f"body.params.mesh_ratio = {params.mesh_ratio} ; allowed: (0, 1]")
         desc = baxter_description_dir()
@@ -128,18 +135,20 @@ class BaxterBody(Body):
         if params.shader not in ("minimal", "default"):
             raise ValueError(f"body.params.shader = {params.shader!r}; allowed: minimal, default")
         sapien.render.set_camera_shader_dir(params.shader)
-        # --- the physical world (self-collision off) -------------------------------------------
+        # --- the camera's world: what is rendered; never stepped ---------------------------------
+        # Its robot and blocks are posed from the physical world before every picture.
         self.scene = sw.new_scene(params.timestep)
         self.scene.set_ambient_light([0.45, 0.45, 0.45])
         self.scene.add_directional_light([0.4, 0.2, -1.0], [0.75, 0.75, 0.75])
-        self.robot = self._load_robot(self.scene, self_collision=False)
-        self.links = {l.name: l for l in self.robot.get_links()}
-        self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
-        self.joints = {j.name: j for j in self.robot.get_active_joints()}
-        names = [j.name for j in self.robot.get_active_joints()]
+        self._view_robot = self._load_robot(self.scene, self_collision=False)
+        self._view_links = {l.name: l for l in self._view_robot.get_links()}
+        self._view_robot_ids = {l.entity.per_scene_id for l in self._view_robot.get_links()}
+        names = [j.name for j in self._view_robot.get_active_joints()]
+        self._joint_names = names
         self._arm_idx = np.array([names.index(n) for n in _ARM])
         self._finger_idx = np.array([names.index(n) for n in _FINGERS])
-        limits = np.array([self.joints[n].get_limits()[0] for n in _ARM], dtype=float)
+        joints = {j.name: j for j in self._view_robot.get_active_joints()}
+        limits = np.array([joints[n].get_limits()[0] for n in _ARM], dtype=float)
         self._velocity = _rated_velocities(desc / "urdf" / "baxter.urdf", _ARM)
         if not 0 < params.speed_scale <= 1:
             raise ValueError(f"body.params.speed_scale = {params.speed_scale}; allowed: (0, 1]")
@@ -149,19 +158,15 @@ class BaxterBody(Body):
         self._q_full = np.zeros(len(names))
         for k, n in enumerate(_RIGHT):
             self._q_full[names.index(n)] = params.right_arm_tuck[k]
-        for j in self.robot.get_active_joints():
-            j.set_drive_properties(params.stiffness, params.damping)
-        for n in names:
-            if n not in _ARM and n not in _FINGERS:
-                self.joints[n].set_drive_target(float(self._q_full[names.index(n)]))
         self._table_top = params.table_top_z
         self._build_table(self.scene, visual=True)
-        self._build_floor()
+        self._build_floor(self.scene, visual=True)
         self.marker = self._build_marker()
         self._marker_held = False
-        self.blocks = [self._build_block(b, k) for k, b in enumerate(self.scene_cfg.blocks)]
-        self._in_scene = [False] * len(self.blocks)
+        self.blocks = [self._build_view_block(b) for b in self.scene_cfg.blocks]
         self._placed: list[np.ndarray | None] = [None] * len(self.blocks)
+        self._finger_target = _FINGER_OPEN
+        self._new_physics(self._q_full.copy())
 
         self.camera = self.scene.add_camera("pps_camera", params.width, params.height,
                                             math.radians(params.fovy_deg), 0.05, 5.0)
@@ -169,6 +174,7 @@ class BaxterBody(Body):
         self.camera.entity.set_pose(cam_pose)
         self._cam_matrix = cam_pose.to_transformation_matrix()
         self._K = sw.camera_intrinsics(params.width, params.height, params.fovy_deg)
+        self._disparity_gain = float(self._K[1, 1]) * params.disparity_baseline
 
         # --- the collision-checking world for is_safe (self-collision on) ----------------------
         self.check_scene = sapien.Scene()
@@ -187,7 +193,33 @@ class BaxterBody(Body):
                 sw.set_collision_id(link, 1, 2)
 
         self.reset_arm(rest, aperture=1.0)
-        self.scene.step()
+        self.sim.step()
+
+    def _new_physics(self, qpos: np.ndarray) -> None:
+        """A new physical world (robot, table, floor; no blocks) with the robot at ``qpos``,
+        held there.  Built at every placement, so that a trial's physics starts from nothing
+        that earlier trials left: PhysX keeps state after contact (even of actors since
+        removed) that changed later trials in the last digits; a fresh world, which takes
+        about 30 ms, makes a trial depend on its placement and motions only, in any process."""
+        p = self.p
+        self.sim = sw.new_scene(p.timestep)
+        self.robot = self._load_robot(self.sim, self_collision=False)
+        self.links = {l.name: l for l in self.robot.get_links()}
+        self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
+        self.joints = {j.name: j for j in self.robot.get_active_joints()}
+        for j in self.robot.get_active_joints():
+            j.set_drive_properties(p.stiffness, p.damping)
+        for k, n in enumerate(self._joint_names):
+            if n not in _ARM and n not in _FINGERS:
+                self.joints[n].set_drive_target(float(self._q_full[k]))
+        self._build_table(self.sim, visual=False)
+        self._build_floor(self.sim, visual=False)
+        self._sim_blocks: list = [None] * len(self.blocks)
+        self.robot.set_qpos(qpos)
+        self.robot.set_qvel(np.zeros_like(qpos))
+        self._set_arm_targets(np.asarray(qpos, float)[self._arm_idx])
+        self.joints[_FINGERS[0]].set_drive_target(self._finger_target)
+        self.joints[_FINGERS[1]].set_drive_target(-self._finger_target)
 
     # ------------------------------------------------------------------ construction helpers
     def _load_robot(self, scene, self_collision: bool):
@@ -216,13 +248,14 @@ class BaxterBody(Body):
         table.set_pose(sapien.Pose([p.table_center[0], p.table_center[1], p.table_top_z - 0.02]))
         return table
 
-    def _build_floor(self):
+    def _build_floor(self, scene, visual: bool):
         import sapien
 
-        b = self.scene.create_actor_builder()
+        b = scene.create_actor_builder()
         b.add_box_collision(half_size=[10, 10, 0.05])
-        b.add_box_visual(half_size=[10, 10, 0.05], material=sapien.render.RenderMaterial(
-            base_color=[0.72, 0.72, 0.74, 1.0]))
+        if visual:
+            b.add_box_visual(half_size=[10, 10, 0.05], material=sapien.render.RenderMaterial(
+                base_color=[0.72, 0.72, 0.74, 1.0]))
         floor = b.build_static(name="floor")
         floor.set_pose(sapien.Pose([0, 0, -0.98]))
 
@@ -244,18 +277,34 @@ class BaxterBody(Body):
         marker.set_pose(sapien.Pose([0, 0, -5]))
         return marker
 
-    def _build_block(self, spec, k: int):
+    _HIDDEN = (0.0, 0.0, -5.0)  # below the floor: where an unplaced block's picture goes
+
+    def _build_view_block(self, spec):
         import sapien
 
-        half = [s / 2 for s in spec.size]
-        mat = self.scene.create_physical_material(self.p.block_friction, self.p.block_friction, 0.0)
         b = self.scene.create_actor_builder()
-        b.add_box_collision(half_size=half, material=mat, density=400)
-        b.add_box_visual(half_size=half, material=sapien.render.RenderMaterial(
+        b.add_box_visual(half_size=[s / 2 for s in spec.size], material=sapien.render.RenderMaterial(
             base_color=[*spec.rgb, 1.0]))
-        blk = b.build(name=f"block_{spec.name}")
-        self.scene.remove_entity(blk)  # a block is in the scene only while it is placed
+        blk = b.build_kinematic(name=f"block_{spec.name}")
+        blk.set_pose(sapien.Pose(list(self._HIDDEN)))
         return blk
+
+    def _build_sim_block(self, spec):
+        half = [s / 2 for s in spec.size]
+        mat = self.sim.create_physical_material(self.p.block_friction, self.p.block_friction, 0.0)
+        b = self.sim.create_actor_builder()
+        b.add_box_collision(half_size=half, material=mat, density=400)
+        return b.build(name=f"block_{spec.name}")
+
+    def _sync_view(self) -> None:
+        """Pose the camera's world as the physical one is."""
+        import sapien
+
+        self._sync_marker()
+        self._view_robot.set_qpos(self.robot.get_qpos())
+        for k, blk in enumerate(self.blocks):
+            sim = self._sim_blocks[k]
+            blk.set_pose(sim.pose if sim is not None else sapien.Pose(list(self._HIDDEN)))
 
     # ------------------------------------------------------------------ state helpers
     def _arm_q(self) -> np.ndarray:
@@ -273,7 +322,7 @@ class BaxterBody(Body):
             self.joints[name].set_drive_velocity_target(float(x))
 
     def _set_finger_targets(self, aperture: float) -> None:
-        x = aperture * _FINGER_OPEN
+        x = self._finger_target = aperture * _FINGER_OPEN
         self.joints[_FINGERS[0]].set_drive_target(x)
         self.joints[_FINGERS[1]].set_drive_target(-x)
 
@@ -320,7 +369,7 @@ class BaxterBody(Body):
         origin, remaining = a, length
         robot_entities = self._robot_entity_ids
         for _ in range(8):
-            hit = self.scene.physx_system.raycast(origin, d, remaining)
+            hit = self.sim.physx_system.raycast(origin, d, remaining)
             if hit is None:
                 return False
             if hit.component.entity.per_scene_id not in robot_entities:
@@ -333,7 +382,7 @@ class BaxterBody(Body):
 
     # ------------------------------------------------------------------ agent side
     def senses(self) -> Senses:
-        self._sync_marker()
+        self._sync_view()
         self.scene.update_render()
         self.camera.take_picture()
         rgba = self.camera.get_picture("Color")
@@ -342,7 +391,7 @@ class BaxterBody(Body):
         with np.errstate(divide="ignore"):
             lo, hi = self.p.depth_range
             valid = (depth >= lo) & (depth <= hi)
-            disparity = np.where(valid, 1.0 / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
+            disparity = np.where(valid, self._disparity_gain / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
 
     def _depth(self) -> np.ndarray:
@@ -419,7 +468,7 @@ class BaxterBody(Body):
         """Interpolate drive targets from ``start`` to ``goal`` in ``n`` steps, then settle.
         Returns True when the reflex fired (fingers closed; arm held if configured)."""
         p = self.p
-        scene = self.scene
+        scene = self.sim
         fired = False
         # velocity feed-forward: the drive's damping term tracks the segment's constant velocity
         # instead of lagging behind the moving position target
@@ -456,7 +505,7 @@ class BaxterBody(Body):
         if stop_arm:
             self._set_arm_targets(self._arm_q())
             for _ in range(self.p.finger_close_steps):
-                self.scene.step()
+                self.sim.step()
 
     # ------------------------------------------------------------------ safety (body's FK)
     def is_safe(self, q: np.ndarray) -> SafetyVerdict:
@@ -533,10 +582,8 @@ class BaxterBody(Body):
                              f"y in [{lo[1]:.3f}, {hi[1]:.3f}]")
 
     def place_blocks(self, placement: Placement | None) -> None:
-        """Put the blocks at ``placement`` exactly.  Every block is first taken out of the
-        physics scene and the placed ones are added back in block order, so the simulator's
-        state (actor order, contact caches) no longer depends on earlier trials: the same
-        placement and motions give the same result in any process."""
+        """Put the blocks at ``placement`` exactly, in a new physical world (see
+        ``_new_physics``) that keeps the arm's joint angles, opening and drive targets."""
         import sapien
 
         if placement is not None and len(placement.xy) > len(self.blocks):
@@ -545,24 +592,16 @@ class BaxterBody(Body):
         xy = [] if placement is None else list(placement.xy)
         for k in range(len(xy)):
             self._check_xy(k, xy[k])
-        for k, blk in enumerate(self.blocks):
-            if self._in_scene[k]:
-                self.scene.remove_entity(blk)
-                self._in_scene[k] = False
-            self._placed[k] = None
+        self._new_physics(np.asarray(self.robot.get_qpos(), dtype=float))
+        self._placed = [None] * len(self.blocks)
         for k, (x, y) in enumerate(xy):
-            blk = self.blocks[k]
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
+            blk = self._sim_blocks[k] = self._build_sim_block(self.scene_cfg.blocks[k])
             blk.set_pose(sapien.Pose([x, y, z]))
-            self.scene.add_entity(blk)
-            self._in_scene[k] = True
-            rb = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
-            rb.set_linear_velocity([0, 0, 0])
-            rb.set_angular_velocity([0, 0, 0])
             self._placed[k] = np.array([x, y, z])
         for _ in range(10):
-            self.scene.step()
-        self._placed_pose = {k: (self.blocks[k].pose.p.copy(), self.blocks[k].pose.q.copy())
+            self.sim.step()
+        self._placed_pose = {k: (self._sim_blocks[k].pose.p.copy(), self._sim_blocks[k].pose.q.copy())
                              for k in range(len(xy))}
 
     def _block_corners(self, k: int, xy) -> np.ndarray:
@@ -628,12 +667,12 @@ class BaxterBody(Body):
         corners = np.array([[c[0] + dx * sz[0] / 2, c[1] + dy * sz[1] / 2, z]
                             for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
         gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners)
-        contacts = self.scene.get_contacts()
+        contacts = self.sim.get_contacts()
         left_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_l_finger_tip", "l_gripper_l_finger")}
         right_tip = {self.links[n].entity.per_scene_id for n in ("l_gripper_r_finger_tip", "l_gripper_r_finger")}
-        for k, blk in enumerate(self.blocks):
+        for k, blk in enumerate(self._sim_blocks):
             spec = self.scene_cfg.blocks[k]
-            if self._placed[k] is None:
+            if blk is None:
                 continue
             pose = blk.pose
             p0, q0 = self._placed_pose[k]
@@ -654,22 +693,23 @@ class BaxterBody(Body):
                                         disp * 1000 > p.displaced_mm or rot > p.displaced_deg,
                                         disp, rot, bool(on_table), held))
         if with_masks:
-            self._sync_marker()
+            self._sync_view()
             self.scene.update_render()
             self.camera.take_picture()
             seg = self._segmentation()
-            robot_ids = list(self._robot_entity_ids)
-            hand_ids = [self.links[n].entity.per_scene_id for n in _HAND_LINKS]
+            robot_ids = list(self._view_robot_ids)
+            hand_ids = [self._view_links[n].entity.per_scene_id for n in _HAND_LINKS]
             gt.masks["robot"] = np.isin(seg, robot_ids)
             gt.masks["marker"] = seg == self.marker.per_scene_id
             gt.masks["hand"] = np.isin(seg, hand_ids) | gt.masks["marker"]
             for k, blk in enumerate(self.blocks):  # a block not placed is not in the picture
                 gt.masks[f"block_{self.scene_cfg.blocks[k].name}"] = \
-                    (seg == blk.per_scene_id) if self._in_scene[k] else np.zeros(seg.shape, bool)
+                    (seg == blk.per_scene_id) if self._sim_blocks[k] is not None else np.zeros(seg.shape, bool)
         return gt
 
     def close(self) -> None:
         self.scene = None
+        self.sim = None
         self.check_scene = None
 
 

@@ -28,7 +28,7 @@ def graph_figures(run_dir: Path, name: str, records: list[dict]) -> list[tuple[s
         lo, hi = np.nanmin(d), np.nanmax(d)
         size = 2 + 28 * (d - lo) / max(hi - lo, 1e-9)
         sc = ax.scatter(c[:, 0], c[:, 1], c=d, s=size, cmap="coolwarm", alpha=0.6, edgecolors="none")
-        fig.colorbar(sc, ax=ax, fraction=0.035, label="mean palm disparity d (1/m)")
+        fig.colorbar(sc, ax=ax, fraction=0.035, label="mean palm disparity d")
     ax.set_title(f"(a) palm centres (u, v) of {len(c)} nodes with a view, over the home percept")
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
