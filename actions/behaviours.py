@@ -119,9 +119,10 @@ class SelectCandidates(Leaf):
 
 class ChooseFinalNode(Leaf):
     """n_f: ``random`` over the whole graph, ``random_candidate`` among the candidates, or
-    ``feature``: the candidate with the smallest value of the learned centre feature."""
+    ``feature``: the candidate with the smallest value of the learned centre feature (in a
+    fallback group, the candidate nearest the target centre in (u, v, d))."""
 
-    reads = ("candidates", "situation")
+    reads = ("candidates", "candidate_group", "situation")
     writes = ("final_node", "q_final", "plan")
 
     def __init__(self, name: str = "ChooseFinalNode", mode: str = "random"):
@@ -139,6 +140,14 @@ class ChooseFinalNode(Leaf):
             cand = self.get("candidates")
             if self.mode == "random_candidate":
                 nf = int(cand[rng.integers(len(cand))])
+            elif self.has("candidate_group") and self.get("candidate_group")["level"] > 0 \
+                    and self.has("situation"):
+                # a fallback group: the learned feature was learned on candidates that met the
+                # target in mask and depth; here they miss it in one of them, so the nearest in
+                # (u, v, d), ||c^t - c^p||, leaves the correction the least to do
+                d = g.centre_distances(self.get("situation").target_centre)[cand]
+                nf = int(cand[int(np.argmin(d))])
+                plan["selection_feature"] = "||c^t - c^p|| (fallback group)"
             else:
                 name = self.services.learned["selection"]["feature"]
                 values = self.services.features[name](g, self.get("situation"))[cand]

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from ppsframework.config import ParallelConfig
 from ppsframework.curriculum import ResumeMismatchError, Stage, run_curriculum
 from ppsframework.errors import UnknownPluginError
 from ppsframework.hookspecs import hookimpl
@@ -21,6 +22,7 @@ from ppsframework.plugins import build_plugin_manager
 from tests.conftest import ROOT, compose
 
 BIN = Path(sys.executable).parent
+PARALLEL_DEFAULT = ParallelConfig().workers
 
 
 @dataclass
@@ -245,10 +247,11 @@ def _outcomes(run_dir):
 
 
 @pytest.mark.slow
-def test_two_worker_processes_give_the_same_trial_outcomes(tiny_run, tmp_path):
-    out = _pps_run(tmp_path / "p", "parallel.workers=2")
+def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
+    out = _pps_run(tmp_path / "p", "parallel.workers=1" if PARALLEL_DEFAULT > 1 else "parallel.workers=2")
     assert out.returncode == 0, out.stderr
     assert _outcomes(tmp_path / "p") == _outcomes(tiny_run)
+    assert _records(tmp_path / "p") == _records(tiny_run)
 
 
 @pytest.mark.slow

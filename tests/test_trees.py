@@ -220,3 +220,30 @@ def test_grasp_tree_factory_options():
     assert "Preshape" not in plain and "ChooseByFeature" in plain
     with pytest.raises(ValueError, match="allowed: cosine, nearest"):
         create_grasp_tree("sideways")
+
+
+@pytest.mark.parametrize("level", [0, 1])
+def test_final_node_by_learned_feature_and_nearest_in_a_fallback_group(graph, level):
+    # two candidates: `near` sits on the target but for its row; `level_v` shares the target's
+    # row (|dv| = 0) but is far off in u.  In the learned group the learned feature (f_v)
+    # chooses `level_v`; in a fallback group the node nearest in (u, v, d) wins.
+    import actions.behaviours as b
+    from ppsframework.features import Situation
+
+    c = graph.c_palm.astype(float)
+    pairs = [(i, j) for i in range(0, 300, 7) for j in range(0, 300, 11)
+             if abs(c[j, 0] - c[i, 0]) > 3 * abs(c[j, 1] - c[i, 1]) + 5]
+    near, level_v = pairs[0]
+    target = c[near].copy()
+    target[1] = c[level_v, 1]
+    setter = py_trees.blackboard.Client(name="test")
+    for key, value in {"candidates": np.array([near, level_v]), "candidate_group": {"level": level},
+                       "situation": Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target,
+                                              np.full(graph.n_nodes, -1))}.items():
+        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
+        setter.set(b.NS + key, value)
+    leaf = b.ChooseFinalNode(mode="feature")
+    leaf.setup(services=_services(ScriptedAgent(), graph, {"selection": {"feature": "f_v"}}))
+    leaf.tick_once()
+    chosen = py_trees.blackboard.Blackboard.storage[b.NS + "final_node"]
+    assert chosen == (level_v if level == 0 else near)
