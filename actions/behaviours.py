@@ -356,15 +356,22 @@ class CheckGrasp(Leaf):
 
         g, per = self.services.graph, self.services.perception
         ret, label = self.get("returned"), self.get("target").label
-        per_node = []
+        per_node, why = [], []
         for n, senses in zip(ret["nodes"], ret["senses"]):
             objs = {o.label: o for o in per.objects(senses)}
             t = objs.get(label)
-            ok = bool(t is not None and g.has_view[n]
-                      and g.hand.intersects(t.mask, np.array([n]))[0]
-                      and depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0])
-            per_node.append(ok)
-        self.set("grasp_check", {"per_node": per_node,
+            if t is None:
+                why.append("target not seen")
+            elif not g.has_view[n]:
+                why.append("node has no view")
+            elif not g.hand.intersects(t.mask, np.array([n]))[0]:
+                why.append("mask apart")
+            elif not depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0]:
+                why.append("depth apart")
+            else:
+                why.append("with the hand")
+            per_node.append(why[-1] == "with the hand")
+        self.set("grasp_check", {"per_node": per_node, "why": why,
                                  "held": bool(per_node) and all(per_node) and ret["reached_home"]})
         return Status.SUCCESS
 
@@ -534,9 +541,9 @@ class OffsetTarget(Leaf):
         t = self.get("target")
         from dataclasses import replace
 
-        # u and v in major-axis lengths (px); d in the disparity change along the major axis
+        # every component in major-axis lengths (image px; disparity is in px too, so the
+        # paper's "d by an eighth of the major axis" is the same length along the depth axis)
         length = float(np.linalg.norm(t.o[:2]))
-        scale = np.array([length, length, abs(float(t.o[2]))])
-        moved = replace(t, centre=t.centre + np.asarray(off, float) * scale)
+        moved = replace(t, centre=t.centre + np.asarray(off, float) * length)
         self.set("target", moved)
         return Status.SUCCESS
