@@ -182,3 +182,12 @@ def test_frame_strip_of_a_grasp(tmp_path):
     np.savez_compressed(tmp_path / "frames" / "grasp_x_7.npz", forward=frames, back=frames[:3])
     rel = frame_strip(tmp_path, "grasp_x")
     assert rel == "figures/grasp_x_frames.png" and (tmp_path / rel).stat().st_size > 0
+
+
+@pytest.mark.parametrize("field,value,match", [("examples_from", "all", "examples_from = 'all'; allowed: grasps, bumps"),
+                                               ("values", 1, "values = 1; allowed: >= 2")])
+def test_wrist_search_rejects_bad_params_by_name(field, value, match):
+    from plugins.stages.grasp import WristSearchParams, WristSearchStage
+
+    with pytest.raises(ValueError, match=match):
+        WristSearchStage(WristSearchParams(**{field: value, "approach_from": "learn_cosine"}))

@@ -63,7 +63,7 @@ stages:
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 9, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: grasp_cosine, values: 9, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: grasp_wrist
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
@@ -74,7 +74,7 @@ stages:
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   - name: grasp_methods
     type: compare

@@ -50,7 +50,7 @@ stages:
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: grasp_cosine, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: grasp_wrist
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
@@ -59,7 +59,7 @@ stages:
     params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
   - name: grasp_methods
     type: compare
     params:

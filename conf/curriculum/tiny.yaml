@@ -35,10 +35,10 @@ stages:
     params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: grasp_cosine, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: fine_tune
     type: fine_tune
     params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, trials: 2, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}

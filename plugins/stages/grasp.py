@@ -88,6 +88,10 @@ class GraspParams:
     approach_from: str = ""
     wrist_from: str = ""
     fine_from: str = ""
+    keep_learning: bool = True
+    """With ``wrist``: each success joins the wrist examples for the trials after it (the
+    paper's "successes found later join the examples"), which makes the trials sequential.
+    False freezes the policy (a test of what was learned), and the trials run in parallel."""
     watch: WatchParams = field(default_factory=WatchParams)
 
 
@@ -261,14 +265,16 @@ class GraspStage(Stage):
         if "stop_on_reflex" in learned and p.stop_on_reflex is None:
             p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
         examples = list(learned.get("wrist_examples", []))
-        for r in ctx.records.records:  # successes of this stage so far join the examples
-            examples += _new_example(r)
+        if p.keep_learning:  # successes of this stage so far join the examples
+            for r in ctx.records.records:
+                examples += _new_example(r)
         learned["wrist_examples"] = examples
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
+        learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
-                   after=lambda rec: examples.extend(_new_example(rec)) if p.wrist else None)
+                   after=(lambda rec: examples.extend(_new_example(rec))) if learn else None)
         return grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
 
     def report(self, run_dir, name, summary, records):
@@ -304,41 +310,56 @@ class WristSearchParams(GraspParams):
     from_stage: str = "grasp_cosine"
     values: int = 9
     """Wrist-roll values in the sweep, evenly over the last joint's range."""
+    examples_from: str = "grasps"
+    """Which trials of ``from_stage`` are repeated over the sweep: ``grasps`` (the paper: every
+    successful grasp) or ``bumps`` (every trial that bumped the target, grasps included: the
+    near misses too, so that an agent with few accidental successes still finds wrist values)."""
 
 
 class WristSearchStage(Stage):
-    """Repeat every successful grasp over a sweep of the wrist roll; keep the centre of the
-    longest continuous successful range."""
+    """Repeat trials of a grasp stage over a sweep of the wrist roll; for each, keep the centre
+    of the longest continuous successful range as a wrist example."""
+
+    def __init__(self, params: WristSearchParams):
+        super().__init__(params)
+        if params.examples_from not in ("grasps", "bumps"):
+            raise ValueError(f"wrist_search examples_from = {params.examples_from!r}; allowed: grasps, bumps")
+        if params.values < 2:
+            raise ValueError(f"wrist_search values = {params.values}; allowed: >= 2")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         learned = _learned(ctx, p)
         lim = ctx.agent.info.limits[-1]
         values = np.linspace(lim[0], lim[1], p.values)
-        successes = [r for r in common.records_of(ctx, p.from_stage) if r["observed"].get("grasp")]
+        key = "grasp" if p.examples_from == "grasps" else "bump_any"
+        sources = [r for r in common.records_of(ctx, p.from_stage)
+                   if r["observed"].get(key) and r["plan"].get("q_corrected") is not None]
         places = common.placements(ctx, "train", p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         make = _tree_factory(sweep)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        for j, rec in enumerate(successes):
-            q = rec["plan"]["q_corrected"]
-            for k, v in enumerate(values):
-                i = j * len(values) + k
-                if i < len(ctx.records):
-                    continue
-                trial_learned = {**learned, "wrist_examples": [{"q": q, "wrist": float(v)}]}
-                run_trials(ctx, [places[rec["i"]]], make, trial_learned, sweep,
-                           aperture=_aperture(p, learned), first=i,
-                           extra=lambda _i, j=j, v=v: {"example": j, "wrist": float(v)})
+        nv = len(values)
+
+        def choices(i: int) -> dict:
+            q = sources[i // nv]["plan"]["q_corrected"]
+            return {**learned, "wrist_examples": [{"q": q, "wrist": float(values[i % nv])}]}
+
+        run_trials(ctx, [places[r["i"]] for r in sources for _ in values], make, choices, sweep,
+                   aperture=_aperture(p, learned),
+                   extra=lambda i: {"example": i // nv, "wrist": float(values[i % nv]),
+                                    "source_trial": sources[i // nv]["i"]})
         examples = []
-        for j, rec in enumerate(successes):
+        for j, rec in enumerate(sources):
             ok = [bool(r["observed"]["grasp"]) for r in ctx.records.records if r["example"] == j]
             run = _longest_run(ok)
+            if run is None and not rec["observed"].get("grasp"):
+                continue  # a bump that no wrist value turned into a grasp teaches nothing here
             centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec["plan"]["q_corrected"][-1])
-            examples.append({"q": rec["plan"]["q_corrected"], "wrist": centre,
+            examples.append({"q": rec["plan"]["q_corrected"], "wrist": centre, "source_trial": rec["i"],
                              "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None})
-        return {"examples": len(examples), "trials": len(ctx.records),
-                "learned": {"wrist_examples": examples}}
+        return {"examples": len(examples), "swept": len(sources), "trials": len(ctx.records),
+                "examples_from": p.examples_from, "learned": {"wrist_examples": examples}}
 
 
 def _longest_run(ok: list[bool]) -> tuple[int, int] | None:

@@ -202,23 +202,27 @@ class ReachStage(Stage):
                 "", f"![placements]({rel})", ""]
 
 
-def run_trials(ctx: StageContext, places, make_tree, learned: dict, p, *, aperture: float | None = None,
+def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,
                first: int = 0, extra=None, after=None) -> None:
     """Run (and record, in order) one trial per placement with a fresh tree each, from where the
-    records end.  ``extra(i)`` adds fields to a record; ``after(record)`` sees each finished
-    record (and makes the trials sequential, since it may change what the next one uses).
+    records end.  ``learned`` is the learned choices, or a function of the trial index giving
+    them (a sweep that varies one choice).  ``extra(i)`` adds fields to a record;
+    ``after(record)`` sees each finished record (and makes the trials sequential, since it may
+    change what the next one uses).
     With ``ctx.workers`` > 1 the trials run in that many joblib worker processes, each with its
     own world; a trial depends only on its index, placement and the learned choices, so the
     records are the same as a sequential run's."""
     aperture = p.aperture if aperture is None else aperture
+    choices = learned if callable(learned) else (lambda _i: learned)
     n = first + len(places)
     todo = list(range(len(ctx.records), n))
     if ctx.workers > 1 and after is None and len(todo) > 1:
         from plugins.stages.workers import parallel_trials
 
-        results = parallel_trials(ctx, [(i, places[i - first]) for i in todo], make_tree, learned, p, aperture)
+        results = parallel_trials(ctx, [(i, places[i - first], choices(i)) for i in todo], make_tree, p,
+                                  aperture)
     else:
-        results = (one_trial(ctx, i, places[i - first], make_tree, learned, p, aperture) for i in todo)
+        results = (one_trial(ctx, i, places[i - first], make_tree, choices(i), p, aperture) for i in todo)
     with ctx.progress(n, initial=len(ctx.records)) as bar:
         for i, (rec, frames) in zip(todo, results):
             if extra is not None:

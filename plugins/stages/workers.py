@@ -37,8 +37,9 @@ def _run(run_dir, name, index, seed, i, place, make_tree, learned, p, aperture):
     return one_trial(_context(run_dir, name, index, seed), i, place, make_tree, learned, p, aperture)
 
 
-def parallel_trials(ctx, jobs, make_tree, learned, p, aperture):
-    """Results of ``one_trial`` for each (index, placement), in order, as they finish."""
+def parallel_trials(ctx, jobs, make_tree, p, aperture):
+    """Results of ``one_trial`` for each (index, placement, learned choices), in order, as
+    they finish."""
     args = (str(ctx.run_dir), ctx.name, ctx.index, ctx.seed)
     return Parallel(n_jobs=ctx.workers, return_as="generator")(
-        delayed(_run)(*args, i, place, make_tree, learned, p, aperture) for i, place in jobs)
+        delayed(_run)(*args, i, place, make_tree, learned, p, aperture) for i, place, learned in jobs)
