@@ -344,9 +344,16 @@ class ReturnHome(Leaf):
 
 
 class CheckGrasp(Leaf):
-    """The paper's grasp test: at every node of the return, the node's stored hand mask and
-    depth range intersect the target's current mask and depth range (the block moves with the
-    hand).  A target not seen at a node fails the test there."""
+    """Does the target move with the hand on the way home?  At each node of the return the
+    node's stored hand mask and depth range are compared with the target's current ones.
+
+    The paper's rule (``held_strict``): they intersect at every node.  A node whose hand was never
+    seen in babbling, or where the target is hidden (often behind the arm that carries it),
+    fails that rule without any evidence that the block was left behind; in this simulation
+    that rejected most grasps the block really made home in.  The rule used (``held``): the
+    target is with the hand at home, the return got there, and at no node is it seen apart
+    from the hand (a bumped block lies on the table, apart from every node's hand on the way,
+    and placements keep blocks clear of the hand at rest)."""
 
     reads = ("returned", "target")
     writes = ("grasp_check",)
@@ -371,8 +378,11 @@ class CheckGrasp(Leaf):
             else:
                 why.append("with the hand")
             per_node.append(why[-1] == "with the hand")
-        self.set("grasp_check", {"per_node": per_node, "why": why,
-                                 "held": bool(per_node) and all(per_node) and ret["reached_home"]})
+        strict = bool(per_node) and all(per_node) and ret["reached_home"]
+        apart = any(w in ("mask apart", "depth apart") for w in why)
+        held = bool(per_node) and per_node[-1] and not apart and ret["reached_home"]
+        self.set("grasp_check", {"per_node": per_node, "why": why, "held": held,
+                                 "held_strict": strict})
         return Status.SUCCESS
 
 

@@ -209,6 +209,51 @@ def test_a_palmar_bump_that_drops_the_block_is_not_a_grasp(graph):
     assert out["result"]["outcome"] == "palmar_bump"
 
 
+class HidingPerception(GraspingPerception):
+    """The block moves with the hand, hidden by the arm at the second node of the return."""
+
+    def __init__(self, agent):
+        super().__init__(agent)
+        self.back_calls = 0
+
+    def objects(self, senses):
+        if self.agent.held:
+            self.back_calls += 1
+            if self.back_calls == 2:
+                return []
+        return super().objects(senses)
+
+
+def test_a_block_hidden_on_the_way_home_but_with_the_hand_at_home_is_a_grasp(graph):
+    agent = GraspingAgent(graph)
+    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
+    services.perception = HidingPerception(agent)
+    out = run_tree(create_reach_tree("random"), services)
+    check = out["grasp_check"]
+    assert "target not seen" in check["why"] and check["why"][-1] == "with the hand"
+    assert check["held"] and not check["held_strict"], "no evidence is not evidence of a drop"
+    assert out["result"]["outcome"] == "grasp"
+
+
+class LeftBehindPerception(GraspingPerception):
+    """Seen apart from the hand on the way (left on the table), then with the hand at home."""
+
+    def objects(self, senses):
+        home = self.agent.graph.q[self.agent.graph.home]
+        if self.agent.held and not np.allclose(senses.q, home):
+            return ScriptedPerception.objects(self, senses)
+        return super().objects(senses)
+
+
+def test_a_block_seen_apart_from_the_hand_on_the_way_is_not_a_grasp(graph):
+    agent = GraspingAgent(graph)
+    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
+    services.perception = LeftBehindPerception(agent)
+    out = run_tree(create_reach_tree("random"), services)
+    assert "mask apart" in out["grasp_check"]["why"] or "depth apart" in out["grasp_check"]["why"]
+    assert not out["grasp_check"]["held"] and out["result"]["outcome"] == "palmar_bump"
+
+
 def test_grasp_tree_factory_options():
     from actions.trees import create_grasp_tree
 

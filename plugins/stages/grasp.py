@@ -40,6 +40,8 @@ def grasp_summary(records: list[dict], **extra) -> dict:
             "observed_bump_final": int(sum(r["observed"]["bump_final"] for r in records)),
             "observed_bump_any": int(sum(r["observed"]["bump_any"] for r in records)),
             "true_bump": int(sum(r["truth"]["bump"] for r in records)),
+            "grasp_paper_rule": int(sum(bool((r.get("grasp_check") or {}).get("held_strict"))
+                                        and bool(r["observed"]["palmar_bump"]) for r in records)),
             "grasp_rate": round(counts["grasp"] / n, 3) if n else 0.0,
             "true_grasp_rate": round(counts["true_grasp"] / n, 3) if n else 0.0, **extra}
 
