@@ -179,11 +179,16 @@ class GraspingPerception(ScriptedPerception):
         return [ObjectRep("green", g.hand.get(n), g.d_hand[n].astype(float), g.c_hand[n].astype(float), np.zeros(3))]
 
 
-def test_a_palmar_bump_that_carries_the_block_home_is_a_grasp(graph):
+def _grasp_trial(graph, perception_class) -> dict:
+    """A random-node reach by the grasping agent, seen through ``perception_class``."""
     agent = GraspingAgent(graph)
     services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
-    services.perception = GraspingPerception(agent)
-    out = run_tree(create_reach_tree("random"), services)
+    services.perception = perception_class(agent)
+    return run_tree(create_reach_tree("random"), services)
+
+
+def test_a_palmar_bump_that_carries_the_block_home_is_a_grasp(graph):
+    out = _grasp_trial(graph, GraspingPerception)
     assert out["forward"]["reflex"] and out["forward"]["reached_final"]
     assert out["grasp_check"]["held"] and all(out["grasp_check"]["per_node"])
     assert out["result"]["outcome"] == "grasp" and out["result"]["bump_final"]
@@ -200,10 +205,7 @@ class DroppingPerception(GraspingPerception):
 
 
 def test_a_palmar_bump_that_drops_the_block_is_not_a_grasp(graph):
-    agent = GraspingAgent(graph)
-    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
-    services.perception = DroppingPerception(agent)
-    out = run_tree(create_reach_tree("random"), services)
+    out = _grasp_trial(graph, DroppingPerception)
     assert out["result"]["palmar_bump"] and not out["grasp_check"]["held"]
     assert out["grasp_check"]["per_node"][-1] is False and all(out["grasp_check"]["per_node"][:-1])
     assert out["result"]["outcome"] == "palmar_bump"
@@ -225,10 +227,7 @@ class HidingPerception(GraspingPerception):
 
 
 def test_a_block_hidden_on_the_way_home_but_with_the_hand_at_home_is_a_grasp(graph):
-    agent = GraspingAgent(graph)
-    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
-    services.perception = HidingPerception(agent)
-    out = run_tree(create_reach_tree("random"), services)
+    out = _grasp_trial(graph, HidingPerception)
     check = out["grasp_check"]
     assert "target not seen" in check["why"] and check["why"][-1] == "with the hand"
     assert check["held"] and not check["held_strict"], "no evidence is not evidence of a drop"
@@ -246,10 +245,7 @@ class LeftBehindPerception(GraspingPerception):
 
 
 def test_a_block_seen_apart_from_the_hand_on_the_way_is_not_a_grasp(graph):
-    agent = GraspingAgent(graph)
-    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
-    services.perception = LeftBehindPerception(agent)
-    out = run_tree(create_reach_tree("random"), services)
+    out = _grasp_trial(graph, LeftBehindPerception)
     assert "mask apart" in out["grasp_check"]["why"] or "depth apart" in out["grasp_check"]["why"]
     assert not out["grasp_check"]["held"] and out["result"]["outcome"] == "palmar_bump"
 
