@@ -63,7 +63,7 @@ stages:
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 9, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: grasp_cosine, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: grasp_wrist
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
