@@ -331,13 +331,7 @@ class PPSGraph:
 
     def translated_q(self, q: np.ndarray, delta_c: np.ndarray, *, step_px: float = 4.0,
                      damping: float = 5.0, limits: np.ndarray | None = None) -> np.ndarray:
-        """q moved so that the palm centre would move by ``delta_c`` in (u, v, d)."""
-        return self.translation_path(q, delta_c, step_px=step_px, damping=damping, limits=limits)[-1]
-
-    def translation_path(self, q: np.ndarray, delta_c: np.ndarray, *, step_px: float = 4.0,
-                         damping: float = 5.0, limits: np.ndarray | None = None) -> np.ndarray:
-        """The joint angles q, then q after each step of a translation of the palm centre by
-        ``delta_c`` in (u, v, d) (``translated_q``: the last row).
+        """q moved so that the palm centre would move by ``delta_c`` in (u, v, d).
 
         A single pseudo-inverse step holds only near the node it was estimated at, so the
         translation is cut into steps of at most ``step_px``; each uses the damped pseudo-inverse
@@ -345,11 +339,10 @@ class PPSGraph:
         (λ = ``damping``, px/rad), which keeps nearly singular directions from asking for large
         joint changes.  Joint angles are kept inside ``limits`` (n_joints x 2) when given."""
         q = np.asarray(q, float).copy()
-        path = [q.copy()]
         delta_c = np.asarray(delta_c, float)
         length = float(np.linalg.norm(delta_c))
         if length == 0 or not np.isfinite(length):
-            return np.array(path)
+            return q
         steps = max(1, int(np.ceil(length / step_px)))
         tree = self._view_tree()
         for _ in range(steps):
@@ -361,8 +354,7 @@ class PPSGraph:
             q = q + (delta_c / steps) @ Jd
             if limits is not None:
                 q = np.clip(q, limits[:, 0], limits[:, 1])
-            path.append(q.copy())
-        return np.array(path)
+        return q
 
     # ---------------------------------------------------------------------------- memory
     def nbytes(self) -> int:

@@ -164,7 +164,6 @@ class BaxterBody(Body):
         self.marker = self._build_marker()
         self._marker_held = False
         self.blocks = [self._build_view_block(b) for b in self.scene_cfg.blocks]
-        self._placed: list[np.ndarray | None] = [None] * len(self.blocks)
         self._finger_target = _FINGER_OPEN
         self._new_physics(self._q_full.copy())
 
@@ -593,12 +592,10 @@ class BaxterBody(Body):
         for k in range(len(xy)):
             self._check_xy(k, xy[k])
         self._new_physics(np.asarray(self.robot.get_qpos(), dtype=float))
-        self._placed = [None] * len(self.blocks)
         for k, (x, y) in enumerate(xy):
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
             blk = self._sim_blocks[k] = self._build_sim_block(self.scene_cfg.blocks[k])
             blk.set_pose(sapien.Pose([x, y, z]))
-            self._placed[k] = np.array([x, y, z])
         for _ in range(10):
             self.sim.step()
         self._placed_pose = {k: (self._sim_blocks[k].pose.p.copy(), self._sim_blocks[k].pose.q.copy())

@@ -475,7 +475,8 @@ def make_grasp(params: GraspParams) -> GraspStage:
 
 
 def make_wrist(params: WristSearchParams) -> WristSearchStage:
-    """Wrist-roll sweep of each successful grasp -> the centre of its successful range."""
+    """Wrist-roll sweep of each successful (or, with examples_from: bumps, each bumping) grasp
+    trial -> the centre of its successful range."""
     return WristSearchStage(params)
 
 
