@@ -12,5 +12,8 @@ seed: 0
 hydra:
   run:
     dir: runs/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:  # pps-run -m seed=0,1,2 ...: one run directory per seed (then pps-seeds on them)
+    dir: runs/sweep_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}
   job:
     chdir: false

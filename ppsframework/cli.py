@@ -171,3 +171,28 @@ def plugins_main(argv: list[str] | None = None) -> None:
     from ppsframework.plugins import build_plugin_manager, describe
 
     print(describe(build_plugin_manager()))
+
+
+def seeds_main(argv: list[str] | None = None) -> None:
+    """``pps-seeds RUN_DIR...``: several runs (e.g. the seeds of a Hydra multirun) side by side."""
+    import argparse
+
+    from ppsframework.seeds import write_seeds_report
+
+    ap = argparse.ArgumentParser(prog="pps-seeds", description="Runs of one curriculum side by side: "
+                                 "each headline figure per run, mean, range and the paper's.")
+    ap.add_argument("runs", nargs="+", type=Path, help="run directories (each with run.json, summary.json)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="where seeds.md and figures/seeds.png go (default: the runs' common parent)")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    out = args.out
+    if out is None:
+        parents = {d.resolve().parent for d in args.runs}
+        out = parents.pop() if len(parents) == 1 else Path(".")
+    try:
+        path = write_seeds_report(args.runs, out)
+    except (FileNotFoundError, ValueError) as e:
+        print(f"pps-seeds: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    print(path.read_text())
+    print(f"wrote {path}")

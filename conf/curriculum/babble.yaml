@@ -3,3 +3,4 @@ stages:
   - name: babble
     type: babble
     params: {nodes: 3000, sigma_fraction: 0.1}
+    paper: {nodes: 3000, chain_edges: 2999}

@@ -1,0 +1,137 @@
+"""Several runs of the same curriculum side by side (one per seed, as a Hydra multirun writes
+them): every headline figure per run, its mean and range, and the paper's, as a table and a
+figure.  Reads only what the runs wrote (``run.json``, ``summary.json``)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+
+def load_run(run_dir: Path) -> dict:
+    """A finished or partial run: its seed, stage specs (with the paper's numbers) and figures."""
+    from ppsframework.cli import _add_paper_numbers
+    from ppsframework.curriculum import _stage_specs
+
+    run_dir = Path(run_dir)
+    missing = [f for f in ("run.json", "summary.json") if not (run_dir / f).exists()]
+    if missing:
+        raise FileNotFoundError(f"{run_dir} is not a run directory (no {', '.join(missing)})")
+    started = json.loads((run_dir / "run.json").read_text())
+    cfg = OmegaConf.create(started.get("config", {}))
+    if "curriculum" not in cfg:
+        raise ValueError(f"{run_dir}/run.json has no curriculum in its config")
+    _add_paper_numbers(cfg)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
+            "stages": summary.get("stages", {}), "commit": started.get("commit", "?")}
+
+
+def figure_rows(runs: list[dict]) -> list[dict]:
+    """One row per (stage, figure) the curriculum pairs with a paper number: each run's value
+    (None where the run has not got there), and the paper's.  The runs must share a curriculum."""
+    first = runs[0]
+    for r in runs[1:]:
+        names = ([s["name"] for s in first["specs"]], [s["name"] for s in r["specs"]])
+        if names[0] != names[1]:
+            raise ValueError(f"the runs have different curricula: {first['dir']} has stages "
+                             f"{', '.join(names[0])}; {r['dir']} has {', '.join(names[1])}")
+        for a, b in zip(first["specs"], r["specs"]):
+            if _spec(a) != _spec(b):
+                raise ValueError(f"the runs have different curricula: stage {a['name']!r} is "
+                                 f"{_spec(a)} in {first['dir']} and {_spec(b)} in {r['dir']}")
+    rows = []
+    for spec in runs[0]["specs"]:
+        for key, paper in (spec.get("paper") or {}).items():
+            values = []
+            for r in runs:
+                v = (r["stages"].get(spec["name"]) or {}).get(key)
+                values.append(float(v) if _number(v) else v)
+            rows.append({"stage": spec["name"], "figure": key, "values": values, "paper": paper})
+    return rows
+
+
+def _spec(stage: dict) -> dict:
+    return {"type": stage["type"], "params": stage.get("params") or {}}
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _cell(key: str, v) -> str:
+    from ppsframework.cli import _fmt
+
+    if isinstance(v, float) and v.is_integer() and not key.endswith("_rate") \
+            and not key.startswith("reliability"):
+        v = int(v)
+    return _fmt(key, v)
+
+
+def table(runs: list[dict], rows: list[dict]) -> list[str]:
+    head = " | ".join(f"seed {r['seed']}" for r in runs)
+    lines = [f"| stage | figure | {head} | mean | range | paper |",
+             "|---|---|" + "---|" * len(runs) + "---|---|---|"]
+    for row in rows:
+        got = [v for v in row["values"] if _number(v)]
+        mean = _cell(row["figure"], float(np.mean(got))) if got else "–"
+        span = f"{_cell(row['figure'], min(got))} – {_cell(row['figure'], max(got))}" if got else "–"
+        if not got and row["values"] and all(v == row["values"][0] for v in row["values"]) \
+                and row["values"][0] is not None:
+            mean = str(row["values"][0])  # the same choice in every run
+        cells = " | ".join(_cell(row["figure"], v) if v is not None else "–" for v in row["values"])
+        lines.append(f"| {row['stage']} | {row['figure']} | {cells} | {mean} | {span} | "
+                     f"{_cell(row['figure'], row['paper'])} |")
+    return lines
+
+
+RATES = ("reliability_final", "reliability_true", "grasp_rate", "true_grasp_rate")
+
+
+def plot(runs: list[dict], rows: list[dict], path: Path) -> Path | None:
+    """Each reach and grasp stage's rate per run (dots), their mean (bar) and the paper's (red)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rates = [r for r in rows if r["figure"] in RATES and any(_number(v) for v in r["values"])]
+    if not rates:
+        return None
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(rates) + 2), 4.2))
+    x = np.arange(len(rates))
+    for k, row in enumerate(rates):
+        got = [v for v in row["values"] if _number(v)]
+        ax.bar(k, 100 * np.mean(got), color="#9ecae1", width=0.7)
+        ax.scatter([k] * len(got), [100 * v for v in got], color="#08519c", s=14, zorder=3)
+        if isinstance(row["paper"], (int, float)):
+            ax.scatter([k], [100 * row["paper"]], color="#cb181d", marker="_", s=400, zorder=4)
+    ax.set_xticks(x, [f"{r['stage']}\n{r['figure']}" for r in rates], rotation=70, fontsize=7)
+    ax.set_ylabel("% of 40 trials")
+    ax.set_ylim(0, 105)
+    ax.set_title(f"{len(runs)} runs: each seed (dots), mean (bar), the paper (red)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
+    """``seeds.md`` (and ``figures/seeds.png``) in ``out_dir`` for the given runs."""
+    if not run_dirs:
+        raise ValueError("no run directories given")
+    runs = sorted((load_run(d) for d in run_dirs), key=lambda r: (str(r["seed"]), str(r["dir"])))
+    rows = figure_rows(runs)
+    out_dir = Path(out_dir)
+    fig = plot(runs, rows, out_dir / "figures" / "seeds.png")
+    lines = ["# ppsframework: runs side by side", "",
+             *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']})" for r in runs], "",
+             *table(runs, rows), ""]
+    if fig is not None:
+        lines += ["![rates per seed](figures/seeds.png)", ""]
+    out = out_dir / "seeds.md"
+    out.write_text("\n".join(lines) + "\n")
+    return out

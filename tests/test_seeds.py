@@ -1,0 +1,70 @@
+"""Runs side by side (``pps-seeds``): means, ranges and the paper's numbers from what the runs
+wrote, and a Hydra multirun over seeds that writes one run directory per seed."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from ppsframework.seeds import write_seeds_report
+
+BIN = Path(sys.executable).parent
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _fake_run(d: Path, seed: int, stages: dict, curriculum: str = "paper") -> Path:
+    """A run directory as pps-run leaves it: run.json (config) and summary.json (figures)."""
+    cur = OmegaConf.to_container(OmegaConf.load(CONF / "curriculum" / f"{curriculum}.yaml"))
+    for s in cur["stages"]:
+        s.pop("paper", None)  # a run's config does not carry the paper's numbers
+    d.mkdir(parents=True)
+    (d / "run.json").write_text(json.dumps({"config": {"seed": seed, "curriculum": cur}, "commit": "abc"}))
+    (d / "summary.json").write_text(json.dumps({"stages": stages}))
+    return d
+
+
+def test_seeds_report_gives_each_run_mean_range_and_paper(tmp_path):
+    a = _fake_run(tmp_path / "seed=0", 0, {"reach_jacobian": {"reliability_final": 0.9, "reliability_true": 0.95},
+                                           "learn_nearest": {"feature": "f_c"},
+                                           "grasp_test": {"grasp_rate": 0.3, "grasp": 12}})
+    b = _fake_run(tmp_path / "seed=1", 1, {"reach_jacobian": {"reliability_final": 1.0, "reliability_true": 1.0},
+                                           "learn_nearest": {"feature": "f_c"}})
+    out = write_seeds_report([b, a], tmp_path)
+    text = out.read_text()
+    assert "| reach_jacobian | reliability_final | 90.0% | 100.0% | 95.0% | 90.0% – 100.0% | 100.0% |" in text
+    assert "| learn_nearest | feature | f_c | f_c | f_c | – | f_c |" in text, "a choice shared by every run"
+    assert "| grasp_test | grasp | 12 | – | 12 | 12 – 12 | 19 |" in text, "a run that has not got there"
+    assert (tmp_path / "figures" / "seeds.png").stat().st_size > 0
+
+
+def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
+    a = _fake_run(tmp_path / "a", 0, {}, "paper")
+    b = _fake_run(tmp_path / "b", 1, {}, "quick")
+    with pytest.raises(ValueError, match="different curricula: stage 'babble' is"):
+        write_seeds_report([a, b], tmp_path)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="not a run directory .no run.json, summary.json"):
+        write_seeds_report([tmp_path / "empty"], tmp_path)
+    out = subprocess.run([str(BIN / "pps-seeds"), str(tmp_path / "empty")], capture_output=True, text=True)
+    assert out.returncode == 2 and "pps-seeds: " in out.stderr and "not a run directory" in out.stderr
+
+
+@pytest.mark.slow
+def test_multirun_over_seeds_with_the_joblib_launcher_then_seeds_report(tmp_path):
+    sweep = tmp_path / "sweep"
+    out = subprocess.run([str(BIN / "pps-run"), "-m", "seed=0,1", "curriculum=babble",
+                          "curriculum.stages.0.params.nodes=25", "parallel.workers=1",
+                          "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = sorted(p.parent for p in sweep.glob("*/summary.json"))
+    assert len(runs) == 2 and {json.loads((r / "run.json").read_text())["config"]["seed"] for r in runs} == {0, 1}
+    graphs = [(r / "graph.npz").read_bytes() for r in runs]
+    assert graphs[0] != graphs[1], "each seed babbles its own graph"
+    rep = subprocess.run([str(BIN / "pps-seeds"), *map(str, runs)], capture_output=True, text=True)
+    assert rep.returncode == 0, rep.stderr
+    assert "| babble | nodes | 25 | 25 | 25 | 25 – 25 | 3000 |" in (sweep / "seeds.md").read_text()
