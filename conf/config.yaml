@@ -17,3 +17,6 @@ hydra:
     subdir: ${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [parallel.workers]  # it does not change a run's records

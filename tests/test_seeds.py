@@ -62,7 +62,9 @@ def test_multirun_over_seeds_with_the_joblib_launcher_then_seeds_report(tmp_path
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     runs = sorted(p.parent for p in sweep.glob("*/summary.json"))
-    assert len(runs) == 2 and {json.loads((r / "run.json").read_text())["config"]["seed"] for r in runs} == {0, 1}
+    assert [r.name for r in runs] == ["curriculum.stages.0.params.nodes=25,curriculum=babble,seed=0",
+                                      "curriculum.stages.0.params.nodes=25,curriculum=babble,seed=1"]
+    assert [json.loads((r / "run.json").read_text())["config"]["seed"] for r in runs] == [0, 1]
     graphs = [(r / "graph.npz").read_bytes() for r in runs]
     assert graphs[0] != graphs[1], "each seed babbles its own graph"
     rep = subprocess.run([str(BIN / "pps-seeds"), *map(str, runs)], capture_output=True, text=True)
