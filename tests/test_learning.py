@@ -167,7 +167,7 @@ def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
         nf = int(rng.integers(1, graph.n_nodes))
         path = graph.shortest_path(nf)
         across = i % 2 == 0  # target axis along u: perpendicular to the fingers
-        log.append({"i": i, "aperture": 1.0, "plan": {"path": path, "final_node": nf},
+        log.append({"i": i, "placement": [[0.01 * i, 0.2]], "aperture": 1.0, "plan": {"path": path, "final_node": nf},
                     "target": {"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
                     "observed": {"palmar_bump": across}})
     log.close()
@@ -177,6 +177,35 @@ def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
     table = out["learned"]["table"]["g_f~o"]
     assert table["0.0"]["rate"] == 1.0 and table["-1.0"]["rate"] == 0.0
     assert out["learned"]["approach"]["preshape_length"] > 0
+    assert out["repeats_dropped"] == 0
+
+
+def test_learn_cosine_counts_a_repeated_trial_once(tmp_path):
+    """The aperture sweep at the learned aperture repeats the final reaches exactly: the same
+    evidence twice must not pass a bin over ``min_trials`` (nor weigh the pre-shape length)."""
+    from plugins.stages.grasp import LearnCosineParams, LearnCosineStage
+
+    graph, _ = linear_graph(120, seed=5)
+    rng = np.random.default_rng(4)
+    trials = []
+    for i in range(6):
+        nf = int(rng.integers(1, graph.n_nodes))
+        across = i < 2  # only two trials approach across the block's axis; both Palmar bumps
+        trials.append({"placement": [[0.1 * i, 0.2]], "aperture": 1.0,
+                       "plan": {"path": graph.shortest_path(nf), "final_node": nf, "q_corrected": [float(i)] * 7},
+                       "target": {"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
+                       "observed": {"palmar_bump": across}})
+    for stage, recs in (("reach_jacobian", trials), ("aperture_sweep", trials)):  # the same six again
+        log = RecordLog(tmp_path / "records" / f"{stage}.jsonl")
+        for k, r in enumerate(recs):
+            log.append({"i": k, **r})
+        log.close()
+    params = LearnCosineParams(from_stages=["reach_jacobian", "aperture_sweep"], aperture_from="")
+    out = LearnCosineStage(params).run(_ctx(tmp_path, build_plugin_manager(), graph))
+    assert out["repeats_dropped"] == 6 and out["examples"] == 6 and out["palmar_bumps"] == 2
+    table = out["learned"]["table"]["g_f~o"]
+    assert table["0.0"] == {"trials": 2, "palmar": 2, "rate": 1.0}
+    assert out["rule_gf_o"] == -1.0, "two distinct trials are below min_trials = 3: not a rule"
 
 
 def test_compare_reports_drops_only_on_the_same_placements(tmp_path):

@@ -60,7 +60,7 @@ stages:
     paper: {aperture: 1.0}
   - name: learn_cosine
     type: learn_cosine
-    params: {from_stages: [reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
+    params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
   - name: grasp_cosine
     type: grasp

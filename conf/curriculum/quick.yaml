@@ -44,7 +44,7 @@ stages:
     params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 8}
   - name: learn_cosine
     type: learn_cosine
-    params: {from_stages: [reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
+    params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
   - name: grasp_cosine
     type: grasp
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}

@@ -32,7 +32,7 @@ stages:
     params: {apertures: [0.5, 1.0], trials: 2}
   - name: learn_cosine
     type: learn_cosine
-    params: {from_stages: [reach_jacobian, aperture_sweep], aperture_from: aperture_sweep, min_trials: 1}
+    params: {from_stages: [reach_candidates, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep, min_trials: 1}
   - name: grasp_cosine
     type: grasp
     params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+import json
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -181,7 +182,9 @@ class ApertureSweepStage(Stage):
 # ---------------------------------------------------------------------------- learn_cosine
 @dataclass
 class LearnCosineParams:
-    from_stages: list[str] = field(default_factory=lambda: ["reach_jacobian", "aperture_sweep"])
+    from_stages: list[str] = field(default_factory=lambda: [
+        "reach_candidates", "reach_nearest", "reach_jacobian", "aperture_sweep"])
+    """The records so far: every training reach at the learned aperture (repeats counted once)."""
     min_trials: int = 3
     aperture_from: str = "aperture_sweep"
 
@@ -200,6 +203,21 @@ def trial_vectors(graph, rec: dict) -> dict | None:
             "m_pt": c_t - cp, "m_ft": c_t - cf, "o": np.asarray(floats(rec["target"]["o"]), float)}
 
 
+def distinct_trials(recs: list[dict]) -> tuple[list[dict], int]:
+    """The records with repeats left out: a trial with the same placement, path, final pose and
+    aperture as an earlier one (the aperture sweep at the learned aperture repeats the final
+    reaches exactly) is the same evidence, not more of it.  Returns (distinct, dropped)."""
+    seen, out = set(), []
+    for r in recs:
+        plan = r.get("plan") or {}
+        key = (json.dumps(r.get("placement")), json.dumps(plan.get("path")),
+               json.dumps(plan.get("q_corrected")), r.get("aperture", 1.0))
+        if key not in seen:
+            seen.add(key)
+            out.append(r)
+    return out, len(recs) - len(out)
+
+
 def discretise(c: float) -> float:
     return float(COS_VALUES[int(np.argmin([abs(c - v) for v in COS_VALUES]))])
 
@@ -216,6 +234,7 @@ class LearnCosineStage(Stage):
         aperture = ctx.artifacts.learned(p.aperture_from).get("aperture") if p.aperture_from else None
         recs = [r for s in p.from_stages for r in common.records_of(ctx, s)
                 if aperture is None or r.get("aperture", 1.0) == aperture]
+        recs, repeats = distinct_trials(recs)
         rows = [(trial_vectors(graph, r), bool(r["observed"]["palmar_bump"]), r) for r in recs]
         rows = [(v, pb, r) for v, pb, r in rows if v is not None]
         table: dict[str, dict[str, dict]] = {}
@@ -234,6 +253,7 @@ class LearnCosineStage(Stage):
         rule = {"g_f~o": best["g_f~o"], "g_f~m_pf": best["g_f~m_pf"],
                 "preshape": best["g_f~m_pf"] >= 0.5, "preshape_length": length}
         return {"examples": len(rows), "palmar_bumps": int(sum(pb for _, pb, _ in rows)),
+                "repeats_dropped": repeats,
                 "rule_gf_o": rule["g_f~o"], "rule_gf_mpf": rule["g_f~m_pf"],
                 "preshape_length": round(length, 2),
                 "learned": {"approach": rule, "best": best, "table": table}}
