@@ -69,6 +69,8 @@ class PPSGraph:
         self.edge_chain = np.zeros(0, bool)
         self.edge_d = np.zeros((0, 2), np.float32)
         self.edge_m = np.zeros((0, 3), np.float32)
+        self.jac_nodes = np.zeros(0, np.int64)
+        self.jac_values = np.zeros((0, j, 3))
         self._adj = None
         self._vtree = None
 
@@ -309,6 +311,10 @@ class PPSGraph:
         if not self.has_view[i]:
             z = np.zeros((self.n_joints, 3))
             return z, z.T.copy(), 0
+        k = int(np.searchsorted(self.jac_nodes, i))
+        if k < len(self.jac_nodes) and self.jac_nodes[k] == i:  # measured at the node itself
+            J = self.jac_values[k]
+            return J.copy(), np.linalg.pinv(J), self.n_joints
         nb = set(self.neighbours(i).tolist())
         k = min(self.jacobian_neighbours + 1, int(self.has_view.sum()))
         if k > 1:
@@ -327,6 +333,18 @@ class PPSGraph:
         w = np.exp(-0.5 * (dist / width) ** 2)[:, None]
         J, *_ = np.linalg.lstsq(dq * w, dc * w, rcond=None)
         return J, np.linalg.pinv(J), len(nb)
+
+    def set_measured_jacobians(self, nodes: Sequence[int], values: np.ndarray) -> None:
+        """Jacobians measured at these nodes (small joint motions from each, the palm seen
+        after each: ``measure_jacobians``); :meth:`jacobian` returns them instead of a fit."""
+        nodes = np.asarray(nodes, np.int64)
+        values = np.asarray(values, float).reshape(len(nodes), self.n_joints, 3)
+        if len(nodes) and (nodes.min() < 0 or nodes.max() >= len(self.q)):
+            raise ValueError(f"measured Jacobians name nodes outside 0..{len(self.q) - 1}")
+        if len(np.unique(nodes)) != len(nodes) or not np.all(np.isfinite(values)):
+            raise ValueError("measured Jacobians: each node once, finite values")
+        order = np.argsort(nodes)
+        self.jac_nodes, self.jac_values = nodes[order], values[order]
 
     def _view_tree(self) -> cKDTree:
         if getattr(self, "_vtree", None) is None or len(self._viewed) != int(self.has_view.sum()):
@@ -372,13 +390,14 @@ class PPSGraph:
     def nbytes(self) -> int:
         arrays = [self.q, self.a, self.has_view, self.c_palm, self.c_hand, self.d_palm, self.d_hand,
                   self.g, self.hull_offsets, self.hull_points, self.edges, self.edge_len,
-                  self.edge_chain, self.edge_d, self.edge_m]
+                  self.edge_chain, self.edge_d, self.edge_m, self.jac_nodes, self.jac_values]
         return sum(a.nbytes for a in arrays) + self.palm.nbytes() + self.hand.nbytes()
 
     # ---------------------------------------------------------------------------- files
     _NODE_KEYS = ("q", "a", "has_view", "c_palm", "c_hand", "d_palm", "d_hand", "g",
                   "hull_offsets", "hull_points")
     _EDGE_KEYS = ("edges", "edge_chain")
+    _OPTIONAL_KEYS = ("jac_nodes", "jac_values")  # absent from files written before them
 
     def save(self, path: str | Path) -> Path:
         """Write one versioned file atomically (temporary file in the same folder, then rename)."""
@@ -386,7 +405,7 @@ class PPSGraph:
         meta = {"format": GRAPH_FORMAT, "version": GRAPH_VERSION, "n_joints": self.n_joints,
                 "image_shape": list(self.image_shape), "home": self.home,
                 "n_nodes": int(len(self.q)), "n_edges": int(len(self.edges))}
-        arrays = {k: getattr(self, k) for k in (*self._NODE_KEYS, *self._EDGE_KEYS)}
+        arrays = {k: getattr(self, k) for k in (*self._NODE_KEYS, *self._EDGE_KEYS, *self._OPTIONAL_KEYS)}
         for name, store in (("palm", self.palm), ("hand", self.hand)):
             arrays.update({f"{name}_{k}": v for k, v in store.arrays().items()})
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
@@ -445,6 +464,8 @@ class PPSGraph:
             if len(data["edges"]) and (data["edges"].min() < 0 or data["edges"].max() >= n):
                 raise ValueError("an edge names a node that does not exist")
             g._set_edges(data["edges"], data["edge_chain"])
+            if "jac_nodes" in data:
+                g.set_measured_jacobians(data["jac_nodes"], data["jac_values"])
         except ValueError as exc:
             raise GraphFileError(f"{path}: inconsistent graph file ({exc})") from None
         g.home = int(meta["home"])

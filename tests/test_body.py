@@ -246,3 +246,27 @@ def test_vulkan_failure_says_what_to_install(monkeypatch):
     monkeypatch.setattr(sapien, "Scene", broken)
     with pytest.raises(RenderingUnavailableError, match="(?s)bookworm-backports.*mesa-vulkan-drivers"):
         sapien_world.new_scene(1 / 240)
+
+
+def test_a_measured_jacobian_predicts_a_small_move_of_the_palm(body, world):
+    """measure_jacobians' small motions give a Jacobian that predicts where the palm goes for
+    a small move it did not make (several joints at once) to within a fraction of a pixel."""
+    from types import SimpleNamespace
+
+    from plugins.stages.babble import MeasureJacobiansParams, MeasureJacobiansStage
+    from ppsframework.curriculum import Experimenter
+
+    stage = MeasureJacobiansStage(MeasureJacobiansParams(delta=0.03))
+    ctx = SimpleNamespace(agent=AgentView(body), world=Experimenter(body), perception=world.perception,
+                          safety=body.is_safe)
+    body.hold_marker(True)
+    q0 = np.asarray(body.info.rest_q, float)
+    J, info = stage._measure(ctx, q0)
+    assert J is not None, info
+    assert np.abs(J[:, :2]).max() > 10, "px per rad: the palm moves when the joints do"
+    dq = np.array([0.02, -0.015, 0.01, 0.02, -0.01, 0.015, 0.0])
+    body.reset_arm(q0)
+    body.move_through([q0 + dq], 1.0)
+    moved = world.perception.hand(body.senses()).c_palm - info["c0"]
+    assert np.linalg.norm(moved[:2]) > 1.0, "a move the camera can see"
+    np.testing.assert_allclose(moved, dq @ J, atol=0.35)

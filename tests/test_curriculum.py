@@ -136,7 +136,7 @@ def test_every_curriculum_composes_and_names_registered_stages():
 # ------------------------------------------------------------------ the real stages (slow)
 NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a few trials
 FOCUSED = 60  # nodes focused_babble adds
-TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "reach_random", "learn_intersection", "reach_candidates",
+TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random", "learn_intersection", "reach_candidates",
                "learn_nearest", "reach_jacobian", "palmar_monitoring", "aperture_sweep",
                "learn_cosine", "grasp_cosine", "wrist_search", "fine_tune", "grasp_test")
 
@@ -209,6 +209,16 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
             assert (r["i"] - 1, r["i"]) not in chain
         if r["parent"] >= NODES:
             assert frec[r["parent"] - NODES]["in_region"]
+    # measured Jacobians: at the nodes (old and focused) whose palm is where blocks appeared
+    m = s["measure_jacobians"]
+    mrec = [json.loads(x) for x in (tiny_run / "records" / "measure_jacobians.jsonl").read_text().splitlines()]
+    assert m["nodes_in_region"] == len(mrec) >= m["measured"] > 0
+    done = sorted(r["node"] for r in mrec if r["jacobian"] is not None)
+    assert g.jac_nodes.tolist() == done and len(done) == m["measured"]
+    for r in mrec[:3]:
+        if r["jacobian"] is not None:
+            np.testing.assert_allclose(g.jacobian(r["node"])[0], r["jacobian"])
+            assert np.abs(r["jacobian"]).max() > 1.0, "a palm that moves when the joints do"
     report = (tiny_run / "report.md").read_text()
     assert "graph_image.png" in report and "graph_world.png" in report
     assert (tiny_run / "figures" / "babble_graph_world.png").stat().st_size > 0
@@ -272,6 +282,7 @@ def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("focused_babble", FOCUSED // 2),
+                                         ("measure_jacobians", 3),
                                          ("reach_candidates", 2),
                                          ("fine_tune", 3)])
 def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
@@ -288,7 +299,7 @@ def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_pat
     a = json.loads((d / "summary.json").read_text())["stages"]
     b = json.loads((tiny_run / "summary.json").read_text())["stages"]
     for name in TINY_STAGES:
-        drop = {"seconds", "babble_seconds_this_session", "densify_seconds"}
+        drop = {"seconds", "babble_seconds_this_session", "densify_seconds", "seconds_this_session"}
         assert {k: v for k, v in a[name].items() if k not in drop} == \
             {k: v for k, v in b[name].items() if k not in drop}, name
 

@@ -116,6 +116,36 @@ def test_translation_keeps_joint_limits_and_zero_is_no_move():
     np.testing.assert_array_equal(g.translated_q(g.q[3], [0.0, 0.0, 0.0]), g.q[3])
 
 
+def test_a_measured_jacobian_replaces_the_fit_and_survives_save_and_load(tmp_path):
+    g, A = linear_graph(120, seed=2)
+    i, other = 40, 41
+    fitted = g.jacobian(other)
+    measured = A + 0.5  # not what a fit over the linear graph would give
+    g.set_measured_jacobians([i], measured[None])
+    J, Jp, m = g.jacobian(i)
+    np.testing.assert_allclose(J, measured)
+    np.testing.assert_allclose(Jp @ J, np.eye(3), atol=1e-9)
+    assert m == 7
+    np.testing.assert_allclose(g.jacobian(other)[0], fitted[0]), "other nodes keep the fit"
+    h = PPSGraph.load(g.save(tmp_path / "g.npz"))
+    np.testing.assert_allclose(h.jacobian(i)[0], measured)
+    assert h.jac_nodes.tolist() == [i]
+    with pytest.raises(ValueError, match="outside 0..119"):
+        g.set_measured_jacobians([120], measured[None])
+    with pytest.raises(ValueError, match="each node once, finite values"):
+        g.set_measured_jacobians([3, 3], np.stack([measured, measured]))
+
+
+def test_a_graph_file_from_before_measured_jacobians_loads_without_them(tmp_path):
+    g, _ = linear_graph(30, seed=4)
+    path = g.save(tmp_path / "g.npz")
+    with np.load(path) as z:
+        data = {k: z[k] for k in z.files if not k.startswith("jac_")}
+    np.savez(path, **data)
+    h = PPSGraph.load(path)
+    assert len(h.jac_nodes) == 0 and h.jacobian(5)[2] > 0
+
+
 def test_jacobian_at_a_node_without_view_is_zero():
     g, _ = linear_graph(50, view_every=7)
     J, Jp, m = g.jacobian(7)

@@ -9,6 +9,9 @@ stages:
   - name: focused_babble
     type: focused_babble
     params: {nodes: 60, densify_factor: 1.5}
+  - name: measure_jacobians
+    type: measure_jacobians
+    params: {delta: 0.03}
   - name: reach_random
     type: reach
     params: {selection: random, trials: 3}

@@ -6,6 +6,10 @@ and resamples until the body's safety check holds at q' and at intermediate poin
 joint-space motion to it (so every chain edge is safe by construction).  The arm moves there, the
 percept's hand representation becomes the node.  Then the graph is densified with an edge between
 every pair of nodes closer than the mean chain-edge length, and the home node is chosen.
+
+Beyond the paper: ``focused_babble`` babbles more, in smaller steps, from the nodes whose palm is
+seen where blocks have appeared; ``measure_jacobians`` moves each joint a little at those nodes
+and keeps the palm's change per radian as the node's Jacobian.
 """
 from __future__ import annotations
 
@@ -185,6 +189,35 @@ class FocusedBabbleParams(BabbleParams):
     """... and the disparities of those blocks, widened by this much (px)."""
 
 
+def block_region(ctx: StageContext, region_from: str, margin_px: int, depth_margin: float,
+                 shape) -> tuple[np.ndarray, np.ndarray]:
+    """Where blocks have appeared: every block mask in ``region_from``'s records, grown by
+    ``margin_px``, and the span of their disparities widened by ``depth_margin``."""
+    from scipy import ndimage
+
+    mask = np.zeros(shape, bool)
+    lo, hi = np.inf, -np.inf
+    for rec in records_of(ctx, region_from):
+        for o in rec.get("objects", []):
+            mask |= decode_mask(o["mask"], shape)
+            lo, hi = min(lo, o["d_range"][0]), max(hi, o["d_range"][1])
+    if not mask.any():
+        raise ValueError(f"{ctx.name}: the records of {region_from!r} show no block; nothing to "
+                         "focus on")
+    if margin_px:
+        mask = ndimage.binary_dilation(mask, iterations=margin_px)
+    return mask, np.array([lo - depth_margin, hi + depth_margin])
+
+
+def palm_inside(mask: np.ndarray, depth: np.ndarray, c) -> bool:
+    """Is the palm centre ``c`` (u, v, d) inside the region (``mask``, disparity span ``depth``)?"""
+    if not np.all(np.isfinite(c)):
+        return False
+    u, v = int(round(float(c[0]))), int(round(float(c[1])))
+    return (0 <= v < mask.shape[0] and 0 <= u < mask.shape[1] and bool(mask[v, u])
+            and depth[0] <= float(c[2]) <= depth[1])
+
+
 class FocusedBabbleStage(BabbleStage):
     """More babbling where things happen: Gaussian steps (σ smaller than the first babble's)
     from the nodes whose palm is seen where blocks have appeared, until ``nodes`` nodes are
@@ -201,38 +234,13 @@ class FocusedBabbleStage(BabbleStage):
             raise ValueError(f"focused_babble margins must be >= 0 (margin_px = {params.margin_px}, "
                              f"depth_margin = {params.depth_margin})")
 
-    def _region(self, ctx: StageContext, shape) -> tuple[np.ndarray, np.ndarray]:
-        from scipy import ndimage
-
-        mask = np.zeros(shape, bool)
-        lo, hi = np.inf, -np.inf
-        for rec in records_of(ctx, self.params.region_from):
-            for o in rec.get("objects", []):
-                mask |= decode_mask(o["mask"], shape)
-                lo, hi = min(lo, o["d_range"][0]), max(hi, o["d_range"][1])
-        if not mask.any():
-            raise ValueError(f"focused_babble: the records of {self.params.region_from!r} show no "
-                             "block; nothing to focus on")
-        if self.params.margin_px:
-            mask = ndimage.binary_dilation(mask, iterations=self.params.margin_px)
-        m = self.params.depth_margin
-        return mask, np.array([lo - m, hi + m])
-
-    @staticmethod
-    def _inside(mask, depth, c) -> bool:
-        if not np.all(np.isfinite(c)):
-            return False
-        u, v = int(round(float(c[0]))), int(round(float(c[1])))
-        return (0 <= v < mask.shape[0] and 0 <= u < mask.shape[1] and bool(mask[v, u])
-                and depth[0] <= float(c[2]) <= depth[1])
-
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         info = ctx.agent.info
         shape = (info.image_size[1], info.image_size[0])
         sigma = p.sigma_fraction * info.ranges
         old = ctx.artifacts.graph
-        region, depth = self._region(ctx, shape)
+        region, depth = block_region(ctx, p.region_from, p.margin_px, p.depth_margin, shape)
         base = records_of(ctx, p.graph_from)
         graph = PPSGraph(info.n_joints, shape)
         for rec in base:
@@ -243,7 +251,7 @@ class FocusedBabbleStage(BabbleStage):
                                f"{old.n_nodes}")
         qs = [floats(r["q"]) for r in base]
         parents = list(range(-1, n0 - 1))
-        seeds = [i for i in range(n0) if old.has_view[i] and self._inside(region, depth, old.c_palm[i])]
+        seeds = [i for i in range(n0) if old.has_view[i] and palm_inside(region, depth, old.c_palm[i])]
         if not seeds:
             raise ValueError("focused_babble: no node of the graph has its palm where blocks appeared")
         seeds_before = len(seeds)
@@ -253,7 +261,7 @@ class FocusedBabbleStage(BabbleStage):
             graph.add_node(q, aperture, hand)
             qs.append(q)
             parents.append(parent)
-            inside = hand is not None and self._inside(region, depth, hand.c_palm)
+            inside = hand is not None and palm_inside(region, depth, hand.c_palm)
             if inside:
                 seeds.append(len(qs) - 1)
             return inside
@@ -309,6 +317,98 @@ class FocusedBabbleStage(BabbleStage):
         return lines
 
 
+@dataclass
+class MeasureJacobiansParams:
+    delta: float = 0.03
+    """Each joint's small motion from the node (rad)."""
+    region_from: str = "observe_bumps"
+    """The stage whose records show where blocks appear; the nodes whose palm is seen there are
+    measured."""
+    margin_px: int = 4
+    depth_margin: float = 4.0
+    aperture: float = 1.0
+
+
+class MeasureJacobiansStage(Stage):
+    """Small motions where things happen: at each node whose palm is seen where blocks have
+    appeared, the arm (holding the marker, as in babbling) moves each joint in turn by ``delta``
+    from the node and looks at its palm; the changes of (u, v, d) per radian are the node's
+    Jacobian, which the graph then uses instead of a least-squares fit over neighbours up to
+    0.7 rad away.  Each motion is checked like a babbling step; a node whose joint cannot move
+    either way safely, or whose palm is not seen after a motion, keeps the fit."""
+
+    params: MeasureJacobiansParams
+
+    def __init__(self, params: MeasureJacobiansParams):
+        super().__init__(params)
+        if not params.delta > 0:
+            raise ValueError(f"measure_jacobians delta = {params.delta}; allowed: > 0 (rad)")
+        if params.margin_px < 0 or params.depth_margin < 0:
+            raise ValueError(f"measure_jacobians margins must be >= 0 (margin_px = {params.margin_px}, "
+                             f"depth_margin = {params.depth_margin})")
+
+    def _measure(self, ctx: StageContext, q0: np.ndarray) -> tuple[np.ndarray | None, dict]:
+        p, lim = self.params, ctx.agent.info.limits
+        ctx.world.reset_arm(q0, p.aperture)  # a pose babbling reached
+        h0 = ctx.perception.hand(ctx.agent.senses())
+        if h0 is None:
+            return None, {"why": "palm not seen at the node"}
+        J, steps = np.zeros((len(q0), 3)), []
+        for j in range(len(q0)):
+            for sign in (1.0, -1.0):
+                dq = np.zeros(len(q0))
+                dq[j] = sign * p.delta
+                q1 = q0 + dq
+                if lim[j, 0] <= q1[j] <= lim[j, 1] and ctx.safety(q1) and ctx.safety(q0 + dq / 2):
+                    break
+            else:
+                return None, {"why": f"joint {j} cannot move safely", "c0": h0.c_palm}
+            ctx.world.reset_arm(q0, p.aperture)
+            ctx.agent.move_through([q1], p.aperture)
+            senses = ctx.agent.senses()
+            h1 = ctx.perception.hand(senses)
+            if h1 is None:
+                return None, {"why": f"palm not seen after moving joint {j}", "c0": h0.c_palm}
+            J[j] = (h1.c_palm - h0.c_palm) / (senses.q[j] - q0[j])
+            steps.append(float(senses.q[j] - q0[j]))
+        return J, {"why": None, "c0": h0.c_palm, "steps": steps}
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        info = ctx.agent.info
+        graph = ctx.artifacts.graph
+        region, depth = block_region(ctx, p.region_from, p.margin_px, p.depth_margin,
+                                     (info.image_size[1], info.image_size[0]))
+        nodes = [i for i in range(graph.n_nodes)
+                 if graph.has_view[i] and palm_inside(region, depth, graph.c_palm[i])]
+        ctx.world.place_blocks(None)
+        ctx.world.hold_marker(True)
+        t0 = time.perf_counter()
+        with ctx.progress(len(nodes), initial=len(ctx.records)) as bar:
+            for k in range(len(ctx.records), len(nodes)):
+                J, info_k = self._measure(ctx, graph.q[nodes[k]].astype(float))
+                ctx.records.append({"i": k, "node": nodes[k], "jacobian": J, **info_k})
+                bar.update(1)
+        ctx.world.hold_marker(False)
+        done = [r for r in ctx.records.records if r["jacobian"] is not None]
+        graph.set_measured_jacobians([r["node"] for r in done], [floats(r["jacobian"]) for r in done])
+        ctx.artifacts.save_graph(graph)
+        why = collections.Counter(r["why"] for r in ctx.records.records if r["why"])
+        return {"nodes_in_region": len(nodes), "measured": len(done), "not_measured": dict(why),
+                "seconds_this_session": round(time.perf_counter() - t0, 2)}
+
+    def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
+        missed = ", ".join(f"{k}: {v}" for k, v in summary["not_measured"].items()) or "none"
+        return [f"## {name}", "", f"Jacobians measured by small motions of each joint at "
+                f"{summary['measured']} of the {summary['nodes_in_region']} nodes whose palm is seen "
+                f"where blocks appeared (not measured: {missed}).", ""]
+
+
+def make_measure_jacobians(params: MeasureJacobiansParams) -> MeasureJacobiansStage:
+    """Each joint moved a little at the nodes where blocks appear -> those nodes' Jacobians."""
+    return MeasureJacobiansStage(params)
+
+
 def make_focused_babble(params: FocusedBabbleParams) -> FocusedBabbleStage:
     """More babbling with smaller steps from the nodes whose palm is where blocks appeared."""
     return FocusedBabbleStage(params)
@@ -323,3 +423,4 @@ def make_babble(params: BabbleParams) -> BabbleStage:
 def pps_register_stages(registry) -> None:
     registry.add("babble", make_babble, params=BabbleParams)
     registry.add("focused_babble", make_focused_babble, params=FocusedBabbleParams)
+    registry.add("measure_jacobians", make_measure_jacobians, params=MeasureJacobiansParams)
