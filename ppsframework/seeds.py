@@ -64,9 +64,9 @@ def _number(v) -> bool:
 def _cell(key: str, v) -> str:
     from ppsframework.cli import _fmt
 
-    if isinstance(v, float) and v.is_integer() and not key.endswith("_rate") \
-            and not key.startswith("reliability"):
-        v = int(v)
+    rate = key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")
+    if isinstance(v, float) and not rate:
+        v = int(v) if v.is_integer() else round(v, 2)
     return _fmt(key, v)
 
 
