@@ -138,7 +138,7 @@ NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a fe
 FOCUSED = 60  # nodes focused_babble adds
 TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random", "learn_intersection", "reach_candidates",
                "learn_nearest", "reach_jacobian", "palmar_monitoring", "aperture_sweep",
-               "learn_cosine", "grasp_cosine", "wrist_search", "fine_tune", "grasp_test")
+               "learn_cosine", "grasp_cosine", "compare_approaches", "wrist_search", "fine_tune", "grasp_test")
 
 
 def _default_sigint():
@@ -246,6 +246,19 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert {"final_motion_limit", "stop_on_reflex", "target_offset"} <= set(fine)
     rule = json.loads((tiny_run / "checkpoints" / "learn_cosine.json").read_text())["learned"]["approach"]
     assert rule["g_f~o"] in (-1.0, -0.5, 0.0, 0.5, 1.0) and rule["preshape_length"] > 0
+    # compare_approaches: every value the reaches showed (and the learned one) on the same
+    # placements; the kept value has the most grasps; the wrist sweeps only its trials
+    cmp = s["compare_approaches"]
+    assert rule["g_f~o"] in cmp["values"] and cmp["learned_rule_gf_o"] == rule["g_f~o"]
+    crec = [json.loads(x) for x in (tiny_run / "records" / "compare_approaches.jsonl").read_text().splitlines()]
+    assert len(crec) == 2 * len(cmp["values"]) and {r["g_f~o"] for r in crec} == set(cmp["values"])
+    grasps = {v: sum(r["observed"]["grasp"] for r in crec if r["g_f~o"] == v) for v in cmp["values"]}
+    assert grasps[cmp["rule_gf_o"]] == max(grasps.values()) == cmp["grasp"]
+    kept = json.loads((tiny_run / "checkpoints" / "compare_approaches.json").read_text())["learned"]["approach"]
+    assert kept == {**rule, "g_f~o": cmp["rule_gf_o"]}
+    swept = {r["source_trial"] for r in (json.loads(x) for x in
+             (tiny_run / "records" / "wrist_search.jsonl").read_text().splitlines())}
+    assert all(crec[i]["g_f~o"] == cmp["rule_gf_o"] for i in swept)
     learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
     assert learned["intersection"]["feature"] in learned["tables"]
     placements = [tuple(map(tuple, json.loads(x)["placement"]))

@@ -3,6 +3,8 @@
 palmar_monitoring  Palmar bumps and accidental grasps among the final reaches (no new trials)
 aperture_sweep     the final reaches at several apertures -> the aperture that maximises Palmar bumps
 learn_cosine       Palmar-bump rate by discretised cosine of every vector pair -> the approach rule
+compare_approaches (beyond the paper) the cosine grasp with each C(g_f, o) the reaches showed ->
+                   the value with the most grasps
 grasp              a grasp method on the training or test placements: the cosine approach with a
                    pre-shape, optionally the wrist roll of the nearest past success and the
                    fine-tuned choices
@@ -328,6 +330,61 @@ def _new_example(rec: dict) -> list[dict]:
     return [{"q": q, "wrist": float(wrist)}]
 
 
+# ---------------------------------------------------------------------------- compare_approaches
+@dataclass
+class CompareApproachesParams(GraspParams):
+    min_trials: int = 3
+    """Every value of C(g_f, o) that at least this many distinct reaches of ``approach_from``'s
+    table had is tried."""
+
+
+class CompareApproachesStage(Stage):
+    """The approach rule put to the test (beyond the paper): the cosine grasp with each value of
+    C(g_f, o) that the agent's reaches showed, on the training placements; the value with the
+    most grasps (then Palmar bumps; the learned rule on ties) becomes the rule.  learn_cosine
+    picks its value from the few Palmar bumps of reaches; this stage picks it from grasps."""
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _learned(ctx, p)
+        rule = learned["approach"]
+        table = ctx.artifacts.learned(p.approach_from)["table"]["g_f~o"]
+        values = sorted({float(c) for c, row in table.items() if row["trials"] >= p.min_trials}
+                        | {float(rule["g_f~o"])})
+        make = _tree_factory(p)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, p.placements, p.trials, 1)
+        n = len(places)
+
+        def choices(i: int) -> dict:
+            return {**learned, "approach": {**rule, "g_f~o": values[i // n]}}
+
+        run_trials(ctx, [pl for _ in values for pl in places], make, choices, p,
+                   aperture=_aperture(p, learned), extra=lambda i: {"g_f~o": values[i // n]})
+        per = {}
+        for v in values:
+            recs = [r for r in ctx.records.records if r["g_f~o"] == v]
+            per[str(v)] = {"trials": len(recs), **outcome_counts(recs)}
+        best = max(values, key=lambda v: (per[str(v)]["grasp"], per[str(v)]["palmar_bump"],
+                                          v == rule["g_f~o"]))
+        chosen = [r for r in ctx.records.records if r["g_f~o"] == best]
+        return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
+                             method=make().name, placements=p.placements,
+                             learned={"approach": {**rule, "g_f~o": best}, "per_value": per})
+
+    def report(self, run_dir, name, summary, records):
+        import json
+
+        per = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]["per_value"]
+        lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) the reaches showed; "
+                 f"learn_cosine's value {summary['learned_rule_gf_o']}, kept: **{summary['rule_gf_o']}**.", "",
+                 "| C(g_f, o) | grasps | Palmar bumps without grasp | bumps | misses | held (ground truth) |",
+                 "|---|---|---|---|---|---|"]
+        lines += [f"| {v} | {c['grasp']} | {c['palmar_bump']} | {c['bump']} | {c['miss']} | {c['true_grasp']} |"
+                  for v, c in per.items()]
+        return lines + [""]
+
+
 # ---------------------------------------------------------------------------- wrist_search
 @dataclass
 class WristSearchParams(GraspParams):
@@ -357,8 +414,10 @@ class WristSearchStage(Stage):
         lim = ctx.agent.info.limits[-1]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
+        rule = learned.get("approach", {}).get("g_f~o")
         sources = [r for r in common.records_of(ctx, p.from_stage)
-                   if r["observed"].get(key) and r["plan"].get("q_corrected") is not None]
+                   if r["observed"].get(key) and r["plan"].get("q_corrected") is not None
+                   and r.get("g_f~o", rule) == rule]  # compare_approaches: the kept value's trials
         places = common.placements(ctx, "train", p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         make = _tree_factory(sweep)
@@ -507,11 +566,17 @@ def make_fine(params: FineTuneParams) -> FineTuneStage:
     return FineTuneStage(params)
 
 
+def make_compare_approaches(params: CompareApproachesParams) -> CompareApproachesStage:
+    """The cosine grasp with each C(g_f, o) the reaches showed -> the one with most grasps."""
+    return CompareApproachesStage(params)
+
+
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
     registry.add("aperture_sweep", make_sweep, params=ApertureSweepParams)
     registry.add("learn_cosine", make_cosine, params=LearnCosineParams)
     registry.add("grasp", make_grasp, params=GraspParams)
+    registry.add("compare_approaches", make_compare_approaches, params=CompareApproachesParams)
     registry.add("wrist_search", make_wrist, params=WristSearchParams)
     registry.add("fine_tune", make_fine, params=FineTuneParams)
