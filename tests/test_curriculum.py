@@ -256,9 +256,10 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert grasps[cmp["rule_gf_o"]] == max(grasps.values()) == cmp["grasp"]
     kept = json.loads((tiny_run / "checkpoints" / "compare_approaches.json").read_text())["learned"]["approach"]
     assert kept == {**rule, "g_f~o": cmp["rule_gf_o"]}
-    swept = {r["source_trial"] for r in (json.loads(x) for x in
-             (tiny_run / "records" / "wrist_search.jsonl").read_text().splitlines())}
-    assert all(crec[i]["g_f~o"] == cmp["rule_gf_o"] for i in swept)
+    wrec = [json.loads(x) for x in (tiny_run / "records" / "wrist_search.jsonl").read_text().splitlines()]
+    assert all(crec[r["source_trial"]]["g_f~o"] == cmp["rule_gf_o"] for r in wrec)
+    assert all(r["placement"] == crec[r["source_trial"]]["placement"] for r in wrec), \
+        "a sweep repeats its source trial's placement"
     learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
     assert learned["intersection"]["feature"] in learned["tables"]
     placements = [tuple(map(tuple, json.loads(x)["placement"]))

@@ -265,3 +265,16 @@ def test_until_learned_the_arm_carries_on_after_the_reflex():
                           artifacts=SimpleNamespace(graph=None), rng=lambda i: np.random.default_rng(i))
     assert common.services(ctx, 0, {}, WatchParams()).stop_on_reflex is False
     assert common.services(ctx, 0, {}, WatchParams(), stop_on_reflex=True).stop_on_reflex is True
+
+
+def test_a_swept_trial_is_repeated_on_its_own_placement():
+    """wrist_search finds a trial's placement by its coordinates: in compare_approaches' records
+    trial 45 is the second value's trial on placement 5, not placement 45."""
+    from plugins.stages.grasp import placement_of
+    from ppsframework.body import Placement
+
+    places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(40)]
+    rec = {"i": 45, "placement": [[0.55, 0.2]]}
+    assert placement_of(rec, places) is places[5]
+    with pytest.raises(LookupError, match="trial 45 was made on a placement"):
+        placement_of({"i": 45, "placement": [[9.0, 9.0]]}, places)

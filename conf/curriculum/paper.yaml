@@ -61,20 +61,23 @@ stages:
     type: grasp
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
+  - name: compare_approaches
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: compare_approaches, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
   - name: grasp_wrist
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   - name: fine_tune
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   - name: grasp_methods
     type: compare

@@ -48,18 +48,21 @@ stages:
   - name: grasp_cosine
     type: grasp
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  - name: compare_approaches
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
   - name: grasp_wrist
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
   - name: fine_tune
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
   - name: grasp_methods
     type: compare
     params:

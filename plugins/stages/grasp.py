@@ -428,7 +428,7 @@ class WristSearchStage(Stage):
             q = sources[i // nv]["plan"]["q_corrected"]
             return {**learned, "wrist_examples": [{"q": q, "wrist": float(values[i % nv])}]}
 
-        run_trials(ctx, [places[r["i"]] for r in sources for _ in values], make, choices, sweep,
+        run_trials(ctx, [placement_of(r, places) for r in sources for _ in values], make, choices, sweep,
                    aperture=_aperture(p, learned),
                    extra=lambda i: {"example": i // nv, "wrist": float(values[i % nv]),
                                     "source_trial": sources[i // nv]["i"]})
@@ -443,6 +443,17 @@ class WristSearchStage(Stage):
                              "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None})
         return {"examples": len(examples), "swept": len(sources), "trials": len(ctx.records),
                 "examples_from": p.examples_from, "learned": {"wrist_examples": examples}}
+
+
+def placement_of(rec: dict, places: list) -> object:
+    """The placement a recorded trial was made on (a trial's index is not its placement's when
+    a stage ran several trial sets over the same placements, as compare_approaches does)."""
+    xy = tuple(tuple(float(c) for c in b) for b in rec["placement"])
+    for place in places:
+        if tuple(tuple(float(c) for c in b) for b in place.xy) == xy:
+            return place
+    raise LookupError(f"trial {rec.get('i')} was made on a placement {xy} that is not among these "
+                      f"{len(places)} placements")
 
 
 def _longest_run(ok: list[bool]) -> tuple[int, int] | None:
