@@ -261,8 +261,6 @@ class LearnCosineStage(Stage):
                 "learned": {"approach": rule, "best": best, "table": table}}
 
     def report(self, run_dir, name, summary, records):
-        import json
-
         from plugins.stages import grasp_figures
 
         learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
@@ -373,8 +371,6 @@ class CompareApproachesStage(Stage):
                              learned={"approach": {**rule, "g_f~o": best}, "per_value": per})
 
     def report(self, run_dir, name, summary, records):
-        import json
-
         per = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]["per_value"]
         lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) the reaches showed; "
                  f"learn_cosine's value {summary['learned_rule_gf_o']}, kept: **{summary['rule_gf_o']}**.", "",
@@ -529,8 +525,6 @@ class FineTuneStage(Stage):
                              learned=learned)
 
     def report(self, run_dir, name, summary, records):
-        import json
-
         from plugins.stages import grasp_figures
 
         learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
