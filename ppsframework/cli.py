@@ -115,12 +115,16 @@ def headline(summary: dict, specs: list[dict]) -> list[str]:
     return ["| stage | figure | this run | paper |", "|---|---|---|---|", *rows, ""]
 
 
+def is_rate(key: str) -> bool:
+    """Is the summary figure ``key`` a rate or probability (shown as a percentage)?"""
+    return key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")
+
+
 def _fmt(key: str, v) -> str:
     """Rates and probabilities as percentages, everything else as it is."""
     if v is None:
         return "–"
-    if isinstance(v, (int, float)) and not isinstance(v, bool) and \
-            (key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")):
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and is_rate(key):
         return f"{100 * v:.1f}%"
     return str(v)
 

@@ -62,10 +62,9 @@ def _number(v) -> bool:
 
 
 def _cell(key: str, v) -> str:
-    from ppsframework.cli import _fmt
+    from ppsframework.cli import _fmt, is_rate
 
-    rate = key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")
-    if isinstance(v, float) and not rate:
+    if isinstance(v, float) and not is_rate(key):
         v = int(v) if v.is_integer() else round(v, 2)
     return _fmt(key, v)
 
@@ -81,7 +80,7 @@ def table(runs: list[dict], rows: list[dict]) -> list[str]:
         if not got and row["values"] and all(v == row["values"][0] for v in row["values"]) \
                 and row["values"][0] is not None:
             mean = str(row["values"][0])  # the same choice in every run
-        cells = " | ".join(_cell(row["figure"], v) if v is not None else "–" for v in row["values"])
+        cells = " | ".join(_cell(row["figure"], v) for v in row["values"])
         lines.append(f"| {row['stage']} | {row['figure']} | {cells} | {mean} | {span} | "
                      f"{_cell(row['figure'], row['paper'])} |")
     return lines
@@ -126,6 +125,7 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
     runs = sorted((load_run(d) for d in run_dirs), key=lambda r: (str(r["seed"]), str(r["dir"])))
     rows = figure_rows(runs)
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     fig = plot(runs, rows, out_dir / "figures" / "seeds.png")
     lines = ["# ppsframework: runs side by side", "",
              *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']})" for r in runs], "",

@@ -41,6 +41,18 @@ def test_seeds_report_gives_each_run_mean_range_and_paper(tmp_path):
     assert (tmp_path / "figures" / "seeds.png").stat().st_size > 0
 
 
+def test_seeds_report_without_paper_numbers_still_writes_its_table(tmp_path):
+    """Runs whose stages match no curriculum file get no paper column values and no figure;
+    the report still goes into the (new) output folder."""
+    a = _fake_run(tmp_path / "a", 0, {"babble": {"nodes": 30}}, "babble")
+    run = json.loads((a / "run.json").read_text())
+    run["config"]["curriculum"]["stages"][0]["name"] = "my_babble"
+    (a / "run.json").write_text(json.dumps(run))
+    out = write_seeds_report([a], tmp_path / "new" / "out")
+    assert out.exists() and "seed 0" in out.read_text()
+    assert not (tmp_path / "new" / "out" / "figures").exists()
+
+
 def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
     a = _fake_run(tmp_path / "a", 0, {}, "paper")
     b = _fake_run(tmp_path / "b", 1, {}, "quick")
