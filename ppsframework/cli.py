@@ -91,15 +91,23 @@ def write_report(run_dir: Path, plugins=None) -> Path:
 
 
 def _add_paper_numbers(cfg) -> None:
-    """The paper's numbers come from the current curriculum file of the same stages (they are
-    not part of a run's configuration)."""
+    """The paper's numbers come from the curriculum files (they are not part of a run's
+    configuration): from the file of the same stages if there is one, else, stage by stage, from
+    the stage of the same name and type in paper.yaml or another file, so a run made before a
+    curriculum file gained or lost a stage keeps its paper column."""
     names = [s.name for s in cfg.curriculum.stages]
-    for option in sorted(Path(CONF_DIR, "curriculum").glob("*.yaml")):
+    files = sorted(Path(CONF_DIR, "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
+    exact, by_stage = None, {}
+    for option in files:
         stages = OmegaConf.load(option).get("stages") or []
-        if [s.get("name") for s in stages] == names:
-            for mine, theirs in zip(cfg.curriculum.stages, stages):
-                mine["paper"] = theirs.get("paper") or {}
-            return
+        if exact is None and [s.get("name") for s in stages] == names:
+            exact = stages
+        for s in stages:
+            if s.get("paper"):
+                by_stage.setdefault((s.get("name"), s.get("type")), s.get("paper"))
+    for k, mine in enumerate(cfg.curriculum.stages):
+        theirs = exact[k].get("paper") if exact is not None else None
+        mine["paper"] = theirs or by_stage.get((mine.name, mine.get("type"))) or {}
 
 
 def headline(summary: dict, specs: list[dict]) -> list[str]:

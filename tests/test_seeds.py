@@ -53,6 +53,22 @@ def test_seeds_report_without_paper_numbers_still_writes_its_table(tmp_path):
     assert not (tmp_path / "new" / "out" / "figures").exists()
 
 
+def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
+    """A run whose stage list no longer matches any curriculum file (here: the paper's protocol
+    without compare_approaches) takes each stage's paper numbers from the stage of the same name
+    and type; a stage no file knows gets none."""
+    a = _fake_run(tmp_path / "old", 0, {"reach_jacobian": {"reliability_final": 0.9},
+                                        "mine": {"grasp": 3}})
+    run = json.loads((a / "run.json").read_text())
+    stages = run["config"]["curriculum"]["stages"]
+    stages[:] = [s for s in stages if s["name"] != "compare_approaches"]
+    stages.append({"name": "mine", "type": "grasp", "params": {}})
+    (a / "run.json").write_text(json.dumps(run))
+    text = write_seeds_report([a], tmp_path / "out").read_text()
+    assert "| reach_jacobian | reliability_final | 90.0% | 90.0% | 90.0% – 90.0% | 100.0% |" in text
+    assert "| mine |" not in text, "a stage without paper numbers has no headline row"
+
+
 def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
     a = _fake_run(tmp_path / "a", 0, {}, "paper")
     b = _fake_run(tmp_path / "b", 1, {}, "quick")
