@@ -77,11 +77,16 @@ class Artifacts:
         self._graph = graph
 
     def learned(self, stage: str) -> dict:
+        return self._checkpoint(stage, "what it learned").get("learned", {})
+
+    def summary(self, stage: str) -> dict:
+        return self._checkpoint(stage, "its summary").get("summary", {})
+
+    def _checkpoint(self, stage: str, what: str) -> dict:
         path = self.run_dir / "checkpoints" / f"{stage}.json"
         if not path.exists():
-            raise LookupError(f"stage {stage!r} has not finished in {self.run_dir}; "
-                              "its learned choices are not available")
-        return json.loads(path.read_text()).get("learned", {})
+            raise LookupError(f"stage {stage!r} has not finished in {self.run_dir}; {what} is not available")
+        return json.loads(path.read_text())
 
 
 @dataclass

@@ -254,6 +254,13 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert len(crec) == 2 * len(cmp["values"]) and {r["g_f~o"] for r in crec} == set(cmp["values"])
     grasps = {v: sum(r["observed"]["grasp"] for r in crec if r["g_f~o"] == v) for v in cmp["values"]}
     assert grasps[cmp["rule_gf_o"]] == max(grasps.values()) == cmp["grasp"]
+    # the learned value's trials are grasp_cosine's (the same tree on the same placements), copied
+    gcos = [json.loads(x) for x in (tiny_run / "records" / "grasp_cosine.jsonl").read_text().splitlines()]
+    copied = [r for r in crec if r["g_f~o"] == rule["g_f~o"]]
+    assert all(r["copied_from"] == "grasp_cosine" for r in copied)
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("i", "g_f~o", "copied_from")}  # noqa: E731
+    assert [strip(r) for r in copied] == [strip(r) for r in gcos[:len(copied)]]
+    assert not any("copied_from" in r for r in crec if r["g_f~o"] != rule["g_f~o"])
     kept = json.loads((tiny_run / "checkpoints" / "compare_approaches.json").read_text())["learned"]["approach"]
     assert kept == {**rule, "g_f~o": cmp["rule_gf_o"]}
     wrec = [json.loads(x) for x in (tiny_run / "records" / "wrist_search.jsonl").read_text().splitlines()]

@@ -2,6 +2,7 @@
 installed feature plugin takes part (and wins when it is better) with no code change."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -278,3 +279,32 @@ def test_a_swept_trial_is_repeated_on_its_own_placement():
     assert placement_of(rec, places) is places[5]
     with pytest.raises(LookupError, match="trial 45 was made on a placement"):
         placement_of({"i": 45, "placement": [[9.0, 9.0]]}, places)
+
+
+def test_compare_approaches_copies_the_learned_values_trials_only_when_they_match(tmp_path):
+    """The learned value's trials come from grasp_cosine when they are this stage's trials (one
+    per placement in order, same aperture, same tree); otherwise a named error, nothing copied."""
+    from types import SimpleNamespace
+
+    from plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
+    from ppsframework.body import Placement
+
+    places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(3)]
+    (tmp_path / "records").mkdir()
+    (tmp_path / "checkpoints").mkdir()
+    recs = [{"i": k, "placement": [list(pl.xy[0])], "aperture": 1.0, "observed": {"grasp": k == 1}}
+            for k, pl in enumerate(places)]
+    (tmp_path / "records" / "grasp_cosine.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    (tmp_path / "checkpoints" / "grasp_cosine.json").write_text(json.dumps({"summary": {"method": "GraspCosinePreshape"}}))
+    stage = CompareApproachesStage(CompareApproachesParams(learned_trials_from="grasp_cosine"))
+    ctx = SimpleNamespace(run_dir=tmp_path, artifacts=Artifacts(tmp_path), records=[{"i": k} for k in range(3)])
+    stage._copy_trials(ctx, 3, places, -1.0, 1.0, "GraspCosinePreshape")
+    assert [r["i"] for r in ctx.records] == [0, 1, 2, 3, 4, 5]
+    assert [(r["g_f~o"], r["copied_from"], r["observed"]["grasp"]) for r in ctx.records[3:]] == \
+        [(-1.0, "grasp_cosine", False), (-1.0, "grasp_cosine", True), (-1.0, "grasp_cosine", False)]
+    for bad in ({"aperture": 0.5}, {"method": "GraspCosinePreshapeWrist"}, {"places": places[::-1]}):
+        ctx.records = []
+        with pytest.raises(ValueError, match="learned_trials_from = 'grasp_cosine'"):
+            stage._copy_trials(ctx, 0, bad.get("places", places), -1.0, bad.get("aperture", 1.0),
+                               bad.get("method", "GraspCosinePreshape"))
+        assert ctx.records == []

@@ -66,7 +66,7 @@ stages:
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   - name: compare_approaches
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}

@@ -41,7 +41,7 @@ stages:
     params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
   - name: compare_approaches
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}

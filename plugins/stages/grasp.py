@@ -334,6 +334,10 @@ class CompareApproachesParams(GraspParams):
     min_trials: int = 3
     """Every value of C(g_f, o) that at least this many distinct reaches of ``approach_from``'s
     table had is tried."""
+    learned_trials_from: str = ""
+    """A finished stage that made the learned value's trials already (grasp_cosine: the same
+    tree, placements and aperture): its records are copied for that value instead of running
+    the trials again.  Empty: every value's trials are run."""
 
 
 class CompareApproachesStage(Stage):
@@ -357,8 +361,14 @@ class CompareApproachesStage(Stage):
         def choices(i: int) -> dict:
             return {**learned, "approach": {**rule, "g_f~o": values[i // n]}}
 
-        run_trials(ctx, [pl for _ in values for pl in places], make, choices, p,
-                   aperture=_aperture(p, learned), extra=lambda i: {"g_f~o": values[i // n]})
+        for b, v in enumerate(values):
+            if len(ctx.records) >= (b + 1) * n:
+                continue  # resumed: this value's trials are recorded
+            if p.learned_trials_from and v == float(rule["g_f~o"]):
+                self._copy_trials(ctx, b * n, places, v, _aperture(p, learned), make().name)
+                continue
+            run_trials(ctx, places, make, choices, p, aperture=_aperture(p, learned), first=b * n,
+                       extra=lambda i: {"g_f~o": values[i // n]})
         per = {}
         for v in values:
             recs = [r for r in ctx.records.records if r["g_f~o"] == v]
@@ -369,6 +379,24 @@ class CompareApproachesStage(Stage):
         return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
                              method=make().name, placements=p.placements,
                              learned={"approach": {**rule, "g_f~o": best}, "per_value": per})
+
+    def _copy_trials(self, ctx: StageContext, first: int, places, value: float, aperture: float,
+                     method: str) -> None:
+        """The learned value's trials from ``learned_trials_from``, after checking that they are
+        the ones this stage would run: one per placement in order (its first ones, when it made
+        more), same aperture, same tree."""
+        src = self.params.learned_trials_from
+        theirs = common.records_of(ctx, src)[:len(places)]
+        theirs_method = ctx.artifacts.summary(src).get("method")
+        same = (len(theirs) == len(places) and theirs_method == method
+                and all(placement_of(r, places) is pl and r["aperture"] == aperture
+                        for r, pl in zip(theirs, places)))
+        if not same:
+            raise ValueError(f"compare_approaches learned_trials_from = {src!r}: its trials ({len(theirs)}, "
+                             f"{theirs_method}) are not this stage's ({len(places)} training placements in "
+                             f"order, aperture {aperture}, {method}); name the stage that ran them, or ''")
+        for j in range(len(ctx.records) - first, len(places)):
+            ctx.records.append({**theirs[j], "i": first + j, "g_f~o": value, "copied_from": src})
 
     def report(self, run_dir, name, summary, records):
         per = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]["per_value"]
