@@ -264,6 +264,37 @@ def _changed(home_rgb: np.ndarray, rgb: np.ndarray, masks: list[np.ndarray], w) 
     return False
 
 
+class PushThrough(Leaf):
+    """q*_f moved on along the final motion (from the palm at the path's last node before it
+    towards the target centre) by the learned ``push`` length, in target major-axis lengths
+    (beyond the paper): the palm meets the target centre, as the paper aims, and the hand goes on
+    through the block's visible surface instead of stopping on it.  No learned push, or 0: q*_f
+    unchanged."""
+
+    reads = ("path", "q_final", "target", "plan")
+    writes = ("q_final", "plan")
+
+    def update(self) -> Status:
+        push = float(self.services.learned.get("push", 0.0))
+        path = self.get("path")
+        if push == 0.0 or len(path) < 2:
+            return Status.SUCCESS
+        g = self.services.graph
+        target = self.get("target")
+        direction = np.asarray(target.centre, float) - g.c_palm[path[-2]].astype(float)
+        norm = float(np.linalg.norm(direction))
+        if norm == 0 or not np.isfinite(norm):
+            return Status.SUCCESS
+        length = push * float(np.linalg.norm(target.o))
+        q = g.translated_q(self.get("q_final"), length * direction / norm,
+                           limits=self.services.agent.info.limits)
+        plan = dict(self.get("plan"))
+        plan.update({"push_px": length, "q_pushed": q.tolist()})
+        self.set("q_final", q)
+        self.set("plan", plan)
+        return Status.SUCCESS
+
+
 class MoveForwardWatching(Leaf):
     """Follow the path (ending at q_final), watching the initial object masks for a significant
     change; stop at the first change.  With ``resume``, first repeat the motion up to where the

@@ -43,14 +43,17 @@ SELECTIONS = ("random", "candidates", "nearest")
 
 
 def create_reach_tree(selection: str = "random", jacobian: bool = False,
-                      retries: int = 12, label: str | None = None) -> py_trees.behaviour.Behaviour:
+                      retries: int = 12, label: str | None = None,
+                      push: bool = False) -> py_trees.behaviour.Behaviour:
     """Reach: ``random`` final node; ``candidates`` (random among the learned candidates, path
     avoiding the target); ``nearest`` (the candidate the learned centre feature ranks first);
-    ``jacobian`` adds the local-Jacobian correction of the final pose."""
+    ``jacobian`` adds the local-Jacobian correction of the final pose; ``push`` carries the
+    final motion on through the target by the learned length (beyond the paper)."""
     if selection not in SELECTIONS:
         raise ValueError(f"reach selection {selection!r}; allowed: {', '.join(SELECTIONS)}")
     name = "Reach" + {"random": "Random", "candidates": "Candidates", "nearest": "Nearest"}[selection]
-    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else ""), memory=True)
+    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else "") + ("Push" if push else ""),
+                                        memory=True)
     children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label)]
     if selection == "random":
         children.append(b.ChooseFinalNode("RandomFinalNode", mode="random"))
@@ -61,7 +64,10 @@ def create_reach_tree(selection: str = "random", jacobian: bool = False,
                                           mode=mode))
     if jacobian:
         children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
-    children += [b.PlanPath("PlanPath", avoid_target=selection != "random"), *act_and_classify(retries)]
+    children.append(b.PlanPath("PlanPath", avoid_target=selection != "random"))
+    if push:
+        children.append(b.PushThrough("PushThrough"))
+    children += act_and_classify(retries)
     root.add_children(children)
     return root
 

@@ -124,6 +124,20 @@ def test_bad_curriculum_entries_are_named(tmp_path):
                        tmp_path / "2", _plugins(), FakeWorld)
 
 
+def test_bad_push_settings_are_named():
+    from plugins.stages.reach import PushSweepParams, PushSweepStage, ReachParams, ReachStage
+
+    chosen = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
+    with pytest.raises(ValueError, match=r"push_sweep.params.lengths = \[0.0, -0.25\]; allowed: a non-empty list"):
+        PushSweepStage(PushSweepParams(lengths=[0.0, -0.25], **chosen))
+    with pytest.raises(ValueError, match=r"push_sweep.params.lengths = \[\]"):
+        PushSweepStage(PushSweepParams(lengths=[], **chosen))
+    with pytest.raises(ValueError, match="push_sweep needs intersection_from and selection_from"):
+        PushSweepStage(PushSweepParams())
+    with pytest.raises(ValueError, match="reach push needs push_from"):
+        ReachStage(ReachParams(selection="nearest", jacobian=True, push=True, **chosen))
+
+
 def test_every_curriculum_composes_and_names_registered_stages():
     plugins = build_plugin_manager()
     for option in sorted(p.stem for p in (ROOT / "conf" / "curriculum").glob("*.yaml")):
@@ -137,7 +151,7 @@ def test_every_curriculum_composes_and_names_registered_stages():
 NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a few trials
 FOCUSED = 60  # nodes focused_babble adds
 TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random", "learn_intersection", "reach_candidates",
-               "learn_nearest", "reach_jacobian", "palmar_monitoring", "aperture_sweep",
+               "learn_nearest", "reach_jacobian", "push_sweep", "palmar_monitoring", "aperture_sweep",
                "learn_cosine", "grasp_cosine", "compare_approaches", "wrist_search", "fine_tune", "grasp_test")
 
 
@@ -267,6 +281,17 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert all(crec[r["source_trial"]]["g_f~o"] == cmp["rule_gf_o"] for r in wrec)
     assert all(r["placement"] == crec[r["source_trial"]]["placement"] for r in wrec), \
         "a sweep repeats its source trial's placement"
+    # push_sweep: the final reach once per length on the same placements; the kept length has
+    # the most bumps seen at the final node (the shortest on ties); a push moves q*_f on
+    prec = [json.loads(x) for x in (tiny_run / "records" / "push_sweep.jsonl").read_text().splitlines()]
+    assert [r["push"] for r in prec] == [0.0, 0.0, 0.5, 0.5]
+    assert [r["placement"] for r in prec[:2]] == [r["placement"] for r in prec[2:]]
+    seen = {v: sum(r["observed"]["bump_final"] for r in prec if r["push"] == v) for v in (0.0, 0.5)}
+    ps = s["push_sweep"]
+    assert ps["push"] == (0.5 if seen[0.5] > seen[0.0] else 0.0) and ps["observed_bump_final"] == seen[ps["push"]]
+    assert all("push_px" not in r["plan"] for r in prec[:2])
+    pushed = [r for r in prec[2:] if len(r["plan"]["path"]) >= 2]
+    assert pushed and all(r["plan"]["push_px"] > 0 and r["plan"]["q_pushed"] != r["plan"]["q_corrected"] for r in pushed)
     learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
     assert learned["intersection"]["feature"] in learned["tables"]
     placements = [tuple(map(tuple, json.loads(x)["placement"]))

@@ -288,3 +288,35 @@ def test_final_node_by_learned_feature_and_nearest_in_a_fallback_group(graph, le
     leaf.tick_once()
     chosen = py_trees.blackboard.Blackboard.storage[b.NS + "final_node"]
     assert chosen == (level_v if level == 0 else near)
+
+
+@pytest.mark.parametrize("push", [0.0, 0.5])
+def test_push_through_carries_the_final_motion_on_past_the_target_centre(graph, push):
+    """PushThrough moves q*_f on along the final motion (from the palm at the path's last node
+    before it towards the target) by push x the target's major-axis length; on the linear graph
+    the palm is predicted exactly there.  No push: q*_f unchanged."""
+    import actions.behaviours as b
+
+    py_trees.blackboard.Blackboard.storage.clear()
+    c = graph.c_palm.astype(float)
+    before, nf = 3, 40
+    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), c[nf] + [1.0, -1.0, 0.0],
+                       np.array([0.0, -12.0, 0.0]))
+    q_final = graph.translated_q(graph.q[nf], target.centre - c[nf])
+    setter = py_trees.blackboard.Client(name="test")
+    for key, value in {"path": [0, before, nf], "q_final": q_final, "target": target, "plan": {}}.items():
+        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
+        setter.set(b.NS + key, value)
+    leaf = b.PushThrough("PushThrough")
+    leaf.setup(services=_services(ScriptedAgent(), graph, {"push": push}))
+    leaf.tick_once()
+    q = py_trees.blackboard.Blackboard.storage[b.NS + "q_final"]
+    plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+    if push == 0.0:
+        assert np.array_equal(q, q_final) and "push_px" not in plan
+        return
+    assert plan["push_px"] == pytest.approx(6.0)  # half the 12-px major axis
+    way = target.centre - c[before]
+    expected = target.centre + 6.0 * way / np.linalg.norm(way)
+    _, A = linear_graph(300, seed=7)  # the fixture's graph: c = (80, 60, 2) + q A
+    assert np.array([80, 60, 2.0]) + q @ A == pytest.approx(expected, abs=0.05)

@@ -37,9 +37,12 @@ stages:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: 1.0, reliability_true: null}
+  - name: push_sweep
+    type: push_sweep
+    params: {trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
   - name: reach_test
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
     paper: {reliability_final: null, reliability_true: null}
   - name: reach_methods
     type: compare
@@ -49,7 +52,8 @@ stages:
         - {stage: reach_candidates, label: "(2) random candidate", paper: 0.525}
         - {stage: reach_nearest, label: "(3) nearest candidate", paper: 0.775}
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
-        - {stage: reach_test, label: "(4) on test placements", paper: null}
+        - {stage: push_sweep, label: "(5) + push-through (beyond the paper)", paper: null}
+        - {stage: reach_test, label: "(5) on test placements", paper: null}
   - name: palmar_monitoring
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}

@@ -27,6 +27,9 @@ stages:
   - name: reach_jacobian
     type: reach
     params: {selection: nearest, jacobian: true, trials: 3, intersection_from: learn_intersection, selection_from: learn_nearest}
+  - name: push_sweep
+    type: push_sweep
+    params: {trials: 2, lengths: [0.0, 0.5], intersection_from: learn_intersection, selection_from: learn_nearest}
   - name: palmar_monitoring
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}

@@ -190,7 +190,21 @@ class ReachParams:
     detector_from: str = "observe_bumps"
     intersection_from: str = ""
     selection_from: str = ""
+    push: bool = False
+    """Carry the final motion on through the target by the length ``push_from`` learned
+    (beyond the paper)."""
+    push_from: str = ""
     watch: WatchParams = field(default_factory=WatchParams)
+
+
+def _reach_learned(ctx: StageContext, p: ReachParams) -> dict:
+    return common.learned_choices(ctx, {"bump_detector": p.detector_from, "intersection": p.intersection_from,
+                                        "selection": p.selection_from, "push": p.push_from if p.push else ""})
+
+
+def _reach_factory(p: ReachParams, push: bool | None = None):
+    return functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries, None,
+                             p.push if push is None else push)
 
 
 class ReachStage(Stage):
@@ -205,13 +219,13 @@ class ReachStage(Stage):
         if params.selection == "nearest" and not params.selection_from:
             raise ValueError("reach selection 'nearest' needs selection_from (the stage that "
                              "learned the centre feature)")
+        if params.push and not params.push_from:
+            raise ValueError("reach push needs push_from (the stage that learned the push-through length)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
-                                               "intersection": p.intersection_from,
-                                               "selection": p.selection_from})
-        make = functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries)
+        learned = _reach_learned(ctx, p)
+        make = _reach_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         run_trials(ctx, places, make, learned, p)
@@ -298,6 +312,59 @@ def _keep_frames(ctx: StageContext, i: int, frames: dict) -> None:
         return
     d.mkdir(exist_ok=True)
     np.savez_compressed(d / f"{ctx.name}_{i}.npz", **frames)
+
+
+# ---------------------------------------------------------------------------- push_sweep
+@dataclass
+class PushSweepParams(ReachParams):
+    selection: str = "nearest"
+    jacobian: bool = True
+    lengths: list[float] = field(default_factory=lambda: [0.0, 0.125, 0.25, 0.5])
+    """Push-through lengths tried, in the target's major-axis lengths."""
+
+
+class PushSweepStage(Stage):
+    """The final reach on the training placements with each push-through length (beyond the
+    paper); keeps the length whose reaches the agent saw bump the target at the final node most
+    often (the shortest on ties).  Its summary is the chosen length's reaches."""
+
+    def __init__(self, params: PushSweepParams):
+        super().__init__(params)
+        create_reach_tree(params.selection, params.jacobian)  # validates the method
+        if not params.lengths or any(not (v >= 0) for v in params.lengths):
+            raise ValueError(f"push_sweep.params.lengths = {params.lengths}; allowed: a non-empty "
+                             "list of lengths >= 0 (target major-axis lengths)")
+        if not (params.intersection_from and params.selection_from):
+            raise ValueError("push_sweep needs intersection_from and selection_from (the final reach's choices)")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _reach_learned(ctx, p)
+        make = _reach_factory(p, push=True)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, p.placements, p.trials, 1)
+        lengths = [float(v) for v in p.lengths]
+        for k, v in enumerate(lengths):
+            if len(ctx.records) >= (k + 1) * p.trials:
+                continue
+            run_trials(ctx, places, make, {**learned, "push": v}, p, first=k * p.trials,
+                       extra=lambda _i, v=v: {"push": v})
+        per = {str(v): reach_summary([r for r in ctx.records.records if r["push"] == v], p) for v in lengths}
+        best = max(lengths, key=lambda v: (per[str(v)]["observed_bump_final"], -v))
+        table = {k: {c: s[c] for c in ("observed_bump_final", "observed_bump_any", "true_bump")}
+                 for k, s in per.items()}
+        return {**per[str(best)], "push": best, "per_length": table, "learned": {"push": best}}
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        from plugins.stages import reach_figures
+
+        rel = reach_figures.placement_map(run_dir, name, [r for r in records if r["push"] == summary["push"]])
+        lines = [f"## {name}", "", f"Learned push-through: **{summary['push']}** target major-axis "
+                 "lengths beyond the target centre (most bumps seen at the final node).", "",
+                 "| push | bump at final node | anywhere | ground truth |", "|---|---|---|---|"]
+        lines += [f"| {k} | {v['observed_bump_final']} | {v['observed_bump_any']} | {v['true_bump']} |"
+                  for k, v in summary["per_length"].items()]
+        return lines + ["", f"![placements]({rel})", ""]
 
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
@@ -398,9 +465,15 @@ def make_learn_nearest(params: LearnNearestParams) -> LearnNearestStage:
     return LearnNearestStage(params)
 
 
+def make_push_sweep(params: PushSweepParams) -> PushSweepStage:
+    """The final reach with each push-through length -> the length with most bumps seen."""
+    return PushSweepStage(params)
+
+
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("observe_bumps", make_observe_bumps, params=ObserveBumpsParams)
     registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams)
     registry.add("reach", make_reach, params=ReachParams)
+    registry.add("push_sweep", make_push_sweep, params=PushSweepParams)
     registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams)
