@@ -40,6 +40,7 @@ stages:
   - name: push_sweep
     type: push_sweep
     params: {trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    paper: {reliability_final: null, reliability_true: null}
   - name: reach_test
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}

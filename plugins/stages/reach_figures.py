@@ -1,6 +1,7 @@
 """Figures of the reach stages, rebuilt from records and checkpoints alone."""
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -102,7 +103,7 @@ def reliability_bars(run_dir: Path, name: str, rows: list[dict],
         ax.bar(x + (k - 1.5) * w, [r[key] / max(r["trials"], 1) for r in rows], w, label=label, color=colour)
     ax.bar(x + 1.5 * w, [r["paper"] if r["paper"] is not None else 0 for r in rows], w,
            label=f"paper ({labels[0]})", color="white", edgecolor="k", hatch="//")
-    ax.set_xticks(x, [r["label"] for r in rows], fontsize=8)
+    ax.set_xticks(x, [textwrap.fill(r["label"], 16) for r in rows], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("reliability")
     ax.set_title(title)
