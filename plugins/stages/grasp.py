@@ -26,7 +26,7 @@ import numpy as np
 from actions.behaviours import cosine
 from actions.services import WatchParams
 from actions.trees import create_grasp_tree, create_reach_tree, write_tree
-from ppsframework.curriculum import Stage, StageContext
+from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import floats
 from plugins.stages import common
@@ -263,7 +263,7 @@ class LearnCosineStage(Stage):
     def report(self, run_dir, name, summary, records):
         from plugins.stages import grasp_figures
 
-        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        learned = Artifacts(run_dir).learned(name)
         rel = grasp_figures.cosine_heatmap(run_dir, name, learned["table"])
         return [f"## {name}", "", f"Approach rule: C(g_f, o) ≈ {summary['rule_gf_o']}, "
                 f"C(g_f, m_pf) ≈ {summary['rule_gf_mpf']}; pre-shape length "
@@ -399,7 +399,7 @@ class CompareApproachesStage(Stage):
             ctx.records.append({**theirs[j], "i": first + j, "g_f~o": value, "copied_from": src})
 
     def report(self, run_dir, name, summary, records):
-        per = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]["per_value"]
+        per = Artifacts(run_dir).learned(name)["per_value"]
         lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) the reaches showed; "
                  f"learn_cosine's value {summary['learned_rule_gf_o']}, kept: **{summary['rule_gf_o']}**.", "",
                  "| C(g_f, o) | grasps | Palmar bumps without grasp | bumps | misses | held (ground truth) |",
@@ -555,7 +555,7 @@ class FineTuneStage(Stage):
     def report(self, run_dir, name, summary, records):
         from plugins.stages import grasp_figures
 
-        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        learned = Artifacts(run_dir).learned(name)
         best = [k for k, c in enumerate(learned["configs"]) if c["stop_on_reflex"] == learned["stop_on_reflex"]
                 and c["offset"] == learned["target_offset"]][0]
         rel = grasp_figures.grasp_map(run_dir, name, [r for r in records if r["config"] == best])

@@ -16,7 +16,7 @@ import numpy as np
 
 from actions.services import WatchParams
 from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
-from ppsframework.curriculum import Stage, StageContext
+from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, best_curve, group_table, p_below_k, two_clusters
@@ -156,9 +156,7 @@ class LearnIntersectionStage(Stage):
                 "fallbacks": " -> ".join(learned["intersection"]["names"][1:]), "learned": learned}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        import json
-
-        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        learned = Artifacts(run_dir).learned(name)
         lines = [f"## {name}: which intersections make a bump likely", "",
                  "P(bump | group) over the observe_bumps examples (bumps / examples). The paper: "
                  "p_f with mask and depth 64%, then depth only 14%, then any node 1%.", "",
@@ -433,11 +431,9 @@ class LearnNearestStage(Stage):
                             "curves": curves}}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        import json
-
         from plugins.stages import reach_figures
 
-        learned = json.loads((run_dir / "checkpoints" / f"{name}.json").read_text())["learned"]
+        learned = Artifacts(run_dir).learned(name)
         rel = reach_figures.feature_curves(run_dir, name, learned["curves"])
         return [f"## {name}: which centre feature predicts a bump", "",
                 f"Learned selection rule: **{learned['selection']['rule']}** "
