@@ -122,6 +122,15 @@ class Body(abc.ABC):
     def ground_truth(self, with_masks: bool = False) -> GroundTruth:
         """The world's state, for evaluation only; never handed to the agent."""
 
+    def approach_truth(self, q: np.ndarray, block: str) -> dict | None:
+        """How the hand at joint angles ``q`` (fingers open) stands to ``block`` as it was
+        placed: the point between the finger pads in the block's frame, the finger line's angle
+        to the nearest block face, its tilt from horizontal, the gripper axis's tilt from
+        straight down, and the room the open pads leave beside the block along the finger line.
+        Evaluation only (why grasps fail), never handed to the agent; None when this body cannot
+        tell (the default) or the block is not placed."""
+        return None
+
     def close(self) -> None:
         """Release simulator resources."""
 

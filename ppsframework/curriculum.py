@@ -54,6 +54,9 @@ class Experimenter:
     def ground_truth(self, with_masks: bool = False):
         return self._body.ground_truth(with_masks)
 
+    def approach_truth(self, q, block: str):
+        return self._body.approach_truth(q, block)
+
 
 class Artifacts:
     """What stages hand to later stages: the graph file and the learned choices."""

@@ -270,3 +270,23 @@ def test_a_measured_jacobian_predicts_a_small_move_of_the_palm(body, world):
     moved = world.perception.hand(body.senses()).c_palm - info["c0"]
     assert np.linalg.norm(moved[:2]) > 1.0, "a move the camera can see"
     np.testing.assert_allclose(moved, dq @ J, atol=0.35)
+
+
+def test_approach_truth_puts_the_pads_around_a_block_at_the_hand(tall_block_body):
+    body = tall_block_body
+    body.reset_arm(aperture=1.0)
+    q = body.info.rest_q.copy()
+    hand = body.ground_truth().hand_position
+    assert body.approach_truth(q, "green") is None, "no block placed yet"
+    body.place_blocks(Placement(((float(hand[0]), float(hand[1])),)))
+    a = body.approach_truth(q, "green")
+    assert np.hypot(a["along_mm"], a["across_mm"]) < 1.5
+    assert 0 <= a["yaw_to_face_deg"] <= 45 and 0 <= a["finger_tilt_deg"] <= 90
+    assert (57.7 - 30 * np.sqrt(2)) / 2 - 0.1 <= a["clearance_mm"] <= (57.7 - 30) / 2 + 0.1
+    assert a["below_top_mm"] > 0 and body.senses().beam_broken, "the pads straddle the block"
+    assert body.approach_truth(q, "purple") is None, "not in this scene"
+    body.place_blocks(Placement(((float(hand[0]) + 0.05, float(hand[1])),)))
+    b = body.approach_truth(q, "green")
+    assert abs(b["offset_mm"][0] + 50) < 1.5 and abs(np.hypot(b["along_mm"], b["across_mm"]) - 50) < 1.5
+    assert not body.senses().beam_broken
+    assert b["yaw_to_face_deg"] == pytest.approx(a["yaw_to_face_deg"], abs=0.05), "the hand did not move"

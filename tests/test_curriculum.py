@@ -292,6 +292,21 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert all("push_px" not in r["plan"] for r in prec[:2])
     pushed = [r for r in prec[2:] if len(r["plan"]["path"]) >= 2]
     assert pushed and all(r["plan"]["push_px"] > 0 and r["plan"]["q_pushed"] != r["plan"]["q_corrected"] for r in pushed)
+    # ground truth of the aimed pose (evaluation only): every grasp trial with a corrected
+    # final pose has it, for the pose with the trial's wrist roll; the report tabulates it
+    aimed = 0
+    for name in ("grasp_cosine", "fine_tune", "grasp_test"):
+        for r in (json.loads(x) for x in (tiny_run / "records" / f"{name}.jsonl").read_text().splitlines()):
+            a = r["truth"].get("approach")
+            assert (a is not None) == ("q_corrected" in r["plan"]), (name, r["i"])
+            if a is not None:
+                aimed += 1
+                assert 0 <= a["yaw_to_face_deg"] <= 45 and 0 <= a["axis_tilt_deg"] <= 180
+                assert np.hypot(a["along_mm"], a["across_mm"]) == pytest.approx(np.hypot(*a["offset_mm"][:2]))
+    assert aimed > 0
+    report = (tiny_run / "report.md").read_text()
+    assert "Ground truth of the pose each trial aimed for" in report
+    assert (tiny_run / "figures" / "grasp_test_approach.png").stat().st_size > 0
     learned = json.loads((tiny_run / "checkpoints" / "learn_intersection.json").read_text())["learned"]
     assert learned["intersection"]["feature"] in learned["tables"]
     placements = [tuple(map(tuple, json.loads(x)["placement"]))

@@ -704,6 +704,42 @@ class BaxterBody(Body):
                     (seg == blk.per_scene_id) if self._sim_blocks[k] is not None else np.zeros(seg.shape, bool)
         return gt
 
+    def approach_truth(self, q: np.ndarray, block: str) -> dict | None:
+        """See ``Body.approach_truth``.  Kinematics of the collision-checking copy of the arm
+        only: the physical world (and so every later trial) is untouched."""
+        import sapien
+
+        k = next((k for k, b in enumerate(self.scene_cfg.blocks) if b.name == block), None)
+        if k is None or k not in getattr(self, "_placed_pose", {}):
+            return None
+        full = self._q_full.copy()
+        full[self._arm_idx] = check_joint_targets(np.asarray(q, dtype=float), self.info)
+        full[self._finger_idx] = [_FINGER_OPEN, -_FINGER_OPEN]
+        self.check_robot.set_qpos(full)
+        links = self._check_links
+        a, b = self._pad_faces(links)
+        mid = (a + b) / 2
+        p0, q0 = self._placed_pose[k]
+        rot = sapien.Pose(p0, q0).to_transformation_matrix()[:3, :3]
+        off = rot.T @ (mid - p0)
+        line = rot.T @ (b - a) / np.linalg.norm(b - a)
+        axis = rot.T @ (mid - links["left_gripper_base_link"].entity_pose.p)
+        axis /= np.linalg.norm(axis)
+        sx, sy, sz = self.scene_cfg.blocks[k].size
+        yaw = math.atan2(line[1], line[0])
+        flat = np.array([math.cos(yaw), math.sin(yaw)])
+        extent = sx * abs(flat[0]) + sy * abs(flat[1])  # the block's width along the finger line
+        face = math.degrees(yaw) % 90.0
+        return {"offset_mm": (1000 * off).tolist(),
+                "along_mm": float(1000 * off[:2] @ flat),
+                "across_mm": float(1000 * off[:2] @ np.array([-flat[1], flat[0]])),
+                "below_top_mm": float(1000 * (sz / 2 - off[2])),
+                "yaw_to_face_deg": float(min(face, 90.0 - face)),
+                "finger_tilt_deg": float(math.degrees(math.asin(min(1.0, abs(line[2]))))),
+                "axis_tilt_deg": float(math.degrees(math.acos(max(-1.0, min(1.0, -axis[2]))))),
+                "clearance_mm": float(1000 * (self._pad_gap_at(1.0) - extent) / 2),
+                "half_width_mm": float(1000 * (sx * abs(flat[1]) + sy * abs(flat[0])) / 2)}
+
     def close(self) -> None:
         self.scene = None
         self.sim = None

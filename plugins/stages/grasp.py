@@ -309,7 +309,8 @@ class GraspStage(Stage):
         return [f"## {name}", "", f"{summary['method']} on the {summary['placements']} placements: "
                 f"grasp {summary['grasp']}, Palmar bump {summary['palmar_bump']}, bump {summary['bump']}, "
                 f"miss {summary['miss']} (ground truth: {summary['true_grasp']} held).", "",
-                f"![grasp placements]({rel})", "", *([f"![a successful grasp]({strip})", ""] if strip else [])]
+                f"![grasp placements]({rel})", "", *([f"![a successful grasp]({strip})", ""] if strip else []),
+                *grasp_figures.approach_lines(run_dir, name, records)]
 
 
 def grasp_params(p, **changes) -> GraspParams:
@@ -564,7 +565,8 @@ class FineTuneStage(Stage):
                  f"(u, v, d) = {summary['target_offset']} major-axis units (the paper: +1/8, -1/4, -1/8).",
                  "", "| configuration | grasps (of 40) |", "|---|---|"]
         lines += [f"| {tag} | {g} |" for tag, g in learned["grasps_by_config"].items()]
-        return lines + ["", f"![fine-tuned grasp]({rel})", ""]
+        chosen = [r for r in records if r["config"] == best]
+        return lines + ["", f"![fine-tuned grasp]({rel})", "", *grasp_figures.approach_lines(run_dir, name, chosen)]
 
 
 # ---------------------------------------------------------------------------- registration

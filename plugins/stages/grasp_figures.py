@@ -85,3 +85,65 @@ def frame_strip(run_dir: Path, name: str) -> str | None:
         axes[i][0].set_title(label, fontsize=8, loc="left")
     fig.suptitle(f"{name}: a successful grasp (trial {files[0].stem.rsplit('_', 1)[1]})", fontsize=9)
     return _save(fig, run_dir, f"{name}_frames")
+
+
+
+TILT_BINS = (0.0, 20.0, 40.0, 180.0)
+"""Gripper-axis tilt from straight down (deg) for the report's table of aimed poses."""
+OFFSET_BINS = (0.0, 10.0, 20.0, float("inf"))
+"""Distance of the pads' midpoint from the block's centre line (mm), likewise."""
+
+
+def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, list[list[str]]] | None:
+    """Where each trial's aimed pose put the hand, from ground truth: the pads' midpoint along
+    and across the finger line from the block's centre, and the gripper axis's tilt from
+    straight down against that distance.  The figure's path and a table (grasps / trials by
+    tilt and distance); None when the records carry no such truth."""
+    recs = [r for r in records if r["truth"].get("approach")]
+    if not recs:
+        return None
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.6, 4.2))
+    seen = set()
+    for r in recs:
+        a, o = r["truth"]["approach"], grasp_outcome(r)
+        kw = dict(color=GRASP_COLOURS[o], s=28, edgecolors="k", lw=0.4, label=None if o in seen else o)
+        ax.scatter(a["along_mm"], a["across_mm"], **kw)
+        bx.scatter(a["axis_tilt_deg"], min(np.hypot(a["along_mm"], a["across_mm"]), 60.0), **{**kw, "label": None})
+        seen.add(o)
+    lim = 60.0
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.axhline(0, color="0.8", lw=0.6)
+    ax.axvline(0, color="0.8", lw=0.6)
+    ax.set_xlabel("pads' midpoint along the finger line (mm)")
+    ax.set_ylabel("across the finger line (mm)")
+    ax.set_title("aimed pose vs the block's centre line", fontsize=9)
+    ax.legend(fontsize=7)
+    bx.set_xlabel("gripper axis from straight down (deg)")
+    bx.set_ylabel("from the block centre line (mm; 60: farther)")
+    bx.set_title("what the grasps needed", fontsize=9)
+    fig.suptitle(f"{name}: ground truth of the aimed grasp pose (evaluation only)", fontsize=10)
+    rows = [["gripper axis from down; distance"] +
+            [f"{lo:g}-{hi:g} mm" if np.isfinite(hi) else f"> {lo:g} mm" for lo, hi in zip(OFFSET_BINS, OFFSET_BINS[1:])]]
+    for t0, t1 in zip(TILT_BINS, TILT_BINS[1:]):
+        row = [f"{t0:g}-{t1:g} deg" if t1 < 180 else f"> {t0:g} deg"]
+        for d0, d1 in zip(OFFSET_BINS, OFFSET_BINS[1:]):
+            cell = [r for r in recs if t0 <= r["truth"]["approach"]["axis_tilt_deg"] < t1
+                    and d0 <= np.hypot(r["truth"]["approach"]["along_mm"], r["truth"]["approach"]["across_mm"]) < d1]
+            row.append(f"{sum(bool(r['observed'].get('grasp')) for r in cell)} / {len(cell)}")
+        rows.append(row)
+    return _save(fig, run_dir, f"{name}_approach"), rows
+
+
+def approach_lines(run_dir: Path, name: str, records: list[dict]) -> list[str]:
+    """The report's table and figure of the aimed poses' ground truth (nothing without it)."""
+    out = approach_truth(run_dir, name, records)
+    if out is None:
+        return []
+    rel, rows = out
+    table = ["| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
+    table += ["| " + " | ".join(r) + " |" for r in rows[1:]]
+    return ["Ground truth of the pose each trial aimed for (grasps / trials):", "", *table, "",
+            f"![aimed pose]({rel})", ""]

@@ -295,11 +295,26 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
            "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
            "truth": {"bump": bool(block["displaced"]) if block else False,
                      "grasp": bool(block["held"]) if block else False, "blocks": truth}}
+    approach = _approach_truth(ctx, rec["plan"], target)
+    if approach is not None:
+        rec["truth"]["approach"] = approach
     frames = None
     if result["outcome"] == "grasp":
         frames = {"forward": np.array(out.get("forward_frames") or []),
                   "back": np.array([s.rgb for s in (out.get("returned") or {}).get("senses", [])])}
     return jsonable(rec), frames
+
+
+def _approach_truth(ctx: StageContext, plan: dict, target) -> dict | None:
+    """Ground truth of the pose the trial aimed for (q*_f as pushed, the chosen wrist roll)
+    against the target block as placed; None without a corrected final pose."""
+    q = plan.get("q_pushed", plan.get("q_corrected"))
+    if q is None or target is None:
+        return None
+    q = np.array(q, dtype=float)
+    if plan.get("wrist") is not None:
+        q[-1] = plan["wrist"]
+    return ctx.world.approach_truth(q, target.label)
 
 
 def _keep_frames(ctx: StageContext, i: int, frames: dict) -> None:
