@@ -150,6 +150,23 @@ def test_a_new_intersection_feature_plugin_takes_part_and_wins(tmp_path):
     assert out["learned"]["intersection"]["order"][-1] is None, "the last fallback is any node"
 
 
+def test_best_approach_goes_down_the_outcome_order():
+    from plugins.stages.grasp import best_approach
+
+    def counts(grasp, palmar, miss):
+        return {"trials": 40, "grasp": grasp, "palmar_bump": palmar, "miss": miss,
+                "bump": 40 - grasp - palmar - miss}
+
+    # seed 2 of the default protocol: one grasp and three Palmar bumps at both -1 and -0.5,
+    # but -1 missed 12 times and -0.5 17 times: the contacts decide before the learned value
+    seed2 = {"-1.0": counts(1, 3, 12), "-0.5": counts(1, 3, 17), "0.0": counts(0, 1, 17)}
+    assert best_approach(seed2, learned=-0.5) == -1.0
+    assert best_approach({"-1.0": counts(1, 3, 12), "-0.5": counts(2, 0, 30)}, learned=-1.0) == -0.5
+    assert best_approach({"-1.0": counts(3, 5, 4), "-0.5": counts(3, 6, 9)}, learned=-1.0) == -0.5
+    tie = {"-1.0": counts(1, 3, 12), "-0.5": counts(1, 3, 12)}
+    assert best_approach(tie, learned=-0.5) == -0.5 and best_approach(tie, learned=-1.0) == -1.0
+
+
 def test_longest_successful_wrist_range():
     from plugins.stages.grasp import _longest_run
 

@@ -341,11 +341,21 @@ class CompareApproachesParams(GraspParams):
     the trials again.  Empty: every value's trials are run."""
 
 
+def best_approach(per: dict, learned: float) -> float:
+    """The value of C(g_f, o) whose trials went furthest down the outcome order: most grasps,
+    then most Palmar bumps, then most contacts of any kind (fewest misses); the learned value
+    on a full tie.  ``per``: {value (str): outcome counts with ``trials``}."""
+    return max((float(v) for v in per), key=lambda v: (
+        per[str(v)]["grasp"], per[str(v)]["palmar_bump"], per[str(v)]["trials"] - per[str(v)]["miss"],
+        v == float(learned)))
+
+
 class CompareApproachesStage(Stage):
     """The approach rule put to the test (beyond the paper): the cosine grasp with each value of
     C(g_f, o) that the agent's reaches showed, on the training placements; the value with the
-    most grasps (then Palmar bumps; the learned rule on ties) becomes the rule.  learn_cosine
-    picks its value from the few Palmar bumps of reaches; this stage picks it from grasps."""
+    most grasps (then Palmar bumps, then contacts; the learned rule on ties: ``best_approach``)
+    becomes the rule.  learn_cosine picks its value from the few Palmar bumps of reaches; this
+    stage picks it from grasps."""
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -374,8 +384,7 @@ class CompareApproachesStage(Stage):
         for v in values:
             recs = [r for r in ctx.records.records if r["g_f~o"] == v]
             per[str(v)] = {"trials": len(recs), **outcome_counts(recs)}
-        best = max(values, key=lambda v: (per[str(v)]["grasp"], per[str(v)]["palmar_bump"],
-                                          v == rule["g_f~o"]))
+        best = best_approach(per, rule["g_f~o"])
         chosen = [r for r in ctx.records.records if r["g_f~o"] == best]
         return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
                              method=make().name, placements=p.placements,
