@@ -150,9 +150,11 @@ def test_every_curriculum_composes_and_names_registered_stages():
 # ------------------------------------------------------------------ the real stages (slow)
 NODES = 120  # conf/curriculum/tiny.yaml: babble and every reach stage with a few trials
 FOCUSED = 60  # nodes focused_babble adds
+APPROACH = 20  # nodes approach_babble adds
 TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random", "learn_intersection", "reach_candidates",
                "learn_nearest", "reach_jacobian", "push_sweep", "palmar_monitoring", "aperture_sweep",
-               "learn_cosine", "grasp_cosine", "compare_approaches", "wrist_search", "fine_tune", "grasp_test")
+               "learn_cosine", "grasp_cosine", "compare_approaches", "approach_babble", "wrist_search", "fine_tune",
+               "grasp_test")
 
 
 def _default_sigint():
@@ -203,7 +205,7 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
         assert key in b
     assert b["nodes"] == NODES and b["chain_edges"] == NODES - 1 and b["edges"] >= NODES - 1
     g = PPSGraph.load(tiny_run / "graph.npz")
-    assert g.n_nodes == NODES + FOCUSED and g.has_view[g.home] and g.home == b["home"]
+    assert g.n_nodes == NODES + FOCUSED + APPROACH and g.has_view[g.home] and g.home == b["home"]
     rec = [json.loads(x) for x in (tiny_run / "records" / "babble.jsonl").read_text().splitlines()]
     assert len(rec) == NODES and rec[0]["i"] == 0
     assert int((~g.has_view[:NODES]).sum()) == b["nodes_without_view"]
@@ -213,7 +215,7 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
     f = s["focused_babble"]
     assert f["nodes"] == NODES + FOCUSED and f["nodes_in_region"] > f["nodes_in_region_before"] > 0
     frec = [json.loads(x) for x in (tiny_run / "records" / "focused_babble.jsonl").read_text().splitlines()]
-    np.testing.assert_allclose(g.q[NODES:], [r["q"] for r in frec])
+    np.testing.assert_allclose(g.q[NODES:NODES + FOCUSED], [r["q"] for r in frec])
     chain = set(map(tuple, g.edges[g.edge_chain].tolist()))
     assert (NODES - 2, NODES - 1) in chain
     for k, r in enumerate(frec):
@@ -233,6 +235,26 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
         if r["jacobian"] is not None:
             np.testing.assert_allclose(g.jacobian(r["node"])[0], r["jacobian"])
             assert np.abs(r["jacobian"]).max() > 1.0, "a palm that moves when the joints do"
+    # approach babbling: after the grasp approach is learned, steps only from nodes near blocks
+    # whose gripper vector meets the nearest seen block's major axis at the learned cosine; the
+    # graph keeps every earlier node, edge and measured Jacobian
+    from actions.behaviours import cosine
+
+    a = s["approach_babble"]
+    tol = 1.0  # tiny.yaml's tolerance
+    rule = json.loads((tiny_run / "checkpoints" / "compare_approaches.json").read_text())["learned"]["approach"]["g_f~o"]
+    arec = [json.loads(x) for x in (tiny_run / "records" / "approach_babble.jsonl").read_text().splitlines()]
+    assert a["nodes"] == g.n_nodes and len(arec) == APPROACH and a["nodes_in_region_before"] > 0
+    np.testing.assert_allclose(g.q[NODES + FOCUSED:], [r["q"] for r in arec])
+    blocks = [(np.array(o["centre"]), np.array(o["o"])) for r in
+              (json.loads(x) for x in (tiny_run / "records" / "observe_bumps.jsonl").read_text().splitlines())
+              for o in r.get("objects", [])]
+    for r in arec:
+        p = r["parent"]
+        assert 0 <= p < r["i"] and (p, r["i"]) in chain
+        near = min(blocks, key=lambda b: np.linalg.norm(b[0] - g.c_palm[p]))
+        assert abs(cosine(g.g[p], near[1]) - rule) <= tol + 1e-9, "started from a node with the learned approach"
+    assert set(map(tuple, g.edges.tolist())) >= {e for e in chain if max(e) < NODES + FOCUSED}
     report = (tiny_run / "report.md").read_text()
     assert "graph_image.png" in report and "graph_world.png" in report
     assert (tiny_run / "figures" / "babble_graph_world.png").stat().st_size > 0
@@ -343,7 +365,7 @@ def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("focused_babble", FOCUSED // 2),
-                                         ("measure_jacobians", 3),
+                                         ("measure_jacobians", 3), ("approach_babble", APPROACH // 2),
                                          ("reach_candidates", 2),
                                          ("fine_tune", 3)])
 def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):

@@ -55,6 +55,9 @@ stages:
   - name: compare_approaches
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
+  - name: approach_babble
+    type: approach_babble
+    params: {nodes: 100, sigma_fraction: 0.05, tolerance: 0.25, densify_factor: 1.5}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import collections
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -181,8 +181,9 @@ class FocusedBabbleParams(BabbleParams):
     """σ_k of each step as a fraction of joint k's range."""
     region_from: str = "observe_bumps"
     """The stage whose records show where blocks appear (their masks and depth ranges)."""
-    graph_from: str = "babble"
-    """The stage whose records hold the graph's nodes."""
+    graph_from: list[str] = field(default_factory=lambda: ["babble"])
+    """The stages whose records hold the graph's nodes, in the order they added them (babble,
+    then any focused_babble before this stage)."""
     margin_px: int = 4
     """The region: every block mask seen there, grown by this many pixels ..."""
     depth_margin: float = 4.0
@@ -241,17 +242,19 @@ class FocusedBabbleStage(BabbleStage):
         sigma = p.sigma_fraction * info.ranges
         old = ctx.artifacts.graph
         region, depth = block_region(ctx, p.region_from, p.margin_px, p.depth_margin, shape)
-        base = records_of(ctx, p.graph_from)
+        base = [rec for stage in p.graph_from for rec in records_of(ctx, stage)]
         graph = PPSGraph(info.n_joints, shape)
-        for rec in base:
+        qs, parents = [], []
+        for rec in base:  # babble's chain: each node's parent is the one before it
             graph.add_node(floats(rec["q"]), rec["a"], _hand_from_record(rec["hand"], shape))
+            qs.append(floats(rec["q"]))
+            parents.append(int(rec.get("parent", len(parents) - 1)))
         n0 = len(base)
         if n0 != old.n_nodes:
-            raise RuntimeError(f"focused_babble: the babble records hold {n0} nodes, the graph "
-                               f"{old.n_nodes}")
-        qs = [floats(r["q"]) for r in base]
-        parents = list(range(-1, n0 - 1))
-        seeds = [i for i in range(n0) if old.has_view[i] and palm_inside(region, depth, old.c_palm[i])]
+            raise RuntimeError(f"{ctx.name}: the records of {', '.join(p.graph_from)} hold {n0} nodes, "
+                               f"the graph {old.n_nodes}; graph_from must name every stage that added nodes")
+        is_seed = self._seed_rule(ctx, region, depth)
+        seeds = [i for i in range(n0) if old.has_view[i] and is_seed(old.c_palm[i], old.g[i])]
         if not seeds:
             raise ValueError("focused_babble: no node of the graph has its palm where blocks appeared")
         seeds_before = len(seeds)
@@ -261,7 +264,7 @@ class FocusedBabbleStage(BabbleStage):
             graph.add_node(q, aperture, hand)
             qs.append(q)
             parents.append(parent)
-            inside = hand is not None and palm_inside(region, depth, hand.c_palm)
+            inside = hand is not None and is_seed(hand.c_palm, hand.g)
             if inside:
                 seeds.append(len(qs) - 1)
             return inside
@@ -294,6 +297,8 @@ class FocusedBabbleStage(BabbleStage):
         if p.densify:
             graph.densify(threshold)
         graph.home = old.home
+        if len(old.jac_nodes):  # measure_jacobians ran before: its nodes keep their indices
+            graph.set_measured_jacobians(old.jac_nodes, old.jac_values)
         ctx.artifacts.save_graph(graph)
         return {"nodes": graph.n_nodes, "added": p.nodes, "edges": graph.n_edges,
                 "nodes_in_region_before": seeds_before, "nodes_in_region": len(seeds),
@@ -303,18 +308,72 @@ class FocusedBabbleStage(BabbleStage):
                 "rejections": _rejection_counts(ctx.records.records),
                 "home": graph.home, "babble_seconds_this_session": round(seconds, 2)}
 
+    heading = "babbling where blocks appear"
+
+    def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
+        """Which nodes steps start from: is_seed(c^p, g).  Here: the palm where blocks appeared."""
+        return lambda c, g: palm_inside(region, depth, c)
+
+    def _seed_text(self) -> str:
+        return "whose palm is seen where blocks appeared"
+
     def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
         from plugins.stages.babble_figures import graph_figures
 
-        lines = [f"## {name}: babbling where blocks appear", "",
+        lines = [f"## {name}: {self.heading}", "",
                  f"{summary['added']} nodes added in steps of σ = {self.params.sigma_fraction} · range "
-                 f"from nodes whose palm is seen where blocks appeared ({summary['region_px']} px, "
-                 f"disparity {summary['region_depth'][0]}–{summary['region_depth'][1]}); nodes there: "
+                 f"from nodes {self._seed_text()} ({summary['region_px']} px, "
+                 f"disparity {summary['region_depth'][0]}–{summary['region_depth'][1]}); such nodes: "
                  f"{summary['nodes_in_region_before']} before, {summary['nodes_in_region']} after. "
                  f"The graph now has {summary['nodes']} nodes and {summary['edges']} edges.", ""]
         for title, rel in graph_figures(run_dir, name, records, chain=False):
             lines += [f"**{title}** (the added nodes)", "", f"![{title}]({rel})", ""]
         return lines
+
+
+@dataclass
+class ApproachBabbleParams(FocusedBabbleParams):
+    nodes: int = 1000
+    approach_from: str = "compare_approaches"
+    """The stage whose approach rule (its C(g_f, o)) the new nodes should offer."""
+    tolerance: float = 0.25
+    """A node is a seed when |C(g, o) - rule| is at most this, o being the major axis of the
+    block seen nearest its palm."""
+
+
+class ApproachBabbleStage(FocusedBabbleStage):
+    """Babbling for the approach the agent has learned (beyond the paper): like focused_babble,
+    but the steps start only from nodes whose palm is seen where blocks appeared *and* whose
+    gripper vector meets the nearest seen block's major axis at the learned cosine.  The grasp
+    stages after it choose among more nodes that approach as the rule says."""
+
+    params: ApproachBabbleParams
+    heading = "babbling for the learned approach"
+
+    def _seed_text(self) -> str:
+        return ("whose palm is seen where blocks appeared and whose gripper vector meets the nearest "
+                f"seen block's major axis at the learned cosine (within {self.params.tolerance})")
+
+    def __init__(self, params: ApproachBabbleParams):
+        super().__init__(params)
+        if not 0 <= params.tolerance <= 2:
+            raise ValueError(f"approach_babble tolerance = {params.tolerance}; allowed: 0 to 2")
+
+    def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
+        from actions.behaviours import cosine
+
+        rule = float(ctx.artifacts.learned(self.params.approach_from)["approach"]["g_f~o"])
+        blocks = [(floats(o["centre"]), floats(o["o"])) for rec in records_of(ctx, self.params.region_from)
+                  for o in rec.get("objects", [])]
+        centres = np.array([c for c, _ in blocks])
+
+        def is_seed(c, g) -> bool:
+            if not palm_inside(region, depth, c):
+                return False
+            o = blocks[int(np.argmin(np.linalg.norm(centres - np.asarray(c, float), axis=1)))][1]
+            return abs(cosine(g, o) - rule) <= self.params.tolerance
+
+        return is_seed
 
 
 @dataclass
@@ -414,6 +473,11 @@ def make_focused_babble(params: FocusedBabbleParams) -> FocusedBabbleStage:
     return FocusedBabbleStage(params)
 
 
+def make_approach_babble(params: ApproachBabbleParams) -> ApproachBabbleStage:
+    """More babbling from the nodes that approach blocks as the learned rule says."""
+    return ApproachBabbleStage(params)
+
+
 def make_babble(params: BabbleParams) -> BabbleStage:
     """Motor babbling into the PPS graph (rejection-sampled Gaussian steps), then densify."""
     return BabbleStage(params)
@@ -423,4 +487,5 @@ def make_babble(params: BabbleParams) -> BabbleStage:
 def pps_register_stages(registry) -> None:
     registry.add("babble", make_babble, params=BabbleParams)
     registry.add("focused_babble", make_focused_babble, params=FocusedBabbleParams)
+    registry.add("approach_babble", make_approach_babble, params=ApproachBabbleParams)
     registry.add("measure_jacobians", make_measure_jacobians, params=MeasureJacobiansParams)

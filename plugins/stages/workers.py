@@ -24,11 +24,20 @@ def _context(run_dir: str, name: str, index: int, seed: int):
         world = build_world(cfg)
         _WORKER.clear()
         _WORKER.update(run_dir=run_dir, world=world, artifacts=Artifacts(Path(run_dir)))
+    # a stage may have grown the graph since this process last read it (approach_babble)
+    stamp = _graph_stamp(Path(run_dir))
+    if _WORKER.get("graph_stamp") != stamp:
+        _WORKER.update(artifacts=Artifacts(Path(run_dir)), graph_stamp=stamp)
     world = _WORKER["world"]
     body = world.body
     return StageContext(name, index, seed, Path(run_dir), AgentView(body), body.is_safe,
                         world.perception, world.plugins, Experimenter(body), None,
                         _WORKER["artifacts"])
+
+
+def _graph_stamp(run_dir: Path):
+    path = run_dir / "graph.npz"
+    return path.stat().st_mtime_ns if path.exists() else None
 
 
 def _run(run_dir, name, index, seed, i, place, make_tree, learned, p, aperture):

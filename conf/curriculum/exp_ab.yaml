@@ -1,0 +1,199 @@
+stages:
+- name: babble
+  type: babble
+  params:
+    nodes: 3000
+    sigma_fraction: 0.1
+- name: observe_bumps
+  type: observe_bumps
+  params:
+    min_rare: 20
+    max_trials: 1000
+    n_blocks: 3
+- name: reach_random
+  type: reach
+  params:
+    selection: random
+    trials: 40
+- name: learn_intersection
+  type: learn_intersection
+  params:
+    from_stage: observe_bumps
+- name: reach_candidates
+  type: reach
+  params:
+    selection: candidates
+    trials: 40
+    intersection_from: learn_intersection
+- name: learn_nearest
+  type: learn_nearest
+  params:
+    from_stage: reach_candidates
+- name: reach_nearest
+  type: reach
+  params:
+    selection: nearest
+    trials: 40
+    intersection_from: learn_intersection
+    selection_from: learn_nearest
+- name: reach_jacobian
+  type: reach
+  params:
+    selection: nearest
+    jacobian: true
+    trials: 40
+    intersection_from: learn_intersection
+    selection_from: learn_nearest
+- name: push_sweep
+  type: push_sweep
+  params:
+    trials: 40
+    intersection_from: learn_intersection
+    selection_from: learn_nearest
+- name: reach_test
+  type: reach
+  params:
+    selection: nearest
+    jacobian: true
+    trials: 40
+    placements: test
+    intersection_from: learn_intersection
+    selection_from: learn_nearest
+    push: true
+    push_from: push_sweep
+- name: reach_methods
+  type: compare
+  params:
+    rows:
+    - stage: reach_random
+      label: (1) random node
+      paper: 0.2
+    - stage: reach_candidates
+      label: (2) random candidate
+      paper: 0.525
+    - stage: reach_nearest
+      label: (3) nearest candidate
+      paper: 0.775
+    - stage: reach_jacobian
+      label: (4) local Jacobian
+      paper: 1.0
+    - stage: push_sweep
+      label: (5) + push-through (beyond the paper)
+      paper: null
+    - stage: reach_test
+      label: (5) on test placements
+      paper: null
+- name: palmar_monitoring
+  type: palmar_monitoring
+  params:
+    from_stage: reach_jacobian
+- name: aperture_sweep
+  type: aperture_sweep
+  params:
+    apertures:
+    - 0.0
+    - 0.25
+    - 0.5
+    - 0.75
+    - 1.0
+    trials: 40
+- name: learn_cosine
+  type: learn_cosine
+  params:
+    from_stages:
+    - reach_candidates
+    - reach_nearest
+    - reach_jacobian
+    - aperture_sweep
+    aperture_from: aperture_sweep
+- name: grasp_cosine
+  type: grasp
+  params:
+    approach: cosine
+    preshape: true
+    trials: 40
+    aperture_from: aperture_sweep
+    approach_from: learn_cosine
+- name: compare_approaches
+  type: compare_approaches
+  params:
+    approach: cosine
+    preshape: true
+    trials: 40
+    aperture_from: aperture_sweep
+    approach_from: learn_cosine
+    learned_trials_from: grasp_cosine
+- name: approach_babble
+  type: approach_babble
+  params: {}
+- name: wrist_search
+  type: wrist_search
+  params:
+    from_stage: compare_approaches
+    values: 17
+    examples_from: bumps
+    aperture_from: aperture_sweep
+    approach_from: compare_approaches
+- name: grasp_wrist
+  type: grasp
+  params:
+    approach: cosine
+    preshape: true
+    wrist: true
+    trials: 40
+    aperture_from: aperture_sweep
+    approach_from: compare_approaches
+    wrist_from: wrist_search
+- name: fine_tune
+  type: fine_tune
+  params:
+    from_stages:
+    - grasp_cosine
+    - grasp_wrist
+    wrist: true
+    trials: 40
+    aperture_from: aperture_sweep
+    approach_from: compare_approaches
+    wrist_from: wrist_search
+- name: grasp_test
+  type: grasp
+  params:
+    approach: cosine
+    preshape: true
+    wrist: true
+    offset: true
+    placements: test
+    keep_learning: false
+    trials: 40
+    aperture_from: aperture_sweep
+    approach_from: compare_approaches
+    wrist_from: wrist_search
+    fine_from: fine_tune
+- name: grasp_methods
+  type: compare
+  params:
+    columns:
+    - grasp
+    - palmar_bump
+    - true_grasp
+    labels:
+    - grasp (agent)
+    - Palmar bump without grasp
+    - held (ground truth)
+    title: Grasp reliability by method
+    rows:
+    - stage: reach_jacobian
+      label: final reach
+      paper: 0.125
+    - stage: grasp_cosine
+      label: cosine approach
+      paper: 0.35
+    - stage: grasp_wrist
+      label: + wrist
+      paper: 0.5
+    - stage: fine_tune
+      label: fine-tuned
+      paper: 0.725
+    - stage: grasp_test
+      label: fine-tuned, test
+      paper: 0.475
