@@ -265,6 +265,14 @@ def test_wrist_search_rejects_bad_params_by_name(field, value, match):
         WristSearchStage(WristSearchParams(**{field: value, "approach_from": "learn_cosine"}))
 
 
+@pytest.mark.parametrize("value", [-0.1, 2.5])
+def test_approach_babble_rejects_a_tolerance_outside_the_cosine_range(value):
+    from plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
+
+    with pytest.raises(ValueError, match=r"approach_babble tolerance = .*allowed: 0 to 2"):
+        ApproachBabbleStage(ApproachBabbleParams(tolerance=value))
+
+
 def test_observe_bumps_rejects_an_unknown_clustering_by_name():
     from plugins.stages.reach import ObserveBumpsParams
 

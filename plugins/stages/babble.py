@@ -256,7 +256,8 @@ class FocusedBabbleStage(BabbleStage):
         is_seed = self._seed_rule(ctx, region, depth)
         seeds = [i for i in range(n0) if old.has_view[i] and is_seed(old.c_palm[i], old.g[i])]
         if not seeds:
-            raise ValueError("focused_babble: no node of the graph has its palm where blocks appeared")
+            raise ValueError(f"{ctx.name}: no node of the graph is one to start from (nodes "
+                             f"{self._seed_text()})")
         seeds_before = len(seeds)
 
         def add(q, aperture, hand, parent) -> bool:
