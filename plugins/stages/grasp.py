@@ -568,13 +568,13 @@ class FineTuneStage(Stage):
         learned = Artifacts(run_dir).learned(name)
         best = [k for k, c in enumerate(learned["configs"]) if c["stop_on_reflex"] == learned["stop_on_reflex"]
                 and c["offset"] == learned["target_offset"]][0]
-        rel = grasp_figures.grasp_map(run_dir, name, [r for r in records if r["config"] == best])
+        chosen = [r for r in records if r["config"] == best]
+        rel = grasp_figures.grasp_map(run_dir, name, chosen)
         lines = [f"## {name}", "", f"Learned: final-motion limit ||c^t - c^p_f|| < {summary['final_motion_limit']}"
                  f" px (the paper: 21), stop on reflex: {summary['stop_on_reflex']}, aim offset "
                  f"(u, v, d) = {summary['target_offset']} major-axis units (the paper: +1/8, -1/4, -1/8).",
                  "", "| configuration | grasps (of 40) |", "|---|---|"]
         lines += [f"| {tag} | {g} |" for tag, g in learned["grasps_by_config"].items()]
-        chosen = [r for r in records if r["config"] == best]
         return lines + ["", f"![fine-tuned grasp]({rel})", "", *grasp_figures.approach_lines(run_dir, name, chosen)]
 
 
