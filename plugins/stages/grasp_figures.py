@@ -87,7 +87,6 @@ def frame_strip(run_dir: Path, name: str) -> str | None:
     return _save(fig, run_dir, f"{name}_frames")
 
 
-
 TILT_BINS = (0.0, 20.0, 40.0, 180.0)
 """Gripper-axis tilt from straight down (deg) for the report's table of aimed poses."""
 OFFSET_BINS = (0.0, 10.0, 20.0, float("inf"))
@@ -102,14 +101,18 @@ def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, 
     recs = [r for r in records if r["truth"].get("approach")]
     if not recs:
         return None
+    aims = [r["truth"]["approach"] for r in recs]
+    tilt = np.array([a["axis_tilt_deg"] for a in aims])
+    dist = np.array([np.hypot(a["along_mm"], a["across_mm"]) for a in aims])
+    ok = np.array([bool(r["observed"].get("grasp")) for r in recs])
     plt = _plt()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.6, 4.2))
     seen = set()
-    for r in recs:
-        a, o = r["truth"]["approach"], grasp_outcome(r)
+    for r, a, t, d in zip(recs, aims, tilt, dist):
+        o = grasp_outcome(r)
         kw = dict(color=GRASP_COLOURS[o], s=28, edgecolors="k", lw=0.4, label=None if o in seen else o)
         ax.scatter(a["along_mm"], a["across_mm"], **kw)
-        bx.scatter(a["axis_tilt_deg"], min(np.hypot(a["along_mm"], a["across_mm"]), 60.0), **{**kw, "label": None})
+        bx.scatter(t, min(d, 60.0), **{**kw, "label": None})
         seen.add(o)
     lim = 60.0
     ax.set_xlim(-lim, lim)
@@ -130,9 +133,8 @@ def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, 
     for t0, t1 in zip(TILT_BINS, TILT_BINS[1:]):
         row = [f"{t0:g}-{t1:g} deg" if t1 < 180 else f"> {t0:g} deg"]
         for d0, d1 in zip(OFFSET_BINS, OFFSET_BINS[1:]):
-            cell = [r for r in recs if t0 <= r["truth"]["approach"]["axis_tilt_deg"] < t1
-                    and d0 <= np.hypot(r["truth"]["approach"]["along_mm"], r["truth"]["approach"]["across_mm"]) < d1]
-            row.append(f"{sum(bool(r['observed'].get('grasp')) for r in cell)} / {len(cell)}")
+            cell = (t0 <= tilt) & (tilt < t1) & (d0 <= dist) & (dist < d1)
+            row.append(f"{int(ok[cell].sum())} / {int(cell.sum())}")
         rows.append(row)
     return _save(fig, run_dir, f"{name}_approach"), rows
 
