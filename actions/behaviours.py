@@ -384,22 +384,34 @@ class CheckGrasp(Leaf):
     that rejected most grasps the block really made home in.  The rule used (``held``): the
     target is with the hand at home, the return got there, and at no node is it seen apart
     from the hand (a bumped block lies on the table, apart from every node's hand on the way,
-    and placements keep blocks clear of the hand at rest)."""
+    and placements keep blocks clear of the hand at rest).
+
+    Seeing it apart counts only when enough of the target is in view: at least
+    ``seen_fraction`` of the area it had at home before the motion.  A sliver of a carried
+    block peeping past the arm lies off the stored hand mask without the block having left the
+    hand, and a block left on the table is seen whole.  Such a node is "target mostly hidden"."""
 
     reads = ("returned", "target")
     writes = ("grasp_check",)
+
+    seen_fraction = 0.5
 
     def update(self) -> Status:
         from ppsframework.graph import depth_overlaps
 
         g, per = self.services.graph, self.services.perception
-        ret, label = self.get("returned"), self.get("target").label
-        per_node, why = [], []
+        target = self.get("target")
+        ret, label = self.get("returned"), target.label
+        enough = self.seen_fraction * float(target.mask.sum())
+        per_node, why, seen = [], [], []
         for n, senses in zip(ret["nodes"], ret["senses"]):
             objs = {o.label: o for o in per.objects(senses)}
             t = objs.get(label)
+            seen.append(0 if t is None else int(t.mask.sum()))
             if t is None:
                 why.append("target not seen")
+            elif seen[-1] < enough:
+                why.append("target mostly hidden")
             elif not g.has_view[n]:
                 why.append("node has no view")
             elif not g.hand.intersects(t.mask, np.array([n]))[0]:
@@ -413,7 +425,7 @@ class CheckGrasp(Leaf):
         apart = any(w in ("mask apart", "depth apart") for w in why)
         held = bool(per_node) and per_node[-1] and not apart and ret["reached_home"]
         self.set("grasp_check", {"per_node": per_node, "why": why, "held": held,
-                                 "held_strict": strict})
+                                 "held_strict": strict, "target_px": seen})
         return Status.SUCCESS
 
 

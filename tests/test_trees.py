@@ -250,6 +250,34 @@ def test_a_block_seen_apart_from_the_hand_on_the_way_is_not_a_grasp(graph):
     assert not out["grasp_check"]["held"] and out["result"]["outcome"] == "palmar_bump"
 
 
+class PeepingPerception(GraspingPerception):
+    """The block moves with the hand; at one node of the return only a corner of it shows past
+    the arm, off the stored hand mask."""
+
+    def __init__(self, agent):
+        super().__init__(agent)
+        self.back_calls = 0
+
+    def objects(self, senses):
+        if self.agent.held:
+            self.back_calls += 1
+            if self.back_calls == 2:
+                apart = ScriptedPerception.objects(self, senses)[0]
+                ys, xs = np.nonzero(apart.mask)
+                corner = np.zeros_like(apart.mask)
+                corner[ys[:2], xs[:2]] = True
+                return [ObjectRep("green", corner, apart.d_range, apart.centre, apart.o)]
+        return super().objects(senses)
+
+
+def test_a_corner_of_the_carried_block_seen_off_the_hand_is_no_evidence_of_a_drop(graph):
+    out = _grasp_trial(graph, PeepingPerception)
+    check = out["grasp_check"]
+    peeped = check["target_px"].index(2)
+    assert check["why"][peeped] == "target mostly hidden"
+    assert check["held"] and out["result"]["outcome"] == "grasp"
+
+
 def test_grasp_tree_factory_options():
     from actions.trees import create_grasp_tree
 
