@@ -117,10 +117,13 @@ def headline(summary: dict, specs: list[dict]) -> list[str]:
         figs = summary.get("stages", {}).get(spec["name"])
         for key, paper in (spec.get("paper") or {}).items():
             mine = figs.get(key, "–") if figs else "(not run)"
-            rows.append(f"| {spec['name']} | {key} | {_fmt(key, mine)} | {_fmt(key, paper)} |")
+            rows.append(f"| {spec['name']} | {key} | {_fmt(key, mine, (figs or {}).get('trials'))} "
+                        f"| {_fmt(key, paper)} |")
     if not rows:
         return []
-    return ["| stage | figure | this run | paper |", "|---|---|---|---|", *rows, ""]
+    return ["| stage | figure | this run (95% interval) | paper |", "|---|---|---|---|", *rows, "",
+            "A rate's interval is the Wilson score interval over the stage's trials: a paper figure "
+            "inside it is one this run cannot tell apart from its own.", ""]
 
 
 def is_rate(key: str) -> bool:
@@ -128,12 +131,19 @@ def is_rate(key: str) -> bool:
     return key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")
 
 
-def _fmt(key: str, v) -> str:
-    """Rates and probabilities as percentages, everything else as it is."""
+def _fmt(key: str, v, trials: int | None = None) -> str:
+    """Rates and probabilities as percentages (with the 95% interval when the number of trials
+    is given), everything else as it is."""
+    from ppsframework.learning import wilson_interval
+
     if v is None:
         return "–"
     if isinstance(v, (int, float)) and not isinstance(v, bool) and is_rate(key):
-        return f"{100 * v:.1f}%"
+        text = f"{100 * v:.1f}%"
+        if isinstance(trials, int) and not isinstance(trials, bool) and trials > 0 and 0 <= v <= 1:
+            lo, hi = wilson_interval(round(v * trials), trials)
+            text += f" ({100 * lo:.0f}–{100 * hi:.0f})"
+        return text
     return str(v)
 
 

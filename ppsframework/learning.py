@@ -150,3 +150,16 @@ def best_curve(curves: dict[str, list[dict]], min_trials: int = 3) -> str:
         return float(np.mean(ps)) if ps else -1.0
 
     return max(names, key=lambda f: (score(f), f))
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a success rate (95% for z = 1.96): how far 40 trials pin a
+    reliability down, so a run's figure can be read beside the paper's."""
+    if trials <= 0:
+        raise ValueError(f"trials = {trials}; allowed: >= 1")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"successes = {successes}; allowed: 0 to trials ({trials})")
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))

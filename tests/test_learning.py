@@ -333,3 +333,32 @@ def test_compare_approaches_copies_the_learned_values_trials_only_when_they_matc
             stage._copy_trials(ctx, 0, bad.get("places", places), -1.0, bad.get("aperture", 1.0),
                                bad.get("method", "GraspCosinePreshape"))
         assert ctx.records == []
+
+
+def test_wilson_interval_brackets_the_rate_and_mirrors_failures():
+    from ppsframework.learning import wilson_interval
+
+    lo, hi = wilson_interval(15, 40)
+    assert lo < 15 / 40 < hi and (round(lo, 4), round(hi, 4)) == (0.2422, 0.5297)
+    lo_f, hi_f = wilson_interval(25, 40)
+    assert np.isclose(lo, 1 - hi_f) and np.isclose(hi, 1 - lo_f), "successes and failures mirror"
+    assert wilson_interval(0, 40)[0] == 0.0 and 0.08 < wilson_interval(0, 40)[1] < 0.09
+    assert wilson_interval(40, 40)[1] == 1.0
+    assert np.subtract(*wilson_interval(60, 120)[::-1]) < np.subtract(*wilson_interval(20, 40)[::-1])
+
+
+@pytest.mark.parametrize("k,n,match", [(3, 0, "trials = 0; allowed: >= 1"), (41, 40, r"successes = 41; allowed: 0 to trials \(40\)")])
+def test_wilson_interval_rejects_impossible_counts(k, n, match):
+    from ppsframework.learning import wilson_interval
+
+    with pytest.raises(ValueError, match=match):
+        wilson_interval(k, n)
+
+
+def test_headline_shows_a_rates_interval_over_the_stages_trials():
+    from ppsframework.cli import headline
+
+    rows = headline({"stages": {"grasp_test": {"grasp_rate": 0.375, "trials": 40, "grasp": 15}}},
+                    [{"name": "grasp_test", "paper": {"grasp_rate": 0.475, "grasp": 19}}])
+    assert "| grasp_test | grasp_rate | 37.5% (24–53) | 47.5% |" in rows
+    assert "| grasp_test | grasp | 15 | 19 |" in rows, "a count has no interval"
