@@ -362,3 +362,27 @@ def test_headline_shows_a_rates_interval_over_the_stages_trials():
                     [{"name": "grasp_test", "paper": {"grasp_rate": 0.475, "grasp": 19}}])
     assert "| grasp_test | grasp_rate | 37.5% (24–53) | 47.5% |" in rows
     assert "| grasp_test | grasp | 15 | 19 |" in rows, "a count has no interval"
+
+
+class _UniformTable:
+    """A world whose placements are uniform points (what common.placements asks of a body)."""
+
+    def random_placements(self, rng, n, n_blocks):
+        from ppsframework.body import Placement
+
+        return [Placement(tuple((float(x), float(y)) for x, y in rng.uniform(0, 1, (n_blocks, 2))))
+                for _ in range(n)]
+
+
+def test_placement_streams_are_fixed_per_seed_and_distinct():
+    from types import SimpleNamespace
+
+    from plugins.stages.common import placements
+
+    ctx = SimpleNamespace(seed=3, world=_UniformTable())
+    train, test, extra = (placements(ctx, k, 40, 1) for k in ("train", "test", "eval"))
+    assert placements(ctx, "eval", 120, 1)[:40] == extra, "a longer eval run starts with the same placements"
+    assert not ({p.xy for p in extra} & ({p.xy for p in train} | {p.xy for p in test}))
+    assert placements(SimpleNamespace(seed=4, world=_UniformTable()), "test", 40, 1) != test
+    with pytest.raises(ValueError, match="placements 'valid'; allowed: train, test, eval"):
+        placements(ctx, "valid", 40, 1)

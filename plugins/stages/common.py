@@ -11,20 +11,22 @@ from ppsframework.learning import TwoClusters
 from ppsframework.records import decode_mask, encode_mask, floats, read_records
 from ppsframework.representation import ObjectRep
 
-PLACEMENT_STREAMS = {"train": 1001, "test": 1002}
+PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003}
+"""The seed's placement streams: the paper's 40 training and 40 test placements, and "eval",
+further unseen placements for estimates tighter than 40 trials give (beyond the paper)."""
 
 
 def placements(ctx: StageContext, kind: str, n: int, n_blocks: int) -> list[Placement]:
-    """The seed's fixed training or test placements (the same in every stage)."""
+    """The first ``n`` of the seed's fixed placements of stream ``kind`` (the same in every
+    stage), none of them among the first ``n`` of another stream."""
     if kind not in PLACEMENT_STREAMS:
         raise ValueError(f"placements {kind!r}; allowed: {', '.join(PLACEMENT_STREAMS)}")
     rng = np.random.default_rng([ctx.seed, PLACEMENT_STREAMS[kind]])
     out = ctx.world.random_placements(rng, n, n_blocks)
-    other = "test" if kind == "train" else "train"
-    rng_o = np.random.default_rng([ctx.seed, PLACEMENT_STREAMS[other]])
-    others = {p.xy for p in ctx.world.random_placements(rng_o, n, n_blocks)}
+    others = {p.xy for other, stream in PLACEMENT_STREAMS.items() if other != kind
+              for p in ctx.world.random_placements(np.random.default_rng([ctx.seed, stream]), n, n_blocks)}
     if any(p.xy in others for p in out) or len({p.xy for p in out}) != len(out):
-        raise RuntimeError("training and test placements are not distinct")
+        raise RuntimeError(f"the {kind} placements are not distinct from the other streams'")
     return out
 
 

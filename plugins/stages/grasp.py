@@ -82,6 +82,7 @@ class GraspParams:
     wrist: bool = False
     offset: bool = False
     placements: str = "train"
+    """train | test | eval (further unseen placements, beyond the paper; see common.placements)"""
     trials: int = 40
     aperture: float = 1.0
     retries: int = 12

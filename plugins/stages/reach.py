@@ -180,7 +180,7 @@ class ReachParams:
     """random | candidates | nearest"""
     jacobian: bool = False
     placements: str = "train"
-    """train | test"""
+    """train | test | eval (further unseen placements, beyond the paper)"""
     trials: int = 40
     aperture: float = 1.0
     retries: int = 12
