@@ -389,7 +389,8 @@ class CheckGrasp(Leaf):
     Seeing it apart counts only when enough of the target is in view: at least
     ``seen_fraction`` of the area it had at home before the motion.  A sliver of a carried
     block peeping past the arm lies off the stored hand mask without the block having left the
-    hand, and a block left on the table is seen whole.  Such a node is "target mostly hidden"."""
+    hand, and a block left on the table is seen whole.  Such a node is "target mostly hidden";
+    a sliver that does meet the hand is still seen with it."""
 
     reads = ("returned", "target")
     writes = ("grasp_check",)
@@ -410,16 +411,17 @@ class CheckGrasp(Leaf):
             seen.append(0 if t is None else int(t.mask.sum()))
             if t is None:
                 why.append("target not seen")
-            elif seen[-1] < enough:
-                why.append("target mostly hidden")
             elif not g.has_view[n]:
                 why.append("node has no view")
-            elif not g.hand.intersects(t.mask, np.array([n]))[0]:
-                why.append("mask apart")
-            elif not depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0]:
-                why.append("depth apart")
             else:
-                why.append("with the hand")
+                mask_meets = bool(g.hand.intersects(t.mask, np.array([n]))[0])
+                depth_meets = bool(depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0])
+                if mask_meets and depth_meets:
+                    why.append("with the hand")
+                elif seen[-1] < enough:
+                    why.append("target mostly hidden")
+                else:
+                    why.append("depth apart" if mask_meets else "mask apart")
             per_node.append(why[-1] == "with the hand")
         strict = bool(per_node) and all(per_node) and ret["reached_home"]
         apart = any(w in ("mask apart", "depth apart") for w in why)

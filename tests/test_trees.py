@@ -278,6 +278,29 @@ def test_a_corner_of_the_carried_block_seen_off_the_hand_is_no_evidence_of_a_dro
     assert check["held"] and out["result"]["outcome"] == "grasp"
 
 
+class HalfHiddenAtHomePerception(GraspingPerception):
+    """The block comes home with the hand, mostly hidden by the closed fingers: two pixels of
+    it show, inside the stored hand mask."""
+
+    def objects(self, senses):
+        out = super().objects(senses)
+        home = self.agent.graph.q[self.agent.graph.home]
+        if self.agent.held and np.allclose(senses.q, home):
+            t = out[0]
+            ys, xs = np.nonzero(t.mask)
+            part = np.zeros_like(t.mask)
+            part[ys[:2], xs[:2]] = True
+            return [ObjectRep("green", part, t.d_range, t.centre, t.o)]
+        return out
+
+
+def test_a_sliver_of_the_block_that_meets_the_hand_at_home_is_with_the_hand(graph):
+    out = _grasp_trial(graph, HalfHiddenAtHomePerception)
+    check = out["grasp_check"]
+    assert check["target_px"][-1] == 2 and check["why"][-1] == "with the hand"
+    assert check["held"] and out["result"]["outcome"] == "grasp"
+
+
 def test_grasp_tree_factory_options():
     from actions.trees import create_grasp_tree
 
