@@ -254,6 +254,14 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
         assert 0 <= p < r["i"] and (p, r["i"]) in chain
         near = min(blocks, key=lambda b: np.linalg.norm(b[0] - g.c_palm[p]))
         assert abs(cosine(g.g[p], near[1]) - rule) <= tol + 1e-9, "started from a node with the learned approach"
+    # steered (tiny.yaml: steer_px 8): each step aims at a seen block's centre and starts from the
+    # seed seen nearest it, so no seed the stage added before it is nearer
+    centres = [b[0] for b in blocks]
+    for k, r in enumerate(arec):
+        aim = np.array(r["aim"])
+        assert min(np.linalg.norm(c - aim) for c in centres) < 1e-9, "the aim is a seen block's centre"
+        parent_d = np.linalg.norm(g.c_palm[r["parent"]] - aim)
+        assert all(parent_d <= np.linalg.norm(g.c_palm[e["i"]] - aim) + 1e-3 for e in arec[:k] if e["in_region"])
     assert set(map(tuple, g.edges.tolist())) >= {e for e in chain if max(e) < NODES + FOCUSED}
     report = (tiny_run / "report.md").read_text()
     assert "graph_image.png" in report and "graph_world.png" in report

@@ -386,3 +386,10 @@ def test_placement_streams_are_fixed_per_seed_and_distinct():
     assert placements(SimpleNamespace(seed=4, world=_UniformTable()), "test", 40, 1) != test
     with pytest.raises(ValueError, match="placements 'valid'; allowed: train, test, eval"):
         placements(ctx, "valid", 40, 1)
+
+
+def test_approach_babble_rejects_a_negative_steer_by_name():
+    from plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
+
+    with pytest.raises(ValueError, match=r"approach_babble steer_px = -1.0; allowed: >= 0"):
+        ApproachBabbleStage(ApproachBabbleParams(steer_px=-1.0))

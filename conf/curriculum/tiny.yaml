@@ -47,7 +47,7 @@ stages:
     params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   - name: approach_babble
     type: approach_babble
-    params: {nodes: 20, tolerance: 1.0, densify_factor: 1.5, graph_from: [babble, focused_babble]}
+    params: {nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}

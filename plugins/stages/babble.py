@@ -86,13 +86,16 @@ class BabbleStage(Stage):
         if params.path_checks < 0:
             raise ValueError(f"babble.params.path_checks = {params.path_checks}; allowed: >= 0")
 
-    def _propose(self, ctx: StageContext, q: np.ndarray, step: int, sigma: np.ndarray):
-        """Sample until safe; returns the new pose and the rejections by reason."""
+    def _propose(self, ctx: StageContext, q: np.ndarray, step: int, sigma: np.ndarray,
+                 mean: np.ndarray | None = None):
+        """Sample until safe (a Gaussian step from q, or around ``mean`` when given; the motion
+        from q is checked); returns the new pose and the rejections by reason."""
         rng = ctx.rng(step)
         rejections: collections.Counter = collections.Counter()
         fractions = np.linspace(0, 1, self.params.path_checks + 2)[1:-1]
+        centre = q if mean is None else np.asarray(mean, float)
         for _ in range(self.params.max_tries):
-            cand = q + rng.normal(0.0, sigma)
+            cand = centre + rng.normal(0.0, sigma)
             verdict = ctx.safety(cand)
             if verdict:
                 for f in fractions:
@@ -259,6 +262,8 @@ class FocusedBabbleStage(BabbleStage):
             raise ValueError(f"{ctx.name}: no node of the graph is one to start from (nodes "
                              f"{self._seed_text()})")
         seeds_before = len(seeds)
+        seen_at = [old.c_palm[i].astype(float) for i in seeds]  # each seed's palm (u, v, d)
+        aims = self._aims(ctx)
 
         def add(q, aperture, hand, parent) -> bool:
             """A new node reached from ``parent``; a seed when its palm is in the region."""
@@ -268,7 +273,21 @@ class FocusedBabbleStage(BabbleStage):
             inside = hand is not None and is_seed(hand.c_palm, hand.g)
             if inside:
                 seeds.append(len(qs) - 1)
+                seen_at.append(np.asarray(hand.c_palm, float))
             return inside
+
+        def start(step: int) -> tuple[int, np.ndarray | None, np.ndarray | None]:
+            """The step's start node, the mean of its Gaussian step (None: the node itself) and
+            the point it aims at (None: unsteered)."""
+            if aims is None:
+                return int(seeds[int(ctx.rng(step, 1).integers(len(seeds)))]), None, None
+            aim = aims[int(ctx.rng(step, 2).integers(len(aims)))]
+            k = int(np.argmin(np.linalg.norm(np.asarray(seen_at) - aim, axis=1)))
+            delta = aim - seen_at[k]
+            norm = float(np.linalg.norm(delta))
+            if norm > p.steer_px:
+                delta *= p.steer_px / norm
+            return int(seeds[k]), old.translated_q(qs[seeds[k]], delta, limits=info.limits), aim
 
         for rec in ctx.records.records:
             add(floats(rec["q"]), rec["a"], _hand_from_record(rec["hand"], shape), rec["parent"])
@@ -278,18 +297,21 @@ class FocusedBabbleStage(BabbleStage):
         with ctx.progress(p.nodes, initial=len(ctx.records)) as bar:
             for k in range(len(ctx.records), p.nodes):
                 step = n0 + k
-                parent = int(seeds[int(ctx.rng(step, 1).integers(len(seeds)))])
+                parent, mean, aim = start(step)
                 ctx.world.reset_arm(qs[parent], p.aperture)
-                target, rej = self._propose(ctx, qs[parent], step, sigma)
+                target, rej = self._propose(ctx, qs[parent], step, sigma, mean)
                 ctx.agent.move_through([target], p.aperture)
                 senses = ctx.agent.senses()
                 hand = ctx.perception.hand(senses)
                 truth = ctx.world.ground_truth()
                 inside = add(senses.q, senses.aperture, hand, parent)
-                ctx.records.append({"i": step, "q": senses.q, "a": senses.aperture,
-                                    "view": hand is not None, "parent": parent, "in_region": inside,
-                                    "rejections": dict(rej), "hand": _hand_record(hand),
-                                    "truth": {"hand_position": truth.hand_position}})
+                rec = {"i": step, "q": senses.q, "a": senses.aperture,
+                       "view": hand is not None, "parent": parent, "in_region": inside,
+                       "rejections": dict(rej), "hand": _hand_record(hand),
+                       "truth": {"hand_position": truth.hand_position}}
+                if aim is not None:
+                    rec["aim"] = aim.tolist()
+                ctx.records.append(rec)
                 bar.update(1)
         seconds = time.perf_counter() - t0
         ctx.world.hold_marker(False)
@@ -310,6 +332,10 @@ class FocusedBabbleStage(BabbleStage):
                 "home": graph.home, "babble_seconds_this_session": round(seconds, 2)}
 
     heading = "babbling where blocks appear"
+
+    def _aims(self, ctx: StageContext) -> np.ndarray | None:
+        """Where steered steps aim, (u, v, d) rows; None: unsteered steps from random seeds."""
+        return None
 
     def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
         """Which nodes steps start from: is_seed(c^p, g).  Here: the palm where blocks appeared."""
@@ -340,6 +366,11 @@ class ApproachBabbleParams(FocusedBabbleParams):
     tolerance: float = 0.25
     """A node is a seed when |C(g, o) - rule| is at most this, o being the major axis of the
     block seen nearest its palm."""
+    steer_px: float = 0.0
+    """0: each step starts at a random seed.  > 0 (goal-directed babbling): each step aims at the
+    centre of a block seen in ``region_from``, drawn at random; it starts at the seed whose palm
+    is seen nearest that centre, and its Gaussian step is centred on the pose that would move
+    the palm toward it by at most this many px (through Ĵ⁺ of the graph before the stage)."""
 
 
 class ApproachBabbleStage(FocusedBabbleStage):
@@ -352,13 +383,26 @@ class ApproachBabbleStage(FocusedBabbleStage):
     heading = "babbling for the learned approach"
 
     def _seed_text(self) -> str:
-        return ("whose palm is seen where blocks appeared and whose gripper vector meets the nearest "
+        text = ("whose palm is seen where blocks appeared and whose gripper vector meets the nearest "
                 f"seen block's major axis at the learned cosine (within {self.params.tolerance})")
+        if self.params.steer_px:
+            text += (f"; each step aimed at a seen block's centre, from the seed nearest it, "
+                     f"its palm moved toward it by up to {self.params.steer_px} px")
+        return text
 
     def __init__(self, params: ApproachBabbleParams):
         super().__init__(params)
         if not 0 <= params.tolerance <= 2:
             raise ValueError(f"approach_babble tolerance = {params.tolerance}; allowed: 0 to 2")
+        if not params.steer_px >= 0:
+            raise ValueError(f"approach_babble steer_px = {params.steer_px}; allowed: >= 0 (0: unsteered)")
+
+    def _aims(self, ctx: StageContext) -> np.ndarray | None:
+        """With ``steer_px``: the centre of every block seen in ``region_from``."""
+        if not self.params.steer_px:
+            return None
+        return np.array([floats(o["centre"]) for rec in records_of(ctx, self.params.region_from)
+                         for o in rec.get("objects", [])])
 
     def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
         from actions.behaviours import cosine
