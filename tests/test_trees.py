@@ -222,8 +222,19 @@ class HidingPerception(GraspingPerception):
         if self.agent.held:
             self.back_calls += 1
             if self.back_calls == 2:
-                return []
+                return self.at_the_second_node(senses)
         return super().objects(senses)
+
+    def at_the_second_node(self, senses):
+        return []
+
+
+def _two_pixels(rep: ObjectRep) -> ObjectRep:
+    """``rep`` with all but two pixels of its mask hidden."""
+    ys, xs = np.nonzero(rep.mask)
+    part = np.zeros_like(rep.mask)
+    part[ys[:2], xs[:2]] = True
+    return ObjectRep(rep.label, part, rep.d_range, rep.centre, rep.o)
 
 
 def test_a_block_hidden_on_the_way_home_but_with_the_hand_at_home_is_a_grasp(graph):
@@ -250,24 +261,12 @@ def test_a_block_seen_apart_from_the_hand_on_the_way_is_not_a_grasp(graph):
     assert not out["grasp_check"]["held"] and out["result"]["outcome"] == "palmar_bump"
 
 
-class PeepingPerception(GraspingPerception):
-    """The block moves with the hand; at one node of the return only a corner of it shows past
-    the arm, off the stored hand mask."""
+class PeepingPerception(HidingPerception):
+    """The block moves with the hand; at the second node of the return only a corner of it
+    shows past the arm, off the stored hand mask."""
 
-    def __init__(self, agent):
-        super().__init__(agent)
-        self.back_calls = 0
-
-    def objects(self, senses):
-        if self.agent.held:
-            self.back_calls += 1
-            if self.back_calls == 2:
-                apart = ScriptedPerception.objects(self, senses)[0]
-                ys, xs = np.nonzero(apart.mask)
-                corner = np.zeros_like(apart.mask)
-                corner[ys[:2], xs[:2]] = True
-                return [ObjectRep("green", corner, apart.d_range, apart.centre, apart.o)]
-        return super().objects(senses)
+    def at_the_second_node(self, senses):
+        return [_two_pixels(ScriptedPerception.objects(self, senses)[0])]
 
 
 def test_a_corner_of_the_carried_block_seen_off_the_hand_is_no_evidence_of_a_drop(graph):
@@ -286,11 +285,7 @@ class HalfHiddenAtHomePerception(GraspingPerception):
         out = super().objects(senses)
         home = self.agent.graph.q[self.agent.graph.home]
         if self.agent.held and np.allclose(senses.q, home):
-            t = out[0]
-            ys, xs = np.nonzero(t.mask)
-            part = np.zeros_like(t.mask)
-            part[ys[:2], xs[:2]] = True
-            return [ObjectRep("green", part, t.d_range, t.centre, t.o)]
+            return [_two_pixels(out[0])]
         return out
 
 
