@@ -76,7 +76,7 @@ stages:
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   - name: approach_babble
     type: approach_babble
-    params: {nodes: 1000, sigma_fraction: 0.05, tolerance: 0.25, graph_from: [babble, focused_babble]}
+    params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, graph_from: [babble, focused_babble]}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}

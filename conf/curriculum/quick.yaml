@@ -57,7 +57,7 @@ stages:
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   - name: approach_babble
     type: approach_babble
-    params: {nodes: 100, sigma_fraction: 0.05, tolerance: 0.25, densify_factor: 1.5}
+    params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
   - name: wrist_search
     type: wrist_search
     params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
