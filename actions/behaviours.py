@@ -378,10 +378,10 @@ class CheckGrasp(Leaf):
     """Does the target move with the hand on the way home?  At each node of the return the
     node's stored hand mask and depth range are compared with the target's current ones.
 
-    The paper's rule (``held_strict``): they intersect at every node.  A node whose hand was never
-    seen in babbling, or where the target is hidden (often behind the arm that carries it),
-    fails that rule without any evidence that the block was left behind; in this simulation
-    that rejected most grasps the block really made home in.  The rule used (``held``): the
+    The paper's rule (``held_strict``): they intersect at every node (no ``touch_px`` margin).
+    A node whose hand was never seen in babbling, or where the target is hidden (often behind
+    the arm that carries it), fails that rule without any evidence that the block was left
+    behind; in this simulation that rejected most grasps the block really made home in.  The rule used (``held``): the
     target is with the hand at home, the return got there, and at no node is it seen apart
     from the hand (a bumped block lies on the table, apart from every node's hand on the way,
     and placements keep blocks clear of the hand at rest).
@@ -390,12 +390,18 @@ class CheckGrasp(Leaf):
     ``seen_fraction`` of the area it had at home before the motion.  A sliver of a carried
     block peeping past the arm lies off the stored hand mask without the block having left the
     hand, and a block left on the table is seen whole.  Such a node is "target mostly hidden";
-    a sliver that does meet the hand is still seen with it."""
+    a sliver that does meet the hand is still seen with it.
+
+    The target meets the stored hand mask when it comes within ``touch_px`` pixels of it: a
+    carried block lies against the fingers, and the stored mask was seen with the wrist at the
+    node's own roll, not the grasp's, so the fingers' outline differs by a pixel or two (the gap,
+    up to 8 px, is recorded per node as ``gap_px``)."""
 
     reads = ("returned", "target")
     writes = ("grasp_check",)
 
     seen_fraction = 0.5
+    touch_px = 2
 
     def update(self) -> Status:
         from ppsframework.graph import depth_overlaps
@@ -404,8 +410,9 @@ class CheckGrasp(Leaf):
         target = self.get("target")
         ret, label = self.get("returned"), target.label
         enough = self.seen_fraction * float(target.mask.sum())
-        per_node, why, seen = [], [], []
+        per_node, why, seen, gaps = [], [], [], []
         for n, senses in zip(ret["nodes"], ret["senses"]):
+            gap = None
             objs = {o.label: o for o in per.objects(senses)}
             t = objs.get(label)
             seen.append(0 if t is None else int(t.mask.sum()))
@@ -414,7 +421,8 @@ class CheckGrasp(Leaf):
             elif not g.has_view[n]:
                 why.append("node has no view")
             else:
-                mask_meets = bool(g.hand.intersects(t.mask, np.array([n]))[0])
+                gap = _mask_gap(g, n, t.mask)
+                mask_meets = 0 <= gap <= self.touch_px
                 depth_meets = bool(depth_overlaps(g.d_hand[n:n + 1], t.d_range)[0])
                 if mask_meets and depth_meets:
                     why.append("with the hand")
@@ -423,12 +431,28 @@ class CheckGrasp(Leaf):
                 else:
                     why.append("depth apart" if mask_meets else "mask apart")
             per_node.append(why[-1] == "with the hand")
-        strict = bool(per_node) and all(per_node) and ret["reached_home"]
+            gaps.append(gap)
+        strict = bool(per_node) and all(per_node) and all(x == 0 for x in gaps) and ret["reached_home"]
         apart = any(w in ("mask apart", "depth apart") for w in why)
         held = bool(per_node) and per_node[-1] and not apart and ret["reached_home"]
         self.set("grasp_check", {"per_node": per_node, "why": why, "held": held,
-                                 "held_strict": strict, "target_px": seen})
+                                 "held_strict": strict, "target_px": seen, "gap_px": gaps})
         return Status.SUCCESS
+
+
+def _mask_gap(g, node: int, mask: np.ndarray, most: int = 8) -> int:
+    """How many pixels of growth (4-connected steps) the target mask needs to meet the node's
+    stored hand mask: 0 when they share a pixel, -1 when more than ``most``."""
+    from scipy.ndimage import binary_dilation
+
+    if g.hand.intersects(mask, np.array([node]))[0]:
+        return 0
+    grown = mask
+    for r in range(1, most + 1):
+        grown = binary_dilation(grown)
+        if g.hand.intersects(grown, np.array([node]))[0]:
+            return r
+    return -1
 
 
 class ObserveOutcome(Leaf):

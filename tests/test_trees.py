@@ -366,3 +366,37 @@ def test_push_through_carries_the_final_motion_on_past_the_target_centre(graph, 
     expected = target.centre + 6.0 * way / np.linalg.norm(way)
     _, A = linear_graph(300, seed=7)  # the fixture's graph: c = (80, 60, 2) + q A
     assert np.array([80, 60, 2.0]) + q @ A == pytest.approx(expected, abs=0.05)
+
+
+
+class BesideTheHandPerception(HidingPerception):
+    """The block moves with the hand; at the second node of the return it is seen ``gap``
+    pixels to the right of the node's stored hand mask (a 10 x 4 bar, enough of it to count)."""
+
+    gap = 2
+
+    def at_the_second_node(self, senses):
+        g = self.agent.graph
+        n = int(np.argmin(np.linalg.norm(g.q - senses.q, axis=1)))
+        ys, xs = np.nonzero(g.hand.get(n))
+        y, x = ys[np.argmax(xs)], xs.max()
+        bar = np.zeros(SHAPE, bool)
+        bar[y - 5:y + 5, x + self.gap:x + self.gap + 4] = True
+        return [ObjectRep("green", bar, g.d_hand[n].astype(float), g.c_hand[n].astype(float), np.zeros(3))]
+
+
+@pytest.mark.parametrize("gap, held", [(1, True), (2, True), (3, False), (6, False)])
+def test_a_block_within_touch_px_of_the_stored_hand_is_with_it(graph, gap, held):
+    """Within CheckGrasp.touch_px (2) of the stored hand mask the carried block is with the
+    hand; further off it is apart, a drop.  The paper's strict rule wants a shared pixel."""
+    import actions.behaviours as b
+
+    cls = type("Beside", (BesideTheHandPerception,), {"gap": gap})
+    out = _grasp_trial(graph, cls)
+    check = out["grasp_check"]
+    assert b.CheckGrasp.touch_px == 2
+    beside = check["gap_px"].index(gap)
+    assert all(x in (0, None) for k, x in enumerate(check["gap_px"]) if k != beside)
+    assert check["why"][beside] == ("with the hand" if held else "mask apart")
+    assert check["held"] is held and not check["held_strict"]
+    assert out["result"]["outcome"] == ("grasp" if held else "palmar_bump")
