@@ -175,6 +175,22 @@ def test_longest_successful_wrist_range():
     assert _longest_run([False, False]) is None
 
 
+def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
+    from plugins.stages.grasp import wrist_example
+
+    values = np.linspace(-3.0, 3.0, 7)
+    bump = {"i": 4, "observed": {"grasp": False}, "plan": {"q_corrected": [0.1] * 6 + [2.5]}}
+    grasp = {**bump, "observed": {"grasp": True}}
+    ex = wrist_example(bump, [False, True, True, False, True, True, True], values)
+    assert ex["wrist"] == pytest.approx(2.0) and ex["range"] == [1.0, 3.0] and ex["source_trial"] == 4
+    assert wrist_example(bump, [False] * 7, values) is None, "no roll grasped: nothing learned"
+    # the trial grasped but no swept roll did: its own roll is the example
+    assert wrist_example(grasp, [False] * 7, values)["wrist"] == 2.5
+    # every roll grasped: the roll does not matter at this pose, so it is no example
+    assert wrist_example(grasp, [True] * 7, values) is None
+    assert wrist_example(bump, [True] * 6 + [False], values)["wrist"] == pytest.approx(-0.5)
+
+
 def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
     from plugins.stages.grasp import LearnCosineParams, LearnCosineStage
 

@@ -467,17 +467,29 @@ class WristSearchStage(Stage):
                    aperture=_aperture(p, learned),
                    extra=lambda i: {"example": i // nv, "wrist": float(values[i % nv]),
                                     "source_trial": sources[i // nv]["i"]})
-        examples = []
+        examples, any_roll = [], 0
         for j, rec in enumerate(sources):
             ok = [bool(r["observed"]["grasp"]) for r in ctx.records.records if r["example"] == j]
-            run = _longest_run(ok)
-            if run is None and not rec["observed"].get("grasp"):
-                continue  # a bump that no wrist value turned into a grasp teaches nothing here
-            centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec["plan"]["q_corrected"][-1])
-            examples.append({"q": rec["plan"]["q_corrected"], "wrist": centre, "source_trial": rec["i"],
-                             "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None})
-        return {"examples": len(examples), "swept": len(sources), "trials": len(ctx.records),
-                "examples_from": p.examples_from, "learned": {"wrist_examples": examples}}
+            example = wrist_example(rec, ok, values)
+            any_roll += all(ok)
+            if example is not None:
+                examples.append(example)
+        return {"examples": len(examples), "swept": len(sources), "any_roll": any_roll,
+                "trials": len(ctx.records), "examples_from": p.examples_from,
+                "learned": {"wrist_examples": examples}}
+
+
+def wrist_example(rec: dict, ok: list[bool], values: np.ndarray) -> dict | None:
+    """The wrist example a swept trial teaches: the centre of the longest run of rolls that
+    grasped.  None when it teaches nothing about the roll: no roll grasped (and the trial itself
+    was not a grasp), or every roll did (the roll does not matter at that pose, and the sweep's
+    centre would be copied to poses where it does)."""
+    run = _longest_run(ok)
+    if (run is None and not rec["observed"].get("grasp")) or (ok and all(ok)):
+        return None
+    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec["plan"]["q_corrected"][-1])
+    return {"q": rec["plan"]["q_corrected"], "wrist": centre, "source_trial": rec["i"],
+            "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
 
 
 def placement_of(rec: dict, places: list) -> object:
