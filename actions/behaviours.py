@@ -381,10 +381,10 @@ class CheckGrasp(Leaf):
     The paper's rule (``held_strict``): they intersect at every node (no ``touch_px`` margin).
     A node whose hand was never seen in babbling, or where the target is hidden (often behind
     the arm that carries it), fails that rule without any evidence that the block was left
-    behind; in this simulation that rejected most grasps the block really made home in.  The rule used (``held``): the
-    target is with the hand at home, the return got there, and at no node is it seen apart
-    from the hand (a bumped block lies on the table, apart from every node's hand on the way,
-    and placements keep blocks clear of the hand at rest).
+    behind; in this simulation that rejected most grasps the block really made home in.  The
+    rule used (``held``): the target is with the hand at home, the return got there, and at no
+    node is it seen apart from the hand (a bumped block lies on the table, apart from every
+    node's hand on the way, and placements keep blocks clear of the hand at rest).
 
     Seeing it apart counts only when enough of the target is in view: at least
     ``seen_fraction`` of the area it had at home before the motion.  A sliver of a carried
@@ -445,13 +445,11 @@ def _mask_gap(g, node: int, mask: np.ndarray, most: int = 8) -> int:
     stored hand mask: 0 when they share a pixel, -1 when more than ``most``."""
     from scipy.ndimage import binary_dilation
 
-    if g.hand.intersects(mask, np.array([node]))[0]:
-        return 0
     grown = mask
-    for r in range(1, most + 1):
-        grown = binary_dilation(grown)
+    for r in range(most + 1):
         if g.hand.intersects(grown, np.array([node]))[0]:
             return r
+        grown = binary_dilation(grown)
     return -1
 
 

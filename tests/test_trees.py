@@ -368,7 +368,6 @@ def test_push_through_carries_the_final_motion_on_past_the_target_centre(graph, 
     assert np.array([80, 60, 2.0]) + q @ A == pytest.approx(expected, abs=0.05)
 
 
-
 class BesideTheHandPerception(HidingPerception):
     """The block moves with the hand; at the second node of the return it is seen ``gap``
     pixels to the right of the node's stored hand mask (a 10 x 4 bar, enough of it to count)."""

@@ -471,7 +471,7 @@ class WristSearchStage(Stage):
         for j, rec in enumerate(sources):
             ok = [bool(r["observed"]["grasp"]) for r in ctx.records.records if r["example"] == j]
             example = wrist_example(rec, ok, values)
-            any_roll += all(ok)
+            any_roll += bool(ok) and all(ok)
             if example is not None:
                 examples.append(example)
         return {"examples": len(examples), "swept": len(sources), "any_roll": any_roll,
