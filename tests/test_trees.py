@@ -170,12 +170,17 @@ class GraspingAgent(ScriptedAgent):
         return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), shots, None)
 
 
+def _node_at(graph, senses) -> int:
+    """The graph node whose joint angles are nearest the arm's in ``senses``."""
+    return int(np.argmin(np.linalg.norm(graph.q - senses.q, axis=1)))
+
+
 class GraspingPerception(ScriptedPerception):
     def objects(self, senses):
         if not self.agent.held:
             return super().objects(senses)
         g = self.agent.graph
-        n = int(np.argmin(np.linalg.norm(g.q - senses.q, axis=1)))
+        n = _node_at(g, senses)
         return [ObjectRep("green", g.hand.get(n), g.d_hand[n].astype(float), g.c_hand[n].astype(float), np.zeros(3))]
 
 
@@ -376,7 +381,7 @@ class BesideTheHandPerception(HidingPerception):
 
     def at_the_second_node(self, senses):
         g = self.agent.graph
-        n = int(np.argmin(np.linalg.norm(g.q - senses.q, axis=1)))
+        n = _node_at(g, senses)
         ys, xs = np.nonzero(g.hand.get(n))
         y, x = ys[np.argmax(xs)], xs.max()
         bar = np.zeros(SHAPE, bool)
