@@ -518,10 +518,20 @@ def cosine(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.dot(a, b) / (na * nb))
 
 
+TIE_BREAKS = ("cosine", "longest_g")
+"""How ChooseByCosine picks among the candidates: ``cosine``, the one whose C(g_f, o) is
+nearest the rule (the paper); ``longest_g``, among those whose cosine lies within the rule's
+``band`` (the cosine table's own bin), the one whose gripper vector is longest in the image."""
+
+
 class ChooseByCosine(Leaf):
     """n_f: the candidate whose gripper vector makes the learned cosine with the target's major
     axis o (the paper: |C(g_f, o)| minimal, i.e. fingers across the block), limited to
-    candidates within the learned final-motion length when one was learned."""
+    candidates within the learned final-motion length when one was learned.  With the learned
+    tie-break ``longest_g`` (see ``TIE_BREAKS``) the choice within the rule's band goes to the
+    gripper vector seen longest in (u, v): g's disparity part is a difference of mean disparities
+    of two overlapping masks and its image part is the better measured one, so a short image
+    vector is one the cosine cannot be trusted on (a gripper pointing along the line of sight)."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
@@ -538,8 +548,17 @@ class ChooseByCosine(Leaf):
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
         score = np.abs(cos - rule["g_f~o"])
-        nf = int(cand[int(np.argmin(score))])
-        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[int(np.argmin(score))]),
+        k = int(np.argmin(score))
+        tie = rule.get("tie_break", "cosine")
+        if tie not in TIE_BREAKS:
+            raise ValueError(f"learned approach tie_break = {tie!r}; allowed: {', '.join(TIE_BREAKS)}")
+        if tie == "longest_g":
+            inside = np.nonzero(score <= rule["band"])[0]
+            if len(inside):
+                k = int(inside[np.argmax(np.linalg.norm(g.g[cand[inside], :2].astype(float), axis=1))])
+        nf = int(cand[k])
+        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie,
+                "g_f_image_length": float(np.linalg.norm(g.g[nf, :2])),
                 "centre_features": {name: float(f(g, self.get("situation"))[nf])
                                     for name, f in self.services.features.items() if f.kind == "centre"}}
         self.set("final_node", nf)

@@ -404,3 +404,51 @@ def test_a_block_within_touch_px_of_the_stored_hand_is_with_it(graph, gap, held)
     assert check["why"][beside] == ("with the hand" if held else "mask apart")
     assert check["held"] is held and not check["held_strict"]
     assert out["result"]["outcome"] == ("grasp" if held else "palmar_bump")
+
+
+@pytest.mark.parametrize("tie, band, chosen", [("cosine", None, 0), ("longest_g", 0.25, 1),
+                                              ("longest_g", 0.01, 0)])
+def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_band(graph, tie, band, chosen):
+    # three candidates for a target whose axis points up the image: one exactly anti-parallel
+    # but short, one a little off (C = -0.95) and twice as long, one longest but across the
+    # axis (C = -0.21, outside the band).  Within a band narrower than the second's offset the
+    # tie-break has only the first.
+    import copy
+
+    import actions.behaviours as b
+    from ppsframework.features import Situation
+
+    g = copy.copy(graph)
+    g.g = graph.g.copy()
+    nodes = np.array([10, 20, 30])
+    g.g[nodes] = [[0.0, 3.0, 0.0], [2.0, 6.0, 0.0], [9.0, 2.0, 0.0]]
+    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), g.c_palm[10].astype(float),
+                       np.array([0.0, -10.0, 0.0]))
+    setter = py_trees.blackboard.Client(name="test")
+    situation = Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target.centre, np.full(g.n_nodes, -1))
+    for key, value in {"candidates": nodes, "target": target, "situation": situation}.items():
+        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
+        setter.set(b.NS + key, value)
+    approach = {"g_f~o": -1.0} if tie == "cosine" else {"g_f~o": -1.0, "tie_break": tie, "band": band}
+    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf.setup(services=_services(ScriptedAgent(), g, {"approach": approach}))
+    leaf.tick_once()
+    plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+    assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == nodes[chosen]
+    assert plan["tie_break"] == tie and np.isclose(plan["g_f_image_length"], np.hypot(*g.g[nodes[chosen], :2]))
+
+
+def test_an_unknown_tie_break_is_named():
+    import actions.behaviours as b
+
+    g, _ = linear_graph(20, seed=1)
+    setter = py_trees.blackboard.Client(name="test")
+    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.array([72.5, 54.5, 2.0]),
+                       np.array([0.0, -10.0, 0.0]))
+    for key, value in {"candidates": np.arange(5), "target": target, "situation": None}.items():  # fails first
+        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
+        setter.set(b.NS + key, value)
+    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "tie_break": "tallest"}}))
+    with pytest.raises(ValueError, match="tie_break = 'tallest'; allowed: cosine, longest_g"):
+        leaf.tick_once()
