@@ -167,6 +167,38 @@ def test_best_approach_goes_down_the_outcome_order():
     assert best_approach(tie, learned=-0.5) == -0.5 and best_approach(tie, learned=-1.0) == -1.0
 
 
+def test_a_tie_break_is_learned_only_when_it_goes_further_down_the_outcome_order():
+    from plugins.stages.grasp import best_tie_break
+
+    def counts(grasp, palmar, miss):
+        return {"trials": 40, "grasp": grasp, "palmar_bump": palmar, "miss": miss,
+                "bump": 40 - grasp - palmar - miss}
+
+    assert best_tie_break({"cosine": counts(8, 7, 4), "longest_g": counts(11, 5, 6)}) == "longest_g"
+    assert best_tie_break({"cosine": counts(8, 7, 4), "longest_g": counts(8, 9, 6)}) == "longest_g"
+    assert best_tie_break({"cosine": counts(8, 7, 4), "longest_g": counts(7, 12, 0)}) == "cosine"
+    assert best_tie_break({"cosine": counts(8, 7, 4), "longest_g": counts(8, 7, 4)}) == "cosine"
+
+
+def test_wrist_sources_are_the_trials_made_with_the_learned_approach():
+    from plugins.stages.grasp import made_with
+
+    learned = {"g_f~o": -1.0, "tie_break": "longest_g"}
+    assert made_with({"g_f~o": -1.0, "tie_break": "longest_g"}, learned)
+    assert not made_with({"g_f~o": -1.0}, learned), "the value's trials with the paper's choice"
+    assert not made_with({"g_f~o": -0.5, "tie_break": "longest_g"}, learned)
+    assert made_with({"g_f~o": -1.0}, {"g_f~o": -1.0})
+    assert made_with({"i": 3}, learned), "a grasp stage's trials ran the learned approach"
+
+
+@pytest.mark.parametrize("ties", [["tallest"], ["cosine"], ["longest_g", "longest_g"]])
+def test_compare_approaches_names_a_bad_tie_break(ties):
+    from plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
+
+    with pytest.raises(ValueError, match=r"compare_approaches tie_breaks = .*allowed: distinct values of longest_g"):
+        CompareApproachesStage(CompareApproachesParams(tie_breaks=ties))
+
+
 def test_longest_successful_wrist_range():
     from plugins.stages.grasp import _longest_run
 

@@ -4,7 +4,8 @@ palmar_monitoring  Palmar bumps and accidental grasps among the final reaches (n
 aperture_sweep     the final reaches at several apertures -> the aperture that maximises Palmar bumps
 learn_cosine       Palmar-bump rate by discretised cosine of every vector pair -> the approach rule
 compare_approaches (beyond the paper) the cosine grasp with each C(g_f, o) the reaches showed ->
-                   the value with the most grasps
+                   the value with the most grasps; with ``tie_breaks``, then each way of choosing
+                   among the candidates in the rule's band -> the one with the most grasps
 grasp              a grasp method on the training or test placements: the cosine approach with a
                    pre-shape, optionally the wrist roll of the nearest past success and the
                    fine-tuned choices
@@ -23,7 +24,7 @@ from typing import Optional
 
 import numpy as np
 
-from actions.behaviours import cosine
+from actions.behaviours import TIE_BREAKS, cosine
 from actions.services import WatchParams
 from actions.trees import create_grasp_tree, create_reach_tree, write_tree
 from ppsframework.curriculum import Artifacts, Stage, StageContext
@@ -335,11 +336,17 @@ def _new_example(rec: dict) -> list[dict]:
 class CompareApproachesParams(GraspParams):
     min_trials: int = 3
     """Every value of C(g_f, o) that at least this many distinct reaches of ``approach_from``'s
-    table had is tried."""
+    table had is tried.  When ``approach_from`` learned its rule by comparison (a stage of this
+    type: no table), its value alone is tried (``compare_tie_breaks`` in the default protocol)."""
     learned_trials_from: str = ""
     """A finished stage that made the learned value's trials already (grasp_cosine: the same
     tree, placements and aperture): its records are copied for that value instead of running
     the trials again.  Empty: every value's trials are run."""
+    tie_breaks: list[str] = field(default_factory=list)
+    """Further ways to choose among the candidates (``actions.behaviours.TIE_BREAKS``), each
+    tried with the best value on the same placements after the values are compared; the one
+    with the most grasps (the order of ``best_approach``; the paper's ``cosine`` on a tie) is
+    learned.  Empty: the paper's choice, the candidate nearest the rule."""
 
 
 def best_approach(per: dict, learned: float) -> float:
@@ -351,18 +358,45 @@ def best_approach(per: dict, learned: float) -> float:
         v == float(learned)))
 
 
+def made_with(rec: dict, approach: dict) -> bool:
+    """Whether a trial was made with the learned approach: compare_approaches' records carry
+    the value (and tie-break) they tried; other stages' records ran the learned one."""
+    if "g_f~o" not in rec:
+        return True
+    return rec["g_f~o"] == approach.get("g_f~o") and \
+        rec.get("tie_break", "cosine") == approach.get("tie_break", "cosine")
+
+
+def best_tie_break(per: dict) -> str:
+    """The tie-break whose trials went furthest down the outcome order (as ``best_approach``);
+    the paper's ``cosine`` on a full tie.  ``per``: {tie-break: outcome counts with ``trials``}."""
+    return max(per, key=lambda t: (per[t]["grasp"], per[t]["palmar_bump"], per[t]["trials"] - per[t]["miss"],
+                                   t == "cosine"))
+
+
 class CompareApproachesStage(Stage):
     """The approach rule put to the test (beyond the paper): the cosine grasp with each value of
     C(g_f, o) that the agent's reaches showed, on the training placements; the value with the
     most grasps (then Palmar bumps, then contacts; the learned rule on ties: ``best_approach``)
     becomes the rule.  learn_cosine picks its value from the few Palmar bumps of reaches; this
-    stage picks it from grasps."""
+    stage picks it from grasps.  With ``tie_breaks`` it then tries, at the kept value, each
+    other way of choosing among the candidates the rule's band admits, and keeps the best.  Its
+    trials are the ones wrist_search repeats when named as its ``from_stage``."""
+
+    def __init__(self, params: CompareApproachesParams):
+        super().__init__(params)
+        bad = [t for t in params.tie_breaks if t not in TIE_BREAKS or t == "cosine"]
+        if bad or len(set(params.tie_breaks)) != len(params.tie_breaks):
+            raise ValueError(f"compare_approaches tie_breaks = {params.tie_breaks}; allowed: distinct "
+                             f"values of {', '.join(t for t in TIE_BREAKS if t != 'cosine')} "
+                             "(cosine, the paper's, is always the first)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         learned = _learned(ctx, p)
         rule = learned["approach"]
-        table = ctx.artifacts.learned(p.approach_from)["table"]["g_f~o"]
+        # a rule learned by an earlier comparison has no table: its value alone is tried
+        table = ctx.artifacts.learned(p.approach_from).get("table", {}).get("g_f~o", {})
         values = sorted({float(c) for c, row in table.items() if row["trials"] >= p.min_trials}
                         | {float(rule["g_f~o"])})
         make = _tree_factory(p)
@@ -383,13 +417,30 @@ class CompareApproachesStage(Stage):
                        extra=lambda i: {"g_f~o": values[i // n]})
         per = {}
         for v in values:
-            recs = [r for r in ctx.records.records if r["g_f~o"] == v]
+            recs = [r for r in ctx.records.records if r["g_f~o"] == v and "tie_break" not in r]
             per[str(v)] = {"trials": len(recs), **outcome_counts(recs)}
         best = best_approach(per, rule["g_f~o"])
-        chosen = [r for r in ctx.records.records if r["g_f~o"] == best]
+        kept = {**rule, "g_f~o": best}
+        band = (COS_VALUES[1] - COS_VALUES[0]) / 2  # the cosine table's own bin about the value
+        for k, tie in enumerate(p.tie_breaks):
+            first = (len(values) + k) * n
+            if len(ctx.records) >= first + n:
+                continue
+            run_trials(ctx, places, make, lambda i, t=tie: {**learned, "approach": {**kept, "tie_break": t,
+                                                                                   "band": band}},
+                       p, aperture=_aperture(p, learned), first=first,
+                       extra=lambda i, t=tie: {"g_f~o": best, "tie_break": t})
+        per_tie = {"cosine": per[str(best)]}
+        for tie in p.tie_breaks:
+            recs = [r for r in ctx.records.records if r.get("tie_break") == tie]
+            per_tie[tie] = {"trials": len(recs), **outcome_counts(recs)}
+        tie = best_tie_break(per_tie)
+        if tie != "cosine":
+            kept = {**kept, "tie_break": tie, "band": band}
+        chosen = [r for r in ctx.records.records if r["g_f~o"] == best and r.get("tie_break", "cosine") == tie]
         return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
-                             method=make().name, placements=p.placements,
-                             learned={"approach": {**rule, "g_f~o": best}, "per_value": per})
+                             tie_break=tie, method=make().name, placements=p.placements,
+                             learned={"approach": kept, "per_value": per, "per_tie_break": per_tie})
 
     def _copy_trials(self, ctx: StageContext, first: int, places, value: float, aperture: float,
                      method: str) -> None:
@@ -410,13 +461,19 @@ class CompareApproachesStage(Stage):
             ctx.records.append({**theirs[j], "i": first + j, "g_f~o": value, "copied_from": src})
 
     def report(self, run_dir, name, summary, records):
-        per = Artifacts(run_dir).learned(name)["per_value"]
-        lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) the reaches showed; "
-                 f"learn_cosine's value {summary['learned_rule_gf_o']}, kept: **{summary['rule_gf_o']}**.", "",
-                 "| C(g_f, o) | grasps | Palmar bumps without grasp | bumps | misses | held (ground truth) |",
-                 "|---|---|---|---|---|---|"]
-        lines += [f"| {v} | {c['grasp']} | {c['palmar_bump']} | {c['bump']} | {c['miss']} | {c['true_grasp']} |"
-                  for v, c in per.items()]
+        learned = Artifacts(run_dir).learned(name)
+        row = "| {} | {grasp} | {palmar_bump} | {bump} | {miss} | {true_grasp} |"
+        head = "| grasps | Palmar bumps without grasp | bumps | misses | held (ground truth) |"
+        lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) tried; the learned value "
+                 f"{summary['learned_rule_gf_o']}, kept: **{summary['rule_gf_o']}**.", "",
+                 "| C(g_f, o) " + head, "|---|---|---|---|---|---|"]
+        lines += [row.format(v, **c) for v, c in learned["per_value"].items()]
+        ties = learned.get("per_tie_break", {})
+        if len(ties) > 1:
+            lines += ["", f"At C(g_f, o) = {summary['rule_gf_o']}, each way of choosing among the candidates "
+                      f"in the rule's band; kept: **{summary['tie_break']}**.", "",
+                      "| choice " + head, "|---|---|---|---|---|---|"]
+            lines += [row.format(t, **c) for t, c in ties.items()]
         return lines + [""]
 
 
@@ -449,10 +506,9 @@ class WristSearchStage(Stage):
         lim = ctx.agent.info.limits[-1]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
-        rule = learned.get("approach", {}).get("g_f~o")
         sources = [r for r in common.records_of(ctx, p.from_stage)
                    if r["observed"].get(key) and r["plan"].get("q_corrected") is not None
-                   and r.get("g_f~o", rule) == rule]  # compare_approaches: the kept value's trials
+                   and made_with(r, learned.get("approach", {}))]
         places = common.placements(ctx, "train", p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         make = _tree_factory(sweep)
