@@ -153,8 +153,8 @@ FOCUSED = 60  # nodes focused_babble adds
 APPROACH = 20  # nodes approach_babble adds
 TINY_STAGES = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random", "learn_intersection", "reach_candidates",
                "learn_nearest", "reach_jacobian", "push_sweep", "palmar_monitoring", "aperture_sweep",
-               "learn_cosine", "grasp_cosine", "compare_approaches", "approach_babble", "wrist_search", "fine_tune",
-               "grasp_test")
+               "learn_cosine", "grasp_cosine", "compare_approaches", "approach_babble", "compare_tie_breaks",
+               "wrist_search", "fine_tune", "grasp_test")
 
 
 def _default_sigint():
@@ -307,9 +307,23 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert not any("copied_from" in r for r in crec if r["g_f~o"] != rule["g_f~o"])
     kept = json.loads((tiny_run / "checkpoints" / "compare_approaches.json").read_text())["learned"]["approach"]
     assert kept == {**rule, "g_f~o": cmp["rule_gf_o"]}
+    # compare_tie_breaks: on the approach-babbled graph, the kept value alone, first with the
+    # paper's choice among the candidates and then with each tie-break, on the same placements;
+    # the kept one went furthest down the outcome order; the wrist sweeps only its trials
+    from plugins.stages.grasp import best_tie_break
+
+    tb = s["compare_tie_breaks"]
+    trec = [json.loads(x) for x in (tiny_run / "records" / "compare_tie_breaks.jsonl").read_text().splitlines()]
+    assert [(r["g_f~o"], r.get("tie_break", "cosine")) for r in trec] == \
+        [(cmp["rule_gf_o"], "cosine")] * 2 + [(cmp["rule_gf_o"], "longest_g")] * 2
+    assert [r["placement"] for r in trec[:2]] == [r["placement"] for r in trec[2:]]
+    assert all(r["plan"]["tie_break"] == r.get("tie_break", "cosine") for r in trec if "plan" in r)
+    per = json.loads((tiny_run / "checkpoints" / "compare_tie_breaks.json").read_text())["learned"]
+    assert per["per_tie_break"]["longest_g"]["trials"] == 2 and tb["tie_break"] == best_tie_break(per["per_tie_break"])
+    assert per["approach"].get("tie_break", "cosine") == tb["tie_break"] and per["approach"]["g_f~o"] == cmp["rule_gf_o"]
     wrec = [json.loads(x) for x in (tiny_run / "records" / "wrist_search.jsonl").read_text().splitlines()]
-    assert all(crec[r["source_trial"]]["g_f~o"] == cmp["rule_gf_o"] for r in wrec)
-    assert all(r["placement"] == crec[r["source_trial"]]["placement"] for r in wrec), \
+    assert all(trec[r["source_trial"]].get("tie_break", "cosine") == tb["tie_break"] for r in wrec)
+    assert all(r["placement"] == trec[r["source_trial"]]["placement"] for r in wrec), \
         "a sweep repeats its source trial's placement"
     # push_sweep: the final reach once per length on the same placements; the kept length has
     # the most bumps seen at the final node (the shortest on ties); a push moves q*_f on

@@ -72,20 +72,23 @@ stages:
   - name: approach_babble
     type: approach_babble
     params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
+  - name: compare_tie_breaks
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: compare_approaches, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
+    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
   - name: grasp_wrist
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   - name: fine_tune
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   - name: grasp_methods
     type: compare

@@ -58,18 +58,21 @@ stages:
   - name: approach_babble
     type: approach_babble
     params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
+  - name: compare_tie_breaks
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
+    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
   - name: grasp_wrist
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
   - name: fine_tune
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
   - name: grasp_methods
     type: compare
     params:

@@ -48,12 +48,15 @@ stages:
   - name: approach_babble
     type: approach_babble
     params: {nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
+  - name: compare_tie_breaks
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 2, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
   - name: wrist_search
     type: wrist_search
-    params: {from_stage: compare_approaches, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
+    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
   - name: fine_tune
     type: fine_tune
-    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
   - name: grasp_test
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
