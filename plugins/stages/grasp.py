@@ -349,13 +349,17 @@ class CompareApproachesParams(GraspParams):
     learned.  Empty: the paper's choice, the candidate nearest the rule."""
 
 
+def outcome_order(counts: dict) -> tuple[int, int, int]:
+    """How far a set of trials went down the outcome order: most grasps, then most Palmar
+    bumps, then most contacts of any kind (fewest misses)."""
+    return counts["grasp"], counts["palmar_bump"], counts["trials"] - counts["miss"]
+
+
 def best_approach(per: dict, learned: float) -> float:
-    """The value of C(g_f, o) whose trials went furthest down the outcome order: most grasps,
-    then most Palmar bumps, then most contacts of any kind (fewest misses); the learned value
-    on a full tie.  ``per``: {value (str): outcome counts with ``trials``}."""
-    return max((float(v) for v in per), key=lambda v: (
-        per[str(v)]["grasp"], per[str(v)]["palmar_bump"], per[str(v)]["trials"] - per[str(v)]["miss"],
-        v == float(learned)))
+    """The value of C(g_f, o) whose trials went furthest down the outcome order
+    (``outcome_order``); the learned value on a full tie.  ``per``: {value (str): outcome
+    counts with ``trials``}."""
+    return max((float(v) for v in per), key=lambda v: (*outcome_order(per[str(v)]), v == float(learned)))
 
 
 def made_with(rec: dict, approach: dict) -> bool:
@@ -368,10 +372,9 @@ def made_with(rec: dict, approach: dict) -> bool:
 
 
 def best_tie_break(per: dict) -> str:
-    """The tie-break whose trials went furthest down the outcome order (as ``best_approach``);
-    the paper's ``cosine`` on a full tie.  ``per``: {tie-break: outcome counts with ``trials``}."""
-    return max(per, key=lambda t: (per[t]["grasp"], per[t]["palmar_bump"], per[t]["trials"] - per[t]["miss"],
-                                   t == "cosine"))
+    """The tie-break whose trials went furthest down the outcome order (``outcome_order``); the
+    paper's ``cosine`` on a full tie.  ``per``: {tie-break: outcome counts with ``trials``}."""
+    return max(per, key=lambda t: (*outcome_order(per[t]), t == "cosine"))
 
 
 class CompareApproachesStage(Stage):
