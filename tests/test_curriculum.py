@@ -388,7 +388,7 @@ def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("focused_babble", FOCUSED // 2),
                                          ("measure_jacobians", 3), ("approach_babble", APPROACH // 2),
-                                         ("reach_candidates", 2),
+                                         ("reach_candidates", 2), ("compare_tie_breaks", 2),
                                          ("fine_tune", 3)])
 def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
     d = tmp_path / "k"
