@@ -440,7 +440,7 @@ class CompareApproachesStage(Stage):
         tie = best_tie_break(per_tie)
         if tie != "cosine":
             kept = {**kept, "tie_break": tie, "band": band}
-        chosen = [r for r in ctx.records.records if r["g_f~o"] == best and r.get("tie_break", "cosine") == tie]
+        chosen = [r for r in ctx.records.records if made_with(r, kept)]
         return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
                              tie_break=tie, method=make().name, placements=p.placements,
                              learned={"approach": kept, "per_value": per, "per_tie_break": per_tie})
