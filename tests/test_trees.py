@@ -301,6 +301,16 @@ def test_a_sliver_of_the_block_that_meets_the_hand_at_home_is_with_the_hand(grap
     assert check["held"] and out["result"]["outcome"] == "grasp"
 
 
+def _write_blackboard(values: dict) -> None:
+    """Put ``values`` on the trial's blackboard, as the leaves before a leaf under test would."""
+    from actions.behaviours import NS
+
+    setter = py_trees.blackboard.Client(name="test")
+    for key, value in values.items():
+        setter.register_key(key=NS + key, access=py_trees.common.Access.WRITE)
+        setter.set(NS + key, value)
+
+
 def test_grasp_tree_factory_options():
     from actions.trees import create_grasp_tree
 
@@ -328,12 +338,9 @@ def test_final_node_by_learned_feature_and_nearest_in_a_fallback_group(graph, le
     near, level_v = pairs[0]
     target = c[near].copy()
     target[1] = c[level_v, 1]
-    setter = py_trees.blackboard.Client(name="test")
-    for key, value in {"candidates": np.array([near, level_v]), "candidate_group": {"level": level},
+    _write_blackboard({"candidates": np.array([near, level_v]), "candidate_group": {"level": level},
                        "situation": Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target,
-                                              np.full(graph.n_nodes, -1))}.items():
-        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
-        setter.set(b.NS + key, value)
+                                              np.full(graph.n_nodes, -1))})
     leaf = b.ChooseFinalNode(mode="feature")
     leaf.setup(services=_services(ScriptedAgent(), graph, {"selection": {"feature": "f_v"}}))
     leaf.tick_once()
@@ -354,10 +361,7 @@ def test_push_through_carries_the_final_motion_on_past_the_target_centre(graph, 
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), c[nf] + [1.0, -1.0, 0.0],
                        np.array([0.0, -12.0, 0.0]))
     q_final = graph.translated_q(graph.q[nf], target.centre - c[nf])
-    setter = py_trees.blackboard.Client(name="test")
-    for key, value in {"path": [0, before, nf], "q_final": q_final, "target": target, "plan": {}}.items():
-        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
-        setter.set(b.NS + key, value)
+    _write_blackboard({"path": [0, before, nf], "q_final": q_final, "target": target, "plan": {}})
     leaf = b.PushThrough("PushThrough")
     leaf.setup(services=_services(ScriptedAgent(), graph, {"push": push}))
     leaf.tick_once()
@@ -424,11 +428,8 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     g.g[nodes] = [[0.0, 3.0, 0.0], [2.0, 6.0, 0.0], [9.0, 2.0, 0.0]]
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), g.c_palm[10].astype(float),
                        np.array([0.0, -10.0, 0.0]))
-    setter = py_trees.blackboard.Client(name="test")
     situation = Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target.centre, np.full(g.n_nodes, -1))
-    for key, value in {"candidates": nodes, "target": target, "situation": situation}.items():
-        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
-        setter.set(b.NS + key, value)
+    _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
     approach = {"g_f~o": -1.0} if tie == "cosine" else {"g_f~o": -1.0, "tie_break": tie, "band": band}
     leaf = b.ChooseByCosine("ChooseByCosine")
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": approach}))
@@ -442,12 +443,9 @@ def test_an_unknown_tie_break_is_named():
     import actions.behaviours as b
 
     g, _ = linear_graph(20, seed=1)
-    setter = py_trees.blackboard.Client(name="test")
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.array([72.5, 54.5, 2.0]),
                        np.array([0.0, -10.0, 0.0]))
-    for key, value in {"candidates": np.arange(5), "target": target, "situation": None}.items():  # fails first
-        setter.register_key(key=b.NS + key, access=py_trees.common.Access.WRITE)
-        setter.set(b.NS + key, value)
+    _write_blackboard({"candidates": np.arange(5), "target": target, "situation": None})  # fails first
     leaf = b.ChooseByCosine("ChooseByCosine")
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "tie_break": "tallest"}}))
     with pytest.raises(ValueError, match="tie_break = 'tallest'; allowed: cosine, longest_g"):
