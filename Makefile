@@ -5,13 +5,22 @@ VENV := .venv
 STAMP := $(VENV)/.bootstrap-stamp
 ARGS ?=
 
-.PHONY: run test test-fast bench bootstrap
+.PHONY: run test test-fast bench bootstrap lock check-fresh
 
-$(STAMP): pyproject.toml scripts/bootstrap.sh
+$(STAMP): pyproject.toml constraints.txt scripts/bootstrap.sh
 	bash scripts/bootstrap.sh
 
 bootstrap:
 	bash scripts/bootstrap.sh
+
+# Re-resolve pyproject.toml's ranges and rewrite constraints.txt (then run the tests and commit it).
+lock:
+	bash scripts/lock.sh
+
+# Build a bare Debian 12 root, clone this repository's HEAD into it and run the set-up and the fast
+# tests there (root, a few GB of disk and about 15 minutes; not part of `make test`).
+check-fresh:
+	bash scripts/check-fresh.sh $(ARGS)
 
 run: $(STAMP)
 	$(VENV)/bin/pps-run $(ARGS)

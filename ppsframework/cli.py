@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 
 def _run_dir() -> Path:
@@ -22,11 +21,11 @@ def _run_dir() -> Path:
 def _hydra(task):
     import hydra
 
-    from ppsframework.config import register_configs
+    from ppsframework.config import conf_dir, register_configs
 
     register_configs()
 
-    @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+    @hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")
     def main(cfg: DictConfig):
         return task(cfg, _run_dir())
 
@@ -95,8 +94,10 @@ def _add_paper_numbers(cfg) -> None:
     configuration): from the file of the same stages if there is one, else, stage by stage, from
     the stage of the same name and type in paper.yaml or another file, so a run made before a
     curriculum file gained or lost a stage keeps its paper column."""
+    from ppsframework.config import conf_dir
+
     names = [s.name for s in cfg.curriculum.stages]
-    files = sorted(Path(CONF_DIR, "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
+    files = sorted((conf_dir() / "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
     exact, by_stage = None, {}
     for option in files:
         stages = OmegaConf.load(option).get("stages") or []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -88,6 +89,20 @@ class Config:
     look: LookConfig = field(default_factory=LookConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)
+
+
+def conf_dir() -> Path:
+    """The directory of ``config.yaml`` and its groups.
+
+    Installed from a wheel it is ``ppsframework/conf`` (package data); in a checkout, and so in an
+    editable install, it is ``conf/`` at the repository's top level.
+    """
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "conf", here.parent / "conf"):
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    raise FileNotFoundError(f"no conf/config.yaml in {here} or {here.parent}: the installation of "
+                            "ppsframework is incomplete (reinstall it: pip install ppsframework)")
 
 
 def register_configs() -> None:

@@ -171,7 +171,7 @@ def _fingerprint(cfg: DictConfig) -> dict:
     return c
 
 
-def check_resume(cfg: DictConfig, run_dir: Path) -> None:
+def check_resume(cfg: DictConfig, run_dir: Path, plugins: Plugins | None = None) -> None:
     """Write ``run.json`` on the first run; afterwards the configuration must match it."""
     path = run_dir / "run.json"
     fp = _fingerprint(cfg)
@@ -184,7 +184,8 @@ def check_resume(cfg: DictConfig, run_dir: Path) -> None:
                 f"{', '.join(diff)}); use another hydra.run.dir or the original overrides")
     else:
         write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-                                 "commit": _commit(), "machine": _machine()})
+                                 "commit": _commit(), "machine": _machine(),
+                                 "versions": installed_versions(plugins)})
 
 
 def _commit() -> str:
@@ -200,6 +201,28 @@ def _commit() -> str:
         return "unknown"
 
 
+#: The libraries whose versions can change what a run records (simulation, rendering, numerics,
+#: perception) or how it is configured and composed.
+CORE_DISTRIBUTIONS = ("sapien", "numpy", "scipy", "open3d", "opencv-python-headless", "py_trees",
+                      "pluggy", "hydra-core", "omegaconf", "example-robot-data", "joblib", "matplotlib")
+
+
+def installed_versions(plugins: Plugins | None = None) -> dict[str, str]:
+    """Version of each core library and of each distribution that provides a loaded plugin."""
+    from importlib import metadata
+
+    names = set(CORE_DISTRIBUTIONS)
+    if plugins is not None:
+        names |= {dist.project_name for _, dist in plugins.pm.list_plugin_distinfo()}
+    versions = {}
+    for name in sorted(names, key=str.lower):
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
 def _machine() -> str:
     import os
     import platform
@@ -213,7 +236,7 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     specs = _stage_specs(cfg)
-    check_resume(cfg, run_dir)
+    check_resume(cfg, run_dir, plugins)
     show = sys.stderr.isatty() if show_progress is None else show_progress
     summary_path = run_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {"stages": {}}
