@@ -59,6 +59,7 @@ if [ -e "$root" ]; then
   keep_was=$keep; keep=0; release; keep=$keep_was
 fi
 trap release EXIT
+trap 'echo "check-fresh: FAILED (line $LINENO: $BASH_COMMAND)" >&2' ERR
 
 if found=$(python3 "$here/scripts/debian_mirror.py" --suite bookworm); then
   mirror=$(printf '%s' "$found" | cut -f1)
@@ -72,7 +73,9 @@ debootstrap --variant=minbase bookworm "$root" "$mirror" >"$root.debootstrap.log
   || { tail -20 "$root.debootstrap.log" >&2; exit 1; }
 rm -f "$root.debootstrap.log"
 # What the host's apt needs to reach its mirror (a proxy setting) is what the root's needs too.
-grep -lis "proxy" /etc/apt/apt.conf.d/* 2>/dev/null | xargs -r cp -t "$root/etc/apt/apt.conf.d/"
+for f in /etc/apt/apt.conf.d/*; do
+  if grep -qis "proxy" "$f"; then cp "$f" "$root/etc/apt/apt.conf.d/"; fi
+done
 cp /etc/resolv.conf "$root/etc/resolv.conf"
 mount -t proc proc "$root/proc"
 mount -t sysfs sys "$root/sys"
