@@ -75,16 +75,21 @@ if command -v dpkg-query >/dev/null 2>&1; then
     [ "$codename" != bookworm ] || enable_backports
     export DEBIAN_FRONTEND=noninteractive
     $SUDO apt-get update -qq
+    log=$(mktemp)
+    apt_install() {  # quiet, but a failure shows apt's own words
+      $SUDO apt-get install -y -qq --no-install-recommends "$@" >"$log" 2>&1 || { tail -20 "$log" >&2; exit 1; }
+    }
     rest=()
     for p in "${missing[@]}"; do [ "$p" = mesa-vulkan-drivers ] || rest+=("$p"); done
     if [[ " ${missing[*]} " == *" mesa-vulkan-drivers "* ]]; then
       if [ "$codename" = bookworm ]; then
-        $SUDO apt-get install -y -qq --no-install-recommends -t bookworm-backports mesa-vulkan-drivers
+        apt_install -t bookworm-backports mesa-vulkan-drivers
       else
-        $SUDO apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers
+        apt_install mesa-vulkan-drivers
       fi
     fi
-    [ "${#rest[@]}" -eq 0 ] || $SUDO apt-get install -y -qq --no-install-recommends "${rest[@]}"
+    [ "${#rest[@]}" -eq 0 ] || apt_install "${rest[@]}"
+    rm -f "$log"
     for p in "${SYSTEM_PACKAGES[@]}"; do
       pkg_ok "$p" && continue
       echo "bootstrap: $p is still missing (installed: '$(pkg_version "$p")'; mesa-vulkan-drivers must be" \

@@ -72,10 +72,14 @@ step "debootstrap --variant=minbase bookworm from $mirror"
 debootstrap --variant=minbase bookworm "$root" "$mirror" >"$root.debootstrap.log" 2>&1 \
   || { tail -20 "$root.debootstrap.log" >&2; exit 1; }
 rm -f "$root.debootstrap.log"
-# What the host's apt needs to reach its mirror (a proxy setting) is what the root's needs too.
+# What this machine needs to reach its mirrors, the root needs too: apt's proxy setting, the
+# certificate authorities added locally (a site's TLS proxy) and pip's site-wide settings.
 for f in /etc/apt/apt.conf.d/*; do
   if grep -qis "proxy" "$f"; then cp "$f" "$root/etc/apt/apt.conf.d/"; fi
 done
+mkdir -p "$root/usr/local/share/ca-certificates"
+cp -r /usr/local/share/ca-certificates/. "$root/usr/local/share/ca-certificates/" 2>/dev/null || true
+[ ! -f /etc/pip.conf ] || cp /etc/pip.conf "$root/etc/pip.conf"
 cp /etc/resolv.conf "$root/etc/resolv.conf"
 mount -t proc proc "$root/proc"
 mount -t sysfs sys "$root/sys"
@@ -89,7 +93,8 @@ in_root() {  # run a shell command in the root with an empty environment, as a n
 
 step "what a user brings: $BASE_PACKAGES"
 in_root "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq;
-         apt-get install -y -qq --no-install-recommends $BASE_PACKAGES >/dev/null"
+         apt-get install -y -qq --no-install-recommends $BASE_PACKAGES >/dev/null
+         update-ca-certificates >/dev/null"
 
 step "git clone ($(git -C "$here" rev-parse --short "$rev"))"
 mkdir -p "$root/src"
