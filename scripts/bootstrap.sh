@@ -19,13 +19,16 @@ SYSTEM_PACKAGES=(
   libgl1               # libGL.so.1, linked by open3d
   libx11-6             # libX11.so.6, linked by sapien and open3d
   libusb-1.0-0         # libusb-1.0.so.0, linked by open3d
+  libglib2.0-0         # libglib-2.0 and libgthread-2.0, linked by opencv-python, the GUI build that
+  libsm6               #   sapien depends on (the venv swaps it for the headless build; a plain
+  libice6              #   `pip install ppsframework` keeps it), with libSM.so.6 and libICE.so.6
   libstdc++6           # the C++ runtime of every compiled wheel
   libgcc-s1
   zlib1g
   python3-venv         # python3 -m venv
 )
 # The same needs as shared libraries, for a system without apt.
-SONAMES="libvulkan.so.1 (with a Vulkan driver: Mesa lavapipe >= 24.3), libEGL.so.1, libGL.so.1, libX11.so.6, libusb-1.0.so.0, libstdc++.so.6, libgcc_s.so.1, libz.so.1, Python's venv module"
+SONAMES="libvulkan.so.1 (with a Vulkan driver: Mesa lavapipe >= 24.3), libEGL.so.1, libGL.so.1, libX11.so.6, libusb-1.0.so.0, libglib-2.0.so.0, libgthread-2.0.so.0, libSM.so.6, libICE.so.6, libstdc++.so.6, libgcc_s.so.1, libz.so.1, Python's venv module"
 MESA_MIN=24.3
 
 SUDO=""
