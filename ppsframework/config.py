@@ -81,6 +81,13 @@ class ParallelConfig:
 
 
 @dataclass
+class ResumeConfig:
+    allow_version_change: bool = False
+    """Resume a run although the installed library versions differ from its run.json's (the
+    records of the stages still to run may then differ from an uninterrupted run's)."""
+
+
+@dataclass
 class Config:
     seed: int = 0
     body: PluginChoice = field(default_factory=PluginChoice)
@@ -89,6 +96,7 @@ class Config:
     look: LookConfig = field(default_factory=LookConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)
+    resume: ResumeConfig = field(default_factory=ResumeConfig)
 
 
 def conf_dir() -> Path:
@@ -132,7 +140,70 @@ def validate_params(schema: type | None, values: Any, where: str) -> Any:
                           f"allowed: {', '.join(sorted(known))}")
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema), values)
-        return OmegaConf.to_object(merged)
+        obj = OmegaConf.to_object(merged)
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", "") or ""
         raise ConfigError(f"{where}.params.{key}: {exc.msg if hasattr(exc, 'msg') else exc}") from None
+    check_bounds(obj, f"{where}.params")
+    return obj
+
+
+# --- Declared bounds and references of a params dataclass -------------------------------------
+# A plugin's params field may carry, in its dataclass metadata, the range it allows
+# (``bounded``) or that it names another curriculum stage (``stage_ref``).  validate_params checks
+# the range of every field (recursively into nested params, element-wise into lists); the
+# curriculum checks, before any work, that a referenced stage is an earlier stage of the run.
+
+def bounded(default: Any = MISSING, *, ge: float | None = None, gt: float | None = None,
+            le: float | None = None, lt: float | None = None, default_factory: Any = None):
+    """A dataclass field whose value (each element, for a list) must lie in the given range."""
+    meta = {"bounds": {k: v for k, v in (("ge", ge), ("gt", gt), ("le", le), ("lt", lt)) if v is not None}}
+    if default_factory is not None:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def stage_ref(default: Any = "", *, default_factory: Any = None):
+    """A dataclass field naming another stage of the curriculum (or a list of them); "" is none."""
+    if default_factory is not None:
+        return field(default_factory=default_factory, metadata={"stage_ref": True})
+    return field(default=default, metadata={"stage_ref": True})
+
+
+_RELATION = {"ge": (">=", lambda x, b: x >= b), "gt": (">", lambda x, b: x > b),
+             "le": ("<=", lambda x, b: x <= b), "lt": ("<", lambda x, b: x < b)}
+
+
+def check_bounds(obj: Any, where: str) -> None:
+    """Every ``bounded`` field of the dataclass ``obj`` (and of nested ones) within its range."""
+    if not dataclasses.is_dataclass(obj):
+        return
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            check_bounds(value, f"{where}.{f.name}")
+        bounds = f.metadata.get("bounds")
+        if not bounds or value is None:
+            continue
+        for x in value if isinstance(value, (list, tuple)) else [value]:
+            if not all(test(x, bounds[k]) for k, (_, test) in _RELATION.items() if k in bounds):
+                allowed = " and ".join(f"{_RELATION[k][0]} {b}" for k, b in bounds.items())
+                raise ConfigError(f"{where}.{f.name} = {value!r}; allowed: {allowed}"
+                                  + (" (each)" if isinstance(value, (list, tuple)) else ""))
+
+
+def stage_references(obj: Any) -> list[tuple[str, str]]:
+    """(field, stage name) of every non-empty ``stage_ref`` field of ``obj`` and nested params."""
+    out: list[tuple[str, str]] = []
+    if not dataclasses.is_dataclass(obj):
+        return out
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        nested = value if isinstance(value, (list, tuple)) else [value]
+        for k, item in enumerate(nested):
+            if dataclasses.is_dataclass(item):
+                at = f"{f.name}.{k}" if nested is value else f.name
+                out += [(f"{at}.{name}", v) for name, v in stage_references(item)]
+        if f.metadata.get("stage_ref"):
+            out += [(f.name, v) for v in (value if isinstance(value, (list, tuple)) else [value]) if v]
+    return out

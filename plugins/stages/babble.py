@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.graph import PPSGraph
 from ppsframework.hookspecs import hookimpl
@@ -37,9 +38,9 @@ class BabbleParams:
     """σ_k as a fraction of joint k's range (the paper: 0.1)."""
     path_checks: int = 3
     """Intermediate points of each proposed motion that must also be safe."""
-    max_tries: int = 20000
+    max_tries: int = bounded(20000, ge=1)
     """Proposals per step before giving up with an error (a body that is never safe)."""
-    aperture: float = 1.0
+    aperture: float = bounded(1.0, ge=0.0, le=1.0)
     densify: bool = True
     densify_factor: float = 1.0
     """Edges join nodes closer than this times the mean chain-edge length (the paper: 1).  Small
@@ -182,9 +183,9 @@ class FocusedBabbleParams(BabbleParams):
     """Nodes added to the graph."""
     sigma_fraction: float = 0.05
     """σ_k of each step as a fraction of joint k's range."""
-    region_from: str = "observe_bumps"
+    region_from: str = stage_ref("observe_bumps")
     """The stage whose records show where blocks appear (their masks and depth ranges)."""
-    graph_from: list[str] = field(default_factory=lambda: ["babble"])
+    graph_from: list[str] = stage_ref(default_factory=lambda: ["babble"])
     """The stages whose records hold the graph's nodes, in the order they added them (babble,
     then any focused_babble before this stage)."""
     margin_px: int = 4
@@ -361,7 +362,7 @@ class FocusedBabbleStage(BabbleStage):
 @dataclass
 class ApproachBabbleParams(FocusedBabbleParams):
     nodes: int = 1000
-    approach_from: str = "compare_approaches"
+    approach_from: str = stage_ref("compare_approaches")
     """The stage whose approach rule (its C(g_f, o)) the new nodes should offer."""
     tolerance: float = 0.25
     """A node is a seed when |C(g, o) - rule| is at most this, o being the major axis of the
@@ -425,12 +426,12 @@ class ApproachBabbleStage(FocusedBabbleStage):
 class MeasureJacobiansParams:
     delta: float = 0.03
     """Each joint's small motion from the node (rad)."""
-    region_from: str = "observe_bumps"
+    region_from: str = stage_ref("observe_bumps")
     """The stage whose records show where blocks appear; the nodes whose palm is seen there are
     measured."""
     margin_px: int = 4
     depth_margin: float = 4.0
-    aperture: float = 1.0
+    aperture: float = bounded(1.0, ge=0.0, le=1.0)
 
 
 class MeasureJacobiansStage(Stage):

@@ -6,13 +6,14 @@ import json
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 
 
 @dataclass
 class CompareRow:
-    stage: str = ""
+    stage: str = stage_ref("")
     label: str = ""
     paper: Optional[float] = None
 

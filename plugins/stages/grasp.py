@@ -27,6 +27,7 @@ import numpy as np
 from actions.behaviours import TIE_BREAKS, cosine
 from actions.services import WatchParams
 from actions.trees import create_grasp_tree, create_reach_tree, write_tree
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import floats
@@ -53,7 +54,7 @@ def grasp_summary(records: list[dict], **extra) -> dict:
 # ---------------------------------------------------------------------------- palmar_monitoring
 @dataclass
 class PalmarParams:
-    from_stage: str = "reach_jacobian"
+    from_stage: str = stage_ref("reach_jacobian")
 
 
 class PalmarMonitoringStage(Stage):
@@ -84,19 +85,19 @@ class GraspParams:
     offset: bool = False
     placements: str = "train"
     """train | test | eval (further unseen placements, beyond the paper; see common.placements)"""
-    trials: int = 40
-    aperture: float = 1.0
-    retries: int = 12
+    trials: int = bounded(40, ge=1)
+    aperture: float = bounded(1.0, ge=0.0, le=1.0)
+    retries: int = bounded(12, ge=0)
     stop_on_reflex: Optional[bool] = None
     """None: what ``fine_from`` learned, else carry on after the reflex (see
     ``common.services``); True / False: stop the arm or not."""
-    detector_from: str = "observe_bumps"
-    intersection_from: str = "learn_intersection"
-    selection_from: str = "learn_nearest"
-    aperture_from: str = ""
-    approach_from: str = ""
-    wrist_from: str = ""
-    fine_from: str = ""
+    detector_from: str = stage_ref("observe_bumps")
+    intersection_from: str = stage_ref("learn_intersection")
+    selection_from: str = stage_ref("learn_nearest")
+    aperture_from: str = stage_ref("")
+    approach_from: str = stage_ref("")
+    wrist_from: str = stage_ref("")
+    fine_from: str = stage_ref("")
     keep_learning: bool = True
     """With ``wrist``: each success joins the wrist examples for the trials after it (the
     paper's "successes found later join the examples"), which makes the trials sequential.
@@ -131,13 +132,13 @@ def _tree_factory(p: GraspParams):
 # ---------------------------------------------------------------------------- aperture_sweep
 @dataclass
 class ApertureSweepParams:
-    apertures: list[float] = field(default_factory=lambda: [0.0, 0.25, 0.5, 0.75, 1.0])
-    trials: int = 40
-    retries: int = 12
-    aperture: float = 1.0
-    detector_from: str = "observe_bumps"
-    intersection_from: str = "learn_intersection"
-    selection_from: str = "learn_nearest"
+    apertures: list[float] = bounded(default_factory=lambda: [0.0, 0.25, 0.5, 0.75, 1.0], ge=0.0, le=1.0)
+    trials: int = bounded(40, ge=1)
+    retries: int = bounded(12, ge=0)
+    aperture: float = bounded(1.0, ge=0.0, le=1.0)
+    detector_from: str = stage_ref("observe_bumps")
+    intersection_from: str = stage_ref("learn_intersection")
+    selection_from: str = stage_ref("learn_nearest")
     watch: WatchParams = field(default_factory=WatchParams)
 
 
@@ -186,11 +187,11 @@ class ApertureSweepStage(Stage):
 # ---------------------------------------------------------------------------- learn_cosine
 @dataclass
 class LearnCosineParams:
-    from_stages: list[str] = field(default_factory=lambda: [
+    from_stages: list[str] = stage_ref(default_factory=lambda: [
         "reach_candidates", "reach_nearest", "reach_jacobian", "aperture_sweep"])
     """The records so far: every training reach at the learned aperture (repeats counted once)."""
-    min_trials: int = 3
-    aperture_from: str = "aperture_sweep"
+    min_trials: int = bounded(3, ge=1)
+    aperture_from: str = stage_ref("aperture_sweep")
 
 
 def trial_vectors(graph, rec: dict) -> dict | None:
@@ -334,11 +335,11 @@ def _new_example(rec: dict) -> list[dict]:
 # ---------------------------------------------------------------------------- compare_approaches
 @dataclass
 class CompareApproachesParams(GraspParams):
-    min_trials: int = 3
+    min_trials: int = bounded(3, ge=1)
     """Every value of C(g_f, o) that at least this many distinct reaches of ``approach_from``'s
     table had is tried.  When ``approach_from`` learned its rule by comparison (a stage of this
     type: no table), its value alone is tried (``compare_tie_breaks`` in the default protocol)."""
-    learned_trials_from: str = ""
+    learned_trials_from: str = stage_ref("")
     """A finished stage that made the learned value's trials already (grasp_cosine: the same
     tree, placements and aperture): its records are copied for that value instead of running
     the trials again.  Empty: every value's trials are run."""
@@ -483,7 +484,7 @@ class CompareApproachesStage(Stage):
 # ---------------------------------------------------------------------------- wrist_search
 @dataclass
 class WristSearchParams(GraspParams):
-    from_stage: str = "grasp_cosine"
+    from_stage: str = stage_ref("grasp_cosine")
     values: int = 9
     """Wrist-roll values in the sweep, evenly over the last joint's range."""
     examples_from: str = "grasps"
@@ -577,7 +578,7 @@ def _longest_run(ok: list[bool]) -> tuple[int, int] | None:
 # ---------------------------------------------------------------------------- fine_tune
 @dataclass
 class FineTuneParams(GraspParams):
-    from_stages: list[str] = field(default_factory=lambda: ["grasp_cosine", "grasp_wrist"])
+    from_stages: list[str] = stage_ref(default_factory=lambda: ["grasp_cosine", "grasp_wrist"])
     offsets_v: list[float] = field(default_factory=lambda: [-0.125, -0.25])
     offsets_u: list[float] = field(default_factory=lambda: [0.125, -0.125])
     offsets_d: list[float] = field(default_factory=lambda: [0.125, -0.125])

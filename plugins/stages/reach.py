@@ -16,6 +16,7 @@ import numpy as np
 
 from actions.services import WatchParams
 from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
@@ -27,12 +28,12 @@ from plugins.stages import common
 # ---------------------------------------------------------------------------- observe_bumps
 @dataclass
 class ObserveBumpsParams:
-    min_rare: int = 20
+    min_rare: int = bounded(20, ge=1)
     """Stop when the smaller IOU cluster has this many members (the paper: 20)."""
-    max_trials: int = 1000
+    max_trials: int = bounded(1000, ge=1)
     """Give up after this many trajectories (reported plainly if the cluster is still small)."""
-    min_trials: int = 10
-    n_blocks: int = 3
+    min_trials: int = bounded(10, ge=1)
+    n_blocks: int = bounded(3, ge=1)
     clustering: str = "mixture"
     """How the IOU values are split in two (``ppsframework.learning.two_clusters``): "kmeans"
     (the midpoint of the gap between the clusters) or "mixture" (the usual cluster as a
@@ -112,9 +113,9 @@ class ObserveBumpsStage(Stage):
 # ---------------------------------------------------------------------------- learn_intersection
 @dataclass
 class LearnIntersectionParams:
-    from_stage: str = "observe_bumps"
-    detector_from: str = "observe_bumps"
-    min_trials: int = 3
+    from_stage: str = stage_ref("observe_bumps")
+    detector_from: str = stage_ref("observe_bumps")
+    min_trials: int = bounded(3, ge=1)
     """A group needs this many examples to be chosen."""
 
 
@@ -181,17 +182,17 @@ class ReachParams:
     jacobian: bool = False
     placements: str = "train"
     """train | test | eval (further unseen placements, beyond the paper)"""
-    trials: int = 40
-    aperture: float = 1.0
-    retries: int = 12
+    trials: int = bounded(40, ge=1)
+    aperture: float = bounded(1.0, ge=0.0, le=1.0)
+    retries: int = bounded(12, ge=0)
     """Repeats after an occlusion (each replays the path up to where the last pass stopped)."""
-    detector_from: str = "observe_bumps"
-    intersection_from: str = ""
-    selection_from: str = ""
+    detector_from: str = stage_ref("observe_bumps")
+    intersection_from: str = stage_ref("")
+    selection_from: str = stage_ref("")
     push: bool = False
     """Carry the final motion on through the target by the length ``push_from`` learned
     (beyond the paper)."""
-    push_from: str = ""
+    push_from: str = stage_ref("")
     watch: WatchParams = field(default_factory=WatchParams)
 
 
@@ -409,11 +410,12 @@ def outcome_counts(records: list[dict]) -> dict:
 # ---------------------------------------------------------------------------- learn_nearest
 @dataclass
 class LearnNearestParams:
-    from_stage: str = "reach_candidates"
-    detector_from: str = "observe_bumps"
-    quantiles: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
+    from_stage: str = stage_ref("reach_candidates")
+    detector_from: str = stage_ref("observe_bumps")
+    quantiles: list[float] = bounded(default_factory=lambda: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
+                                     ge=0.0, le=1.0)
     """Thresholds k at these quantiles of each feature's values (features differ in units)."""
-    min_trials: int = 3
+    min_trials: int = bounded(3, ge=1)
 
 
 class LearnNearestStage(Stage):
