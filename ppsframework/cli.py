@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 
 
@@ -32,6 +32,16 @@ def _hydra(task):
     return main()
 
 
+#: What stops a run with a message and no traceback: bad input, a run directory that cannot be
+#: resumed, a file that could not be written (a full disk, a read-only directory).
+def _user_errors() -> tuple[type, ...]:
+    from ppsframework.config import ConfigError
+    from ppsframework.errors import PluginError
+    from ppsframework.rundir import ResumeMismatchError, RunDirectoryError
+
+    return ConfigError, PluginError, ResumeMismatchError, RunDirectoryError
+
+
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     """``pps-run``: the configured curriculum into ``run_dir`` (resuming what is there)."""
     from ppsframework.curriculum import run_curriculum
@@ -52,6 +62,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
               f"resume with: pps-run hydra.run.dir={run_dir} (and the same overrides)",
               file=sys.stderr)
         raise SystemExit(130)
+    except _user_errors() as exc:
+        print(f"pps-run: {exc}", file=sys.stderr)
+        raise SystemExit(2)
+    except OSError as exc:
+        print(f"pps-run: could not write {exc.filename or run_dir}: {exc.strerror or exc}. Every "
+              f"finished trial is saved; once that is mended, resume with: pps-run "
+              f"hydra.run.dir={run_dir} (and the same overrides)", file=sys.stderr)
+        raise SystemExit(1)
     finally:
         if "world" in holder:
             holder["world"].body.close()
@@ -73,6 +91,10 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     if "curriculum" in started.get("config", {}):
         _add_paper_numbers(cfg)
     lines = ["# ppsframework run report", ""]
+    damages = report_damages(run_dir, cfg if started else None)
+    if damages:
+        lines += ["**This run directory is damaged**: the figures below are drawn from what is on disk, "
+                  "not from what the stages finished with.", "", *[f"* `{d}`" for d in damages], ""]
     if started:
         lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
                   f"commit {started.get('commit', '?')}, machine {started.get('machine', '?')}, "
@@ -87,6 +109,14 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     out = run_dir / "report.md"
     out.write_text("\n".join(lines) + "\n")
     return out
+
+
+def report_damages(run_dir: Path, cfg) -> list:
+    """What :func:`ppsframework.rundir.inspect` finds wrong with the run's finished stages."""
+    from ppsframework.curriculum import _stage_specs
+    from ppsframework.rundir import inspect
+
+    return inspect(run_dir, [s["name"] for s in _stage_specs(cfg)]) if cfg is not None else []
 
 
 def _add_paper_numbers(cfg) -> None:
@@ -169,7 +199,33 @@ def look(cfg: DictConfig, run_dir: Path) -> dict:
     return info
 
 
+def validate(argv: list[str]) -> None:
+    """``pps-run --validate [overrides]``: check the whole run and the run directory; write nothing
+    (no Hydra job is started, so no directory is made)."""
+    from hydra import compose, initialize_config_dir
+
+    from ppsframework.config import conf_dir, register_configs
+    from ppsframework.curriculum import validate_run
+    from ppsframework.plugins import build_plugin_manager
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=argv, return_hydra_config=True)
+    run_dir = Path(str(cfg.hydra.run.dir))
+    with open_dict(cfg):
+        del cfg["hydra"]  # what a job sees: the run's own configuration
+    try:
+        lines = validate_run(cfg, run_dir, build_plugin_manager())
+    except _user_errors() as exc:
+        print(f"pps-run: {exc}", file=sys.stderr)
+        raise SystemExit(2)
+    print("\n".join(lines))
+
+
 def run_main() -> None:
+    if "--validate" in sys.argv[1:]:
+        validate([a for a in sys.argv[1:] if a != "--validate"])
+        return
     _hydra(run)
 
 
@@ -187,7 +243,14 @@ def report_main(argv: list[str] | None = None) -> None:
         print(f"pps-report: {run_dir}/summary.json not found; is {run_dir} a run directory?",
               file=sys.stderr)
         raise SystemExit(2)
-    print(write_report(run_dir))
+    report = write_report(run_dir)
+    print(report)
+    started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else None
+    damages = report_damages(run_dir, OmegaConf.create(started["config"]) if started else None)
+    for d in damages:
+        print(f"pps-report: damaged: {d}", file=sys.stderr)
+    if damages:
+        raise SystemExit(1)
 
 
 def plugins_main(argv: list[str] | None = None) -> None:

@@ -3,9 +3,11 @@
 Stages are plugins (``pps_register_stages``) found by type name; the manager never names one.
 Run directory layout::
 
-    run.json                 the configuration the run was started with (resume must match)
+    run.json                 the configuration and library versions the run was started with
+                             (a resume must match them; stages not yet begun may change)
     records/<stage>.jsonl    one line per trial / babbling step, appended and flushed as it ends
-    checkpoints/<stage>.json a finished stage's summary (and what it learned)
+    checkpoints/<stage>.json a finished stage's summary, what it learned, and what its files
+                             were (record count and bytes, the graph's digest), checked on resume
     graph.npz                the PPS graph (written by the stage that builds it)
     summary.json, report.md  the figures; ``pps-report RUN_DIR`` rebuilds the report
 """
@@ -23,14 +25,15 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ppsframework.body import AgentView, Body
+from ppsframework.config import ConfigError, stage_references
+from ppsframework.errors import UnknownPluginError
 from ppsframework.graph import PPSGraph
 from ppsframework.plugins import Plugins
 from ppsframework.records import RecordLog, read_records, write_json_atomic
+from ppsframework.rundir import (  # noqa: F401  (ResumeMismatchError, RunDirectoryError: public here too)
+    ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, repair_or_refuse)
+from ppsframework.rundir import inspect as inspect_run_dir
 from ppsframework.representation import Perception
-
-
-class ResumeMismatchError(RuntimeError):
-    """The run directory was started with another configuration."""
 
 
 class Experimenter:
@@ -153,109 +156,119 @@ def _stage_specs(cfg: DictConfig) -> list[dict]:
     for k, s in enumerate(specs):
         for key in ("name", "type"):
             if not s.get(key):
-                raise ValueError(f"curriculum.stages[{k}] has no {key!r}; each stage needs "
+                raise ConfigError(f"curriculum.stages[{k}] has no {key!r}; each stage needs "
                                  "name, type and optional params")
         if s["name"] in seen:
-            raise ValueError(f"curriculum.stages[{k}].name {s['name']!r} is used twice; "
+            raise ConfigError(f"curriculum.stages[{k}].name {s['name']!r} is used twice; "
                              "stage names must be unique")
         seen.add(s["name"])
     return specs
 
 
-def _fingerprint(cfg: DictConfig) -> dict:
-    c = OmegaConf.to_container(cfg, resolve=True)
-    for key in ("hydra", "look", "parallel"):  # none of these changes what a run records
-        c.pop(key, None)
-    for stage in (c.get("curriculum") or {}).get("stages") or []:
-        stage.pop("paper", None)  # the paper's numbers are for the report only
-    return c
+@dataclass
+class PlannedStage:
+    """One stage of the curriculum, created and checked before the run does anything."""
+
+    index: int
+    name: str
+    type: str
+    stage: Stage
 
 
-def check_resume(cfg: DictConfig, run_dir: Path, plugins: Plugins | None = None) -> None:
-    """Write ``run.json`` on the first run; afterwards the configuration must match it."""
-    path = run_dir / "run.json"
-    fp = _fingerprint(cfg)
-    if path.exists():
-        old = json.loads(path.read_text())["config"]
-        if old != fp:
-            diff = sorted(k for k in set(old) | set(fp) if old.get(k) != fp.get(k))
-            raise ResumeMismatchError(
-                f"{run_dir} was started with another configuration (differs in: "
-                f"{', '.join(diff)}); use another hydra.run.dir or the original overrides")
-    else:
-        write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-                                 "commit": _commit(), "machine": _machine(),
-                                 "versions": installed_versions(plugins)})
+def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
+    """Check the whole run before any work and before anything is written.
 
-
-def _commit() -> str:
-    import subprocess
-
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=5)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
-        return out.stdout.strip() + ("+changes" if dirty else "") if out.returncode == 0 else "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-#: The libraries whose versions can change what a run records (simulation, rendering, numerics,
-#: perception) or how it is configured and composed.
-CORE_DISTRIBUTIONS = ("sapien", "numpy", "scipy", "open3d", "opencv-python-headless", "py_trees",
-                      "pluggy", "hydra-core", "omegaconf", "example-robot-data", "joblib", "matplotlib")
-
-
-def installed_versions(plugins: Plugins | None = None) -> dict[str, str]:
-    """Version of each core library and of each distribution that provides a loaded plugin."""
-    from importlib import metadata
-
-    names = set(CORE_DISTRIBUTIONS)
-    if plugins is not None:
-        names |= {dist.project_name for _, dist in plugins.pm.list_plugin_distinfo()}
-    versions = {}
-    for name in sorted(names, key=str.lower):
+    The body and perception are registered names with valid params; every stage is created (its
+    params validated: types, ranges, the stage's own checks), and every stage it names
+    (``from_stage``, ``*_from``, ...) is an earlier stage of this curriculum.  Errors name the
+    stage by position and name, the field, and what is allowed.
+    """
+    for kind in ("body", "perception"):
+        choice = cfg.get(kind)
+        if choice is None or not choice.get("name"):
+            continue
         try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
+            plugins.params_for(kind, choice.name, choice.get("params"))
+        except (UnknownPluginError, ConfigError) as exc:
+            raise ConfigError(f"{kind}: {exc}") from None
+    specs = _stage_specs(cfg)
+    names = [s["name"] for s in specs]
+    planned = []
+    for k, spec in enumerate(specs):
+        where = f"curriculum stage {k} {spec['name']!r} (type {spec['type']})"
+        try:
+            stage = plugins.create("stage", spec["type"], spec.get("params") or {})
+        except (UnknownPluginError, ValueError, TypeError) as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        for field_name, ref in stage_references(stage.params):
+            if ref not in names[:k]:
+                earlier = ", ".join(names[:k]) or "none, it is the first stage"
+                raise ConfigError(f"{where}: params.{field_name} = {ref!r} names no earlier stage of "
+                                  f"this curriculum; allowed: {earlier}")
+        planned.append(PlannedStage(k, spec["name"], spec["type"], stage))
+    return planned
 
 
-def _machine() -> str:
-    import os
-    import platform
-
-    return f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
+    """What ``pps-run --validate`` checks and says, writing nothing: the whole run as
+    :func:`plan_run` checks it, and whether ``run_dir`` can be resumed with this configuration."""
+    planned = plan_run(cfg, plugins)
+    names = [p.name for p in planned]
+    lines = [f"valid: {len(planned)} stages ({', '.join(names)}); body {cfg.body.name}, "
+             f"perception {cfg.perception.name}, seed {cfg.seed}"]
+    run_dir = Path(run_dir)
+    if not (run_dir / "run.json").exists():
+        return lines + [f"{run_dir}: a new run"]
+    damages = inspect_run_dir(run_dir, names)
+    fatal = [d for d in damages if not d.repairable]
+    if fatal:
+        raise RunDirectoryError(f"{run_dir} is damaged:\n  " + "\n  ".join(map(str, fatal)))
+    done = [n for n in names if (run_dir / "checkpoints" / f"{n}.json").exists()]
+    resume = cfg.get("resume") or {}
+    notes: list[str] = []
+    check_resume(cfg, run_dir, plugins, stages_to_run=len(done) < len(names) or bool(damages),
+                 allow_version_change=bool(resume.get("allow_version_change", False)),
+                 log=notes.append, write=False)
+    return lines + notes + [f"{d}; the stage would run again" for d in damages] + [
+        f"{run_dir}: resumes after {len(done)} finished stages" + (f" ({done[-1]} last)" if done else "")]
 
 
 def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world: Callable,
                    show_progress: bool | None = None, log: Callable[[str], None] = print) -> dict:
-    """Run every unfinished stage of ``cfg.curriculum`` into ``run_dir``; return summary.json."""
+    """Run every unfinished stage of ``cfg.curriculum`` into ``run_dir``; return summary.json.
+
+    Before anything is written or built: the whole run is checked (:func:`plan_run`), and in an
+    existing run directory the configuration, the library versions and every finished stage's
+    files are checked against what was recorded (``ppsframework.rundir``).
+    """
     run_dir = Path(run_dir)
+    planned = plan_run(cfg, plugins)
+    names = [p.name for p in planned]
+    damages = inspect_run_dir(run_dir, names) if run_dir.exists() else []
+    to_run = damages or [p for p in planned if not (run_dir / "checkpoints" / f"{p.name}.json").exists()]
     run_dir.mkdir(parents=True, exist_ok=True)
-    specs = _stage_specs(cfg)
-    check_resume(cfg, run_dir, plugins)
+    resume = cfg.get("resume") or {}
+    check_resume(cfg, run_dir, plugins, stages_to_run=bool(to_run),
+                 allow_version_change=bool(resume.get("allow_version_change", False)), log=log)
+    repair_or_refuse(run_dir, damages, log)
     show = sys.stderr.isatty() if show_progress is None else show_progress
     summary_path = run_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {"stages": {}}
     artifacts = Artifacts(run_dir)
     world = None
-    for index, spec in enumerate(specs):
-        name = spec["name"]
+    for step in planned:
+        name, stage = step.name, step.stage
         ckpt = run_dir / "checkpoints" / f"{name}.json"
         if ckpt.exists():
             summary["stages"][name] = json.loads(ckpt.read_text())["summary"]
             continue
-        stage = plugins.create("stage", spec["type"], spec.get("params") or {})
         if world is None and stage.needs_world:
             world = make_world()
-        records = RecordLog(run_dir / "records" / f"{name}.jsonl")
+        records = RecordLog(run_dir / "records" / f"{name}.jsonl", log=lambda m, n=name: log(f"[{n}] {m}"))
         if len(records):
             log(f"[{name}] resuming after {len(records)} finished records")
         body = world.body if stage.needs_world else None
-        ctx = StageContext(name, index, int(cfg.seed), run_dir,
+        ctx = StageContext(name, step.index, int(cfg.seed), run_dir,
                            AgentView(body) if body else None, body.is_safe if body else None,
                            world.perception if body else None, plugins,
                            Experimenter(body) if body else None, records, artifacts, show,
@@ -270,8 +283,8 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
         result.setdefault("seconds", round(time.perf_counter() - t0, 2))
         if learned:
             result["learned"] = learned
-        write_json_atomic(ckpt, {"stage": name, "type": spec["type"], "summary": result,
-                                 "learned": learned})
+        write_json_atomic(ckpt, {"stage": name, "type": step.type, "summary": result, "learned": learned,
+                                 "files": checkpoint_claims(run_dir, name, len(records))})
         summary["stages"][name] = result
         write_json_atomic(summary_path, summary)
         log(f"[{name}] done: " + ", ".join(f"{k}={v}" for k, v in result.items()

@@ -39,6 +39,12 @@ def depth_overlaps(ranges: np.ndarray, target: np.ndarray) -> np.ndarray:
         return (ranges[:, 0] <= target[1]) & (target[0] <= ranges[:, 1])
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 class PPSGraph:
     """Nodes and edges of the PPS graph.  Build with :meth:`add_node`, then :meth:`finish`."""
 
@@ -416,6 +422,7 @@ class PPSGraph:
                 np.savez(f, **arrays)
                 f.flush()
                 os.fsync(f.fileno())
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; a run's files share one mode
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):

@@ -6,7 +6,7 @@ import base64
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -54,18 +54,21 @@ def decode_mask(data: dict, shape: tuple[int, int]) -> np.ndarray:
 class RecordLog:
     """Append-only JSON-lines file.  Opening it drops a partial last line left by a crash."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, log: Callable[[str], None] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.records = self._read_and_repair()
+        self.records = self._read_and_repair(log)
         self._f = open(self.path, "a", encoding="utf-8")
 
-    def _read_and_repair(self) -> list[dict]:
+    def _read_and_repair(self, log) -> list[dict]:
         if not self.path.exists():
             return []
         raw = self.path.read_bytes()
-        out, good_end = _complete_records(raw)
+        out, good_end = complete_records(raw)
         if good_end != len(raw):
+            if log is not None:
+                log(f"{self.path}: dropped {len(raw) - good_end} bytes after the last complete record "
+                    "(a write cut short); that trial runs again")
             with open(self.path, "r+b") as f:
                 f.truncate(good_end)
         return out
@@ -89,10 +92,10 @@ class RecordLog:
 def read_records(path: str | Path) -> list[dict]:
     """All complete records of a file (a partial last line is ignored, not repaired)."""
     path = Path(path)
-    return _complete_records(path.read_bytes())[0] if path.exists() else []
+    return complete_records(path.read_bytes())[0] if path.exists() else []
 
 
-def _complete_records(raw: bytes) -> tuple[list[dict], int]:
+def complete_records(raw: bytes) -> tuple[list[dict], int]:
     """The records of every complete line, and the byte offset where they end (a last line
     without its newline, or one that does not parse, is the trial in flight at a crash)."""
     out, good_end = [], 0

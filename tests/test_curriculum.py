@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 
 from ppsframework.config import ParallelConfig
 from ppsframework.curriculum import ResumeMismatchError, Stage, run_curriculum
-from ppsframework.errors import UnknownPluginError
+from ppsframework.config import ConfigError
 from ppsframework.hookspecs import hookimpl
 from ppsframework.plugins import build_plugin_manager
 from tests.conftest import ROOT, compose
@@ -117,7 +117,8 @@ def test_resume_with_another_config_is_refused(tmp_path):
 
 
 def test_bad_curriculum_entries_are_named(tmp_path):
-    with pytest.raises(UnknownPluginError, match="unknown stage 'nope'; registered stage names: .*count"):
+    with pytest.raises(ConfigError, match="curriculum stage 0 'a' \\(type nope\\): unknown stage 'nope'; "
+                                          "registered stage names: .*count"):
         run_curriculum(_cfg([{"name": "a", "type": "nope"}]), tmp_path / "1", _plugins(), FakeWorld)
     with pytest.raises(ValueError, match=r"curriculum.stages\[1\].name 'a' is used twice"):
         run_curriculum(_cfg([{"name": "a", "type": "count"}, {"name": "a", "type": "count"}]),
@@ -420,6 +421,32 @@ def test_ctrl_c_stops_cleanly_with_exit_130(tmp_path):
     assert "resume with: pps-run hydra.run.dir=" in err
     lines = (d / "records" / "babble.jsonl").read_bytes().splitlines()
     assert all(json.loads(x) for x in lines)
+
+
+def _new_group():
+    _default_sigint()
+    os.setsid()  # its own process group, as a terminal's foreground job is
+
+
+@pytest.mark.slow
+def test_ctrl_c_to_the_process_group_in_every_kind_of_stage_exits_130_and_resumes(tiny_run, tmp_path):
+    """Ctrl-C reaches the whole foreground process group: the run and its worker processes.
+    Interrupted in babbling, in a reach stage and in a grasp stage (both with two workers), each
+    time it exits 130 without a crash; resumed to the end its records are the uninterrupted run's."""
+    d = tmp_path / "c"
+    args = [str(BIN / "pps-run"), f"hydra.run.dir={d}", "curriculum=tiny", "parallel.workers=2"]
+    for stage, n in (("babble", 30), ("reach_candidates", 1), ("grasp_cosine", 1)):
+        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=_new_group)
+        _wait_for_lines(d / "records" / f"{stage}.jsonl", n, proc)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, (stage, proc.returncode, err[-2000:])
+        assert "resume with: pps-run hydra.run.dir=" in err and "Traceback" not in err
+        assert not (d / "checkpoints" / f"{stage}.json").exists(), f"{stage} ended before the signal"
+    out = subprocess.run(args, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr
+    assert _records(d) == _records(tiny_run)
 
 
 @pytest.mark.slow

@@ -1,0 +1,263 @@
+"""Nothing lost, nothing silent: the whole run checked before it starts, the run directory checked
+before it resumes, edits to stages that have not begun accepted, and writes that fail (a full
+disk, a read-only directory) leaving a directory that resumes to the same records."""
+from __future__ import annotations
+
+import errno
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ppsframework import rundir
+from ppsframework.config import ConfigError
+from ppsframework.curriculum import (ResumeMismatchError, RunDirectoryError, plan_run, run_curriculum,
+                                     validate_run)
+from ppsframework.records import RecordLog
+from tests.test_curriculum import FakeWorld, _cfg, _plugins
+
+BIN = Path(sys.executable).parent
+QUIET = dict(log=lambda m: None)
+
+
+def _run(stages, run_dir, **kw):
+    return run_curriculum(_cfg(stages, **kw), run_dir, _plugins(), FakeWorld, **QUIET)
+
+
+def _count(name, trials=3, **params):
+    return {"name": name, "type": "count", "params": {"trials": trials, **params}}
+
+
+def _records(run_dir):
+    return {p.name: p.read_bytes() for p in sorted((run_dir / "records").glob("*.jsonl"))}
+
+
+# --- validated before any work -----------------------------------------------------------------
+
+@pytest.mark.parametrize("override, message", [
+    ("curriculum.stages.2.params.trials=-2",
+     r"curriculum stage 2 'reach_random' \(type reach\): stage\.reach\.params\.trials = -2; allowed: >= 1"),
+    ("curriculum.stages.12.params.apertures=[0,1.5]",
+     r"stage 12 'aperture_sweep' .*apertures = \[0\.0, 1\.5\]; allowed: >= 0\.0 and <= 1\.0 \(each\)"),
+    ("curriculum.stages.3.params.from_stage=reach_nope",
+     r"stage 3 'learn_intersection' .*from_stage = 'reach_nope' names no earlier stage of this "
+     r"curriculum; allowed: babble, observe_bumps, reach_random"),
+    ("curriculum.stages.3.params.from_stage=learn_nearest",  # a stage that comes later
+     r"from_stage = 'learn_nearest' names no earlier stage"),
+    ("+curriculum.stages.22.params.trails=3",
+     r"curriculum stage 22 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
+    ("body.name=baxterr", r"body: unknown body 'baxterr'; registered body names: baxter"),
+])
+def test_bad_input_anywhere_in_the_run_is_named_before_anything_is_written(tmp_path, override, message):
+    from tests.conftest import compose
+
+    with pytest.raises(ConfigError, match=message):
+        run_curriculum(compose([override]), tmp_path / "run", _plugins(), FakeWorld, **QUIET)
+    assert not (tmp_path / "run").exists()
+
+
+def test_every_shipped_curriculum_is_valid():
+    from tests.conftest import ROOT, compose
+    from hydra.core.global_hydra import GlobalHydra
+
+    for option in sorted(p.stem for p in (ROOT / "conf" / "curriculum").glob("*.yaml")):
+        GlobalHydra.instance().clear()
+        assert plan_run(compose([f"curriculum={option}"]), _plugins()), option
+
+
+def test_validate_writes_nothing_and_says_what_would_happen(tmp_path):
+    out = subprocess.run([str(BIN / "pps-run"), "--validate", "curriculum=tiny", f"hydra.run.dir={tmp_path / 'r'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "valid: 20 stages (babble, observe_bumps" in out.stdout and "a new run" in out.stdout
+    assert not (tmp_path / "r").exists()
+    out = subprocess.run([str(BIN / "pps-run"), "--validate", "curriculum.stages.2.params.trials=-2"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "pps-run: curriculum stage 2 'reach_random'" in out.stderr
+
+
+# --- resume tolerates edits to what has not begun ----------------------------------------------
+
+def test_stages_not_begun_may_change_and_be_appended(tmp_path):
+    crash = [_count("a"), _count("b", trials=4, fail_at=2), _count("c")]
+    with pytest.raises(KeyboardInterrupt):
+        _run(crash, tmp_path)
+    edited = [_count("a"), _count("b", trials=4, fail_at=2), _count("c", trials=5), _count("d", 1)]
+    with pytest.raises(KeyboardInterrupt):  # b has begun: it keeps its params (and crashes again)
+        _run(edited, tmp_path)
+    started = json.loads((tmp_path / "run.json").read_text())
+    assert [s["params"]["trials"] for s in started["config"]["curriculum"]["stages"]] == [3, 4, 5, 1]
+    assert started["edits"][0]["stages"] == ["c", "d"]
+
+
+@pytest.mark.parametrize("change, what", [
+    ([_count("a", trials=4), _count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 has other params"),
+    ([_count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 is now 'b'"),
+    ([_count("z"), _count("a"), _count("b")], "stage 0 'a' has finished there"),
+])
+def test_a_stage_that_has_begun_cannot_change(tmp_path, change, what):
+    _run([_count("a"), _count("b")], tmp_path)
+    with pytest.raises(ResumeMismatchError, match=what):
+        _run(change, tmp_path)
+
+
+def test_other_library_versions_are_refused_while_stages_remain(tmp_path, monkeypatch):
+    with pytest.raises(KeyboardInterrupt):
+        _run([_count("a", trials=4, fail_at=2)], tmp_path)
+    real = rundir.installed_versions
+    monkeypatch.setattr(rundir, "installed_versions", lambda plugins=None: {**real(plugins), "numpy": "0.0.1"})
+    with pytest.raises(ResumeMismatchError, match=r"other library versions \(numpy .* -> 0\.0\.1\).*"
+                                                  r"resume\.allow_version_change=true"):
+        _run([_count("a", trials=4, fail_at=2)], tmp_path)
+    from tests.conftest import compose  # told to go on, it goes on
+
+    cfg = _cfg([_count("a", trials=4)])
+    cfg.resume.allow_version_change = True
+    (tmp_path / "run.json").write_text(json.dumps({**json.loads((tmp_path / "run.json").read_text()),
+                                                    "config": rundir.fingerprint(cfg)}))
+    run_curriculum(cfg, tmp_path, _plugins(), FakeWorld, **QUIET)
+    assert (tmp_path / "checkpoints" / "a.json").exists()
+
+
+def test_run_json_records_core_library_versions(tmp_path):
+    _run([_count("a")], tmp_path)
+    versions = json.loads((tmp_path / "run.json").read_text())["versions"]
+    for name in ("sapien", "numpy", "scipy", "open3d", "opencv-python-headless", "py_trees", "pluggy",
+                 "hydra-core", "ppsframework"):
+        assert versions[name][0].isdigit(), (name, versions[name])
+
+
+# --- resume checks the run directory -----------------------------------------------------------
+
+def test_a_cut_last_stage_is_run_again_to_the_same_records(tmp_path):
+    stages = [_count("a"), _count("b", trials=5)]
+    _run(stages, tmp_path / "full")
+    damaged = tmp_path / "damaged"
+    _run(stages, damaged)
+    path = damaged / "records" / "b.jsonl"
+    raw = path.read_bytes()
+    path.write_bytes(raw[:raw.rindex(b"\n", 0, len(raw) - 1) + 8])  # a complete line lost, a partial one left
+    said = []
+    run_curriculum(_cfg(stages), damaged, _plugins(), FakeWorld, log=said.append)
+    assert any("holds 4 complete records" in m and "wrote 5" in m for m in said)
+    assert any("dropped 7 bytes after the last complete record" in m for m in said)
+    assert _records(damaged) == _records(tmp_path / "full")
+
+
+def test_damage_to_a_stage_later_stages_built_on_is_refused_naming_the_file(tmp_path):
+    stages = [_count("a", trials=4), _count("b")]
+    _run(stages, tmp_path)
+    path = tmp_path / "records" / "a.jsonl"
+    path.write_bytes(path.read_bytes()[:-5])
+    with pytest.raises(RunDirectoryError, match=r"records/a\.jsonl: holds 3 complete records .* wrote 4"):
+        _run(stages, tmp_path)
+    from ppsframework.cli import write_report
+
+    report = write_report(tmp_path, _plugins()).read_text()  # pps-report draws it, and says so
+    assert "This run directory is damaged" in report and "a.jsonl: holds 3 complete records" in report
+
+
+class GraphStage:
+    """Writes a stand-in graph file, as a babbling stage writes the real one."""
+
+    needs_world = False
+
+    def __init__(self, params):
+        self.params = params
+
+    def run(self, ctx):
+        ctx.artifacts.graph_path.write_bytes(b"nodes" * 100)
+        ctx.records.append({"wrote": True})
+        return {"trials": 1}
+
+
+def _graph_plugins():
+    from ppsframework.hookspecs import hookimpl
+
+    class Plugin:
+        @hookimpl
+        def pps_register_stages(self, registry):
+            registry.add("graph", GraphStage)
+
+    from tests.test_curriculum import CountPlugin
+    from ppsframework.plugins import build_plugin_manager
+
+    return build_plugin_manager([CountPlugin(), Plugin()])
+
+
+@pytest.mark.parametrize("damage, what", [
+    (lambda g: g.unlink(), r"graph\.npz: missing; stage 'g' finished with a graph of 500 bytes"),
+    (lambda g: g.write_bytes(b"x" * 500), r"graph\.npz: is not the graph stage 'g' finished with"),
+])
+def test_a_missing_or_changed_graph_is_refused(tmp_path, damage, what):
+    stages = [{"name": "g", "type": "graph"}]
+    run_curriculum(_cfg(stages), tmp_path, _graph_plugins(), FakeWorld, **QUIET)
+    damage(tmp_path / "graph.npz")
+    with pytest.raises(RunDirectoryError, match=what):
+        run_curriculum(_cfg(stages), tmp_path, _graph_plugins(), FakeWorld, **QUIET)
+
+
+def test_every_run_file_has_one_mode(tmp_path):
+    from tests.test_graph import linear_graph
+
+    _run([_count("a")], tmp_path)
+    linear_graph(20)[0].save(tmp_path / "graph.npz")
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in tmp_path.rglob("*") if p.is_file()}
+    assert len(set(modes.values())) == 1, modes
+
+
+# --- writes that fail --------------------------------------------------------------------------
+
+def test_a_full_disk_ends_with_an_error_and_the_run_resumes_to_the_same_records(tmp_path, monkeypatch):
+    stages = [_count("a", trials=6)]
+    _run(stages, tmp_path / "full")
+    real_append = RecordLog.append
+    calls = {"n": 0}
+
+    def append(self, record):
+        calls["n"] += 1
+        if calls["n"] == 4:  # half a line reaches the disk, then the disk is full
+            self._f.write('{"i":3,"x":0.')
+            self._f.flush()
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+        return real_append(self, record)
+
+    monkeypatch.setattr(RecordLog, "append", append)
+    with pytest.raises(OSError, match="No space left on device"):
+        _run(stages, tmp_path / "part")
+    monkeypatch.setattr(RecordLog, "append", real_append)
+    _run(stages, tmp_path / "part")
+    assert _records(tmp_path / "part") == _records(tmp_path / "full")
+
+
+def test_a_read_only_directory_ends_with_an_error_and_the_run_resumes(tmp_path, monkeypatch):
+    import ppsframework.curriculum as curriculum
+
+    stages = [_count("a", trials=3), _count("b", trials=2)]
+    _run(stages, tmp_path / "full")
+    real = curriculum.write_json_atomic
+
+    def read_only(path, data):
+        if Path(path).name == "b.json":
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+        return real(path, data)
+
+    monkeypatch.setattr(curriculum, "write_json_atomic", read_only)
+    with pytest.raises(OSError, match="Read-only file system"):
+        _run(stages, tmp_path / "part")
+    monkeypatch.setattr(curriculum, "write_json_atomic", real)
+    _run(stages, tmp_path / "part")
+    assert _records(tmp_path / "part") == _records(tmp_path / "full")
+    assert (tmp_path / "part" / "checkpoints" / "b.json").exists()
+
+
+def test_validate_run_reports_a_resumable_directory(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        _run([_count("a"), _count("b", fail_at=1)], tmp_path)
+    lines = validate_run(_cfg([_count("a"), _count("b", fail_at=1)]), tmp_path, _plugins())
+    assert lines[-1] == f"{tmp_path}: resumes after 1 finished stages (a last)"
