@@ -741,9 +741,18 @@ class BaxterBody(Body):
                 "half_width_mm": float(1000 * (sx * abs(flat[1]) + sy * abs(flat[0])) / 2)}
 
     def close(self) -> None:
-        self.scene = None
-        self.sim = None
-        self.check_scene = None
+        """Release the simulator's objects now, the scenes last: what a scene owns (camera, robots,
+        links, blocks) goes before the scene, rather than in whatever order interpreter exit picks
+        (the SIGSEGV once seen after Ctrl-C).  Only the plain configuration stays."""
+        import gc
+
+        scenes = ("scene", "sim", "check_scene")
+        for name in [k for k in vars(self) if k not in scenes and k not in ("params", "info", "scene_cfg")]:
+            delattr(self, name)
+        gc.collect()
+        for name in scenes:
+            setattr(self, name, None)
+        gc.collect()
 
 
 def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
