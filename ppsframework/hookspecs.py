@@ -7,13 +7,11 @@ declare their plugin modules under the entry-point group ``ppsframework``::
     my_body = "my_package.my_body_plugin"
 
 Each ``pps_register_*`` hook is called once, when the plugin manager is built, with a
-:class:`~ppsframework.plugins.Registry` for one kind of plugin.  The implementation calls
+:class:`~ppsframework.registry.Registry` for one kind of plugin.  The implementation calls
 ``registry.add(name, factory, params=...)`` for each thing it offers; a name already taken in that
 kind is an error.  The hooks return nothing.
 """
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 import pluggy
 
@@ -23,8 +21,7 @@ ENTRY_POINT_GROUP = "ppsframework"
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
-if TYPE_CHECKING:
-    from ppsframework.plugins import Registry
+from ppsframework.registry import Registry
 
 
 @hookspec

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 
 def load_run(run_dir: Path) -> dict:
     """A finished or partial run: its seed, stage specs (with the paper's numbers) and figures."""
-    from ppsframework.cli import _add_paper_numbers
+    from ppsframework.report import add_paper_numbers
     from ppsframework.curriculum import _stage_specs
 
     run_dir = Path(run_dir)
@@ -23,7 +23,7 @@ def load_run(run_dir: Path) -> dict:
     cfg = OmegaConf.create(started.get("config", {}))
     if "curriculum" not in cfg:
         raise ValueError(f"{run_dir}/run.json has no curriculum in its config")
-    _add_paper_numbers(cfg)
+    add_paper_numbers(cfg)
     summary = json.loads((run_dir / "summary.json").read_text())
     return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
             "stages": summary.get("stages", {}), "commit": started.get("commit", "?")}
@@ -62,11 +62,11 @@ def _number(v) -> bool:
 
 
 def _cell(key: str, v) -> str:
-    from ppsframework.cli import _fmt, is_rate
+    from ppsframework.report import format_figure, is_rate
 
     if isinstance(v, float) and not is_rate(key):
         v = int(v) if v.is_integer() else round(v, 2)
-    return _fmt(key, v)
+    return format_figure(key, v)
 
 
 def table(runs: list[dict], rows: list[dict]) -> list[str]:

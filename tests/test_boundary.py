@@ -44,3 +44,52 @@ def test_nothing_outside_bodies_names_baxter_joints():
                  for f in _files(pkg) if "bodies" not in f.relative_to(ROOT).parts
                  and any(n in f.read_text() for n in names)]
     assert offenders == []
+
+
+def _module_graph():
+    """Module -> the modules of ppsframework/, actions/ and plugins/ it imports (at the top or
+    inside a function: an import anywhere is an arrow)."""
+    modules = {}
+    for pkg in ("ppsframework", "actions", "plugins"):
+        for f in _files(pkg):
+            name = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+            modules[name] = f
+    graph = {}
+    for name, f in modules.items():
+        named = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                named |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                named |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        graph[name] = {m for m in named if m in modules and m != name}
+    return graph
+
+
+def _a_cycle(graph):
+    """One import cycle as a list of modules, or None (depth-first search, three colours)."""
+    state, stack = {}, []
+
+    def visit(v):
+        state[v] = "open"
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if state.get(w) == "open":
+                return stack[stack.index(w):] + [w]
+            if w not in state and (found := visit(w)):
+                return found
+        state[v] = "done"
+        stack.pop()
+        return None
+
+    for v in sorted(graph):
+        if v not in state and (found := visit(v)):
+            return found
+    return None
+
+
+def test_the_import_graph_has_no_cycle():
+    graph = _module_graph()
+    assert len(graph) > 40 and "plugins.stages.trials" in graph["plugins.stages.reach"]
+    assert _a_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]  # the check sees one
+    assert _a_cycle(graph) is None

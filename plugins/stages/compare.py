@@ -6,7 +6,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 

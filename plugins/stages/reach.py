@@ -21,8 +21,9 @@ from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, best_curve, group_table, p_below_k, two_clusters
-from ppsframework.records import decode_mask, jsonable
+from ppsframework.records import decode_mask
 from plugins.stages import common
+from plugins.stages.trials import run_trials
 
 
 # ---------------------------------------------------------------------------- observe_bumps
@@ -240,92 +241,6 @@ class ReachStage(Stage):
                 f"anywhere {summary['observed_bump_any']}, ground truth {summary['true_bump']}"
                 + (f"; no candidate for {summary['no_candidate']} placement(s)" if summary.get("no_candidate") else ""),
                 "", f"![placements]({rel})", ""]
-
-
-def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,
-               first: int = 0, extra=None, after=None) -> None:
-    """Run (and record, in order) one trial per placement with a fresh tree each, from where the
-    records end.  ``learned`` is the learned choices, or a function of the trial index giving
-    them (a sweep that varies one choice).  ``extra(i)`` adds fields to a record;
-    ``after(record)`` sees each finished record (and makes the trials sequential, since it may
-    change what the next one uses).
-    With ``ctx.workers`` > 1 the trials run in that many joblib worker processes, each with its
-    own world; a trial depends only on its index, placement and the learned choices, so the
-    records are the same as a sequential run's."""
-    aperture = p.aperture if aperture is None else aperture
-    choices = learned if callable(learned) else (lambda _i: learned)
-    n = first + len(places)
-    todo = list(range(len(ctx.records), n))
-    if ctx.workers > 1 and after is None and len(todo) > 1:
-        from plugins.stages.workers import parallel_trials
-
-        results = parallel_trials(ctx, [(i, places[i - first], choices(i)) for i in todo], make_tree, p,
-                                  aperture)
-    else:
-        results = (one_trial(ctx, i, places[i - first], make_tree, choices(i), p, aperture) for i in todo)
-    with ctx.progress(n, initial=len(ctx.records)) as bar:
-        for i, (rec, frames) in zip(todo, results):
-            if extra is not None:
-                rec.update(extra(i))
-            if frames is not None:
-                _keep_frames(ctx, i, frames)
-            ctx.records.append(rec)
-            if after is not None:
-                after(rec)
-            bar.update(1)
-
-
-def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float):
-    """One trial from a reset world: the record, and the frames when it was a grasp."""
-    graph = ctx.artifacts.graph
-    ctx.world.reset_arm(graph.q[graph.home], aperture)
-    ctx.world.place_blocks(place)
-    out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
-                                                getattr(p, "stop_on_reflex", None)))
-    truth = common.truth_of_blocks(ctx.world.ground_truth())
-    target = out.get("target")
-    result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None,
-                                   "palmar_bump": False, "grasp": False, "outcome": "miss"}
-    block = truth.get(target.label) if target is not None else next(iter(truth.values()), None)
-    rec = {"i": i, "placement": place.xy, "aperture": aperture, "status": out["status"],
-           "failed_at": out["failed_at"], "plan": out.get("plan", {}),
-           "candidate_group": out.get("candidate_group"),
-           "target": common.object_record(target) if target is not None else None,
-           "forward": dict(out.get("forward") or {}),
-           "grasp_check": out.get("grasp_check"),
-           "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
-           "truth": {"bump": bool(block["displaced"]) if block else False,
-                     "grasp": bool(block["held"]) if block else False, "blocks": truth}}
-    approach = _approach_truth(ctx, rec["plan"], target)
-    if approach is not None:
-        rec["truth"]["approach"] = approach
-    frames = None
-    if result["outcome"] == "grasp":
-        frames = {"forward": np.array(out.get("forward_frames") or []),
-                  "back": np.array([s.rgb for s in (out.get("returned") or {}).get("senses", [])])}
-    return jsonable(rec), frames
-
-
-def _approach_truth(ctx: StageContext, plan: dict, target) -> dict | None:
-    """Ground truth of the pose the trial aimed for (q*_f as pushed, the chosen wrist roll)
-    against the target block as placed; None without a corrected final pose."""
-    q = plan.get("q_pushed", plan.get("q_corrected"))
-    if q is None or target is None:
-        return None
-    q = np.array(q, dtype=float)
-    if plan.get("wrist") is not None:
-        q[-1] = plan["wrist"]
-    return ctx.world.approach_truth(q, target.label)
-
-
-def _keep_frames(ctx: StageContext, i: int, frames: dict) -> None:
-    """The RGB percepts of the stage's first successful grasp, forward and return (for the
-    report's strip of frames)."""
-    d = ctx.run_dir / "frames"
-    if d.exists() and any(d.glob(f"{ctx.name}_*.npz")):
-        return
-    d.mkdir(exist_ok=True)
-    np.savez_compressed(d / f"{ctx.name}_{i}.npz", **frames)
 
 
 # ---------------------------------------------------------------------------- push_sweep

@@ -1,0 +1,108 @@
+"""The run's report: ``report.md`` from ``summary.json``, the records and the graph, with the
+paper's figures beside the run's and every rate's 95% interval (``pps-report``, ``pps-seeds``)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+
+def write_report(run_dir: Path, plugins=None) -> Path:
+    """``report.md`` from ``summary.json``, the records and the graph: every stage's figures."""
+    from ppsframework.curriculum import _stage_specs, stage_reports
+    from ppsframework.plugins import build_plugin_manager
+
+    run_dir = Path(run_dir)
+    plugins = plugins or build_plugin_manager()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
+    cfg = OmegaConf.create(started.get("config", {}))
+    if "curriculum" in started.get("config", {}):
+        add_paper_numbers(cfg)
+    lines = ["# ppsframework run report", ""]
+    damages = report_damages(run_dir, cfg if started else None)
+    if damages:
+        lines += ["**This run directory is damaged**: the figures below are drawn from what is on disk, "
+                  "not from what the stages finished with.", "", *[f"* `{d}`" for d in damages], ""]
+    if started:
+        lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
+                  f"commit {started.get('commit', '?')}, machine {started.get('machine', '?')}, "
+                  f"started {started.get('started')}", ""]
+        lines += headline(summary, _stage_specs(cfg))
+    lines += ["## Every stage's figures", "", "| stage | figures |", "|---|---|"]
+    for stage, figs in summary.get("stages", {}).items():
+        flat = ", ".join(f"{k}={v}" for k, v in figs.items() if not isinstance(v, (dict, list)))
+        lines.append(f"| {stage} | {flat} |")
+    lines.append("")
+    lines += stage_reports(run_dir, _stage_specs(cfg) if started else [], plugins)
+    out = run_dir / "report.md"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def report_damages(run_dir: Path, cfg) -> list:
+    """What :func:`ppsframework.rundir.inspect` finds wrong with the run's finished stages."""
+    from ppsframework.curriculum import _stage_specs
+    from ppsframework.rundir import inspect
+
+    return inspect(run_dir, [s["name"] for s in _stage_specs(cfg)]) if cfg is not None else []
+
+
+def add_paper_numbers(cfg) -> None:
+    """The paper's numbers come from the curriculum files (they are not part of a run's
+    configuration): from the file of the same stages if there is one, else, stage by stage, from
+    the stage of the same name and type in paper.yaml or another file, so a run made before a
+    curriculum file gained or lost a stage keeps its paper column."""
+    from ppsframework.config import conf_dir
+
+    names = [s.name for s in cfg.curriculum.stages]
+    files = sorted((conf_dir() / "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
+    exact, by_stage = None, {}
+    for option in files:
+        stages = OmegaConf.load(option).get("stages") or []
+        if exact is None and [s.get("name") for s in stages] == names:
+            exact = stages
+        for s in stages:
+            if s.get("paper"):
+                by_stage.setdefault((s.get("name"), s.get("type")), s.get("paper"))
+    for k, mine in enumerate(cfg.curriculum.stages):
+        theirs = exact[k].get("paper") if exact is not None else None
+        mine["paper"] = theirs or by_stage.get((mine.name, mine.get("type"))) or {}
+
+
+def headline(summary: dict, specs: list[dict]) -> list[str]:
+    """The opening table: each stage's key figures beside the paper's."""
+    rows = []
+    for spec in specs:
+        figs = summary.get("stages", {}).get(spec["name"])
+        for key, paper in (spec.get("paper") or {}).items():
+            mine = figs.get(key, "–") if figs else "(not run)"
+            rows.append(f"| {spec['name']} | {key} | {format_figure(key, mine, (figs or {}).get('trials'))} "
+                        f"| {format_figure(key, paper)} |")
+    if not rows:
+        return []
+    return ["| stage | figure | this run (95% interval) | paper |", "|---|---|---|---|", *rows, "",
+            "A rate's interval is the Wilson score interval over the stage's trials: a paper figure "
+            "inside it is one this run cannot tell apart from its own.", ""]
+
+
+def is_rate(key: str) -> bool:
+    """Is the summary figure ``key`` a rate or probability (shown as a percentage)?"""
+    return key.endswith("_rate") or key.startswith("reliability") or key.endswith("_p")
+
+
+def format_figure(key: str, v, trials: int | None = None) -> str:
+    """Rates and probabilities as percentages (with the 95% interval when the number of trials
+    is given), everything else as it is."""
+    from ppsframework.learning import wilson_interval
+
+    if v is None:
+        return "–"
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and is_rate(key):
+        text = f"{100 * v:.1f}%"
+        if isinstance(trials, int) and not isinstance(trials, bool) and trials > 0 and 0 <= v <= 1:
+            lo, hi = wilson_interval(round(v * trials), trials)
+            text += f" ({100 * lo:.0f}–{100 * hi:.0f})"
+        return text
+    return str(v)
