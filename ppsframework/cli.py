@@ -155,9 +155,26 @@ def report_main(argv: list[str] | None = None) -> None:
 
 
 def plugins_main(argv: list[str] | None = None) -> None:
-    from ppsframework.plugins import build_plugin_manager, describe
+    """``pps-plugins``: every registered plugin; ``pps-plugins NAME``: that plugin's parameters."""
+    import argparse
 
-    print(describe(build_plugin_manager()))
+    from ppsframework.errors import UnknownPluginError
+    from ppsframework.plugins import build_plugin_manager, describe, describe_plugin
+
+    ap = argparse.ArgumentParser(prog="pps-plugins", description="The registered bodies, perception "
+                                 "backends, features and stages; with NAME, that plugin's parameters.")
+    ap.add_argument("name", nargs="?", help="a plugin's name: show its parameters (type, default, "
+                    "what is allowed, doc)")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    plugins = build_plugin_manager()
+    if args.name is None:
+        print(describe(plugins))
+        return
+    try:
+        print(describe_plugin(plugins, args.name))
+    except UnknownPluginError as exc:
+        print(f"pps-plugins: {exc}", file=sys.stderr)
+        raise SystemExit(2)
 
 
 def seeds_main(argv: list[str] | None = None) -> None:

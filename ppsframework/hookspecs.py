@@ -6,10 +6,11 @@ declare their plugin modules under the entry-point group ``ppsframework``::
     [project.entry-points.ppsframework]
     my_body = "my_package.my_body_plugin"
 
-Each ``pps_register_*`` hook is called once, when the plugin manager is built, with a
-:class:`~ppsframework.registry.Registry` for one kind of plugin.  The implementation calls
-``registry.add(name, factory, params=...)`` for each thing it offers; a name already taken in that
-kind is an error.  The hooks return nothing.
+Each ``pps_register_*`` hook is called once per plugin, when the plugin manager is built, with
+that plugin's view of the :class:`~ppsframework.registry.Registry` of one kind.  The
+implementation calls ``registry.add(name, factory, params=...)`` for each thing it offers.  A name
+already taken in that kind, a factory that does not take the documented arguments, or a feature
+of no known kind is an error naming the plugin and its distribution.  The hooks return nothing.
 """
 from __future__ import annotations
 
@@ -28,9 +29,10 @@ from ppsframework.registry import Registry
 def pps_register_bodies(registry: Registry) -> None:
     """Register bodies: simulated (or real) worlds with a robot, its senses and its ground truth.
 
-    ``registry.add(name, factory, params=ParamsDataclass)``; ``factory(params, seed)`` returns an
+    ``registry.add(name, factory, params=ParamsDataclass)``; ``factory(params, scene)`` returns an
     object implementing :class:`ppsframework.body.Body`.  ``params`` is an instance of the
-    dataclass, validated from the Hydra config group ``body/``.
+    dataclass, validated from the Hydra config group ``body/``; ``scene`` is the
+    :class:`ppsframework.config.SceneConfig` of the objects the body places on its table.
     """
 
 
@@ -39,7 +41,8 @@ def pps_register_perception(registry: Registry) -> None:
     """Register perception backends: percept -> hand and object representations.
 
     ``registry.add(name, factory, params=ParamsDataclass)``; ``factory(params, body_info)``
-    returns an object implementing :class:`ppsframework.perception.Perception`.
+    returns an object implementing :class:`ppsframework.representation.Perception`.
+    ``body_info`` is the body's :class:`ppsframework.body.BodyInfo`.
     """
 
 
@@ -48,8 +51,10 @@ def pps_register_features(registry: Registry) -> None:
     """Register feature functions that score every PPS-graph node against a situation.
 
     ``registry.add(name, feature)``; ``feature`` implements
-    :class:`ppsframework.features.FeatureFunction` (a ``kind`` attribute says which learning
-    stage evaluates it, and ``__call__(graph, situation, k)`` returns one value per node).
+    :class:`ppsframework.features.FeatureFunction`: its ``kind`` (one of
+    ``ppsframework.features.FEATURE_KINDS``; another is an error at registration) says which
+    learning stage evaluates it, and ``__call__(graph, situation)`` returns a :class:`numpy.ndarray`,
+    one value per node of the graph.
     """
 
 

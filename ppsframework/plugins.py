@@ -13,6 +13,7 @@ from typing import Any, Iterable
 import pluggy
 
 from ppsframework import hookspecs
+from ppsframework.errors import UnknownPluginError
 from ppsframework.registry import KINDS, Entry, Registry  # noqa: F401  (public here too)
 
 _HOOK_OF_KIND = {
@@ -36,13 +37,14 @@ class Plugins:
         dists = {id(plugin): dist for plugin, dist in pm.list_plugin_distinfo()}
         for kind, hook_name in _HOOK_OF_KIND.items():
             registry = self.registries[kind]
-            # Call implementations one by one so every entry knows which plugin made it.
+            # One plugin at a time (a hook caller without the others), so every entry knows which
+            # plugin and distribution made it.
             for impl in reversed(getattr(pm.hook, hook_name).get_hookimpls()):
                 dist = dists.get(id(impl.plugin))
                 dist_name = f"{dist.project_name} {dist.version}" if dist is not None else "(not installed)"
-                registry._source = (impl.plugin_name, dist_name)
-                impl.function(registry=registry)
-            registry._source = ("?", "?")
+                others = [p for p in pm.get_plugins() if p is not impl.plugin]
+                pm.subset_hook_caller(hook_name, remove_plugins=others)(
+                    registry=registry.scoped(impl.plugin_name, dist_name))
 
     def registry(self, kind: str) -> Registry:
         if kind not in self.registries:
@@ -89,3 +91,63 @@ def describe(plugins: Plugins) -> str:
     return "\n".join(lines)
 
 
+
+
+def field_docs(schema: type) -> dict[str, str]:
+    """The attribute docstrings of a params dataclass (the string under each field), base classes
+    first, so a field redefined in a subclass gets the subclass's words."""
+    import ast
+    import inspect
+    import textwrap
+
+    docs: dict[str, str] = {}
+    for cls in reversed(schema.__mro__[:-1]):
+        try:
+            body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+        except (OSError, TypeError, IndexError):
+            continue
+        for node, after in zip(body, body[1:]):
+            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                    and isinstance(after.value.value, str)):
+                docs[node.target.id] = " ".join(after.value.value.split())
+    return docs
+
+
+def describe_plugin(plugins: Plugins, name: str) -> str:
+    """``pps-plugins NAME``: each plugin of that name, with its parameters (type, default, what is
+    allowed, doc), as ``--help`` shows a command's options."""
+    import dataclasses
+
+    entries = [plugins.registry(kind).get(name) for kind in KINDS if name in plugins.registry(kind)]
+    if not entries:
+        known = sorted({n for kind in KINDS for n in plugins.registry(kind).names()})
+        raise UnknownPluginError("plugin", name, known)
+    lines = []
+    for e in entries:
+        lines += [f"{e.kind} {e.name}: {e.doc}", f"  from plugin {e.plugin!r} ({e.distribution})"]
+        if e.params is None:
+            lines += ["  parameters: none", ""]
+            continue
+        docs = field_docs(e.params)
+        where = {"stage": "a curriculum stage's params.NAME"}.get(e.kind, f"{e.kind}.params.NAME")
+        lines.append(f"  parameters ({e.params.__name__}; set as {where}):")
+        for f in dataclasses.fields(e.params):
+            if f.default is not dataclasses.MISSING:
+                default = repr(f.default)
+            elif f.default_factory is not dataclasses.MISSING:
+                default = repr(f.default_factory())
+            else:
+                default = "(required)"
+            kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+            allowed = []
+            if f.metadata.get("bounds"):
+                symbols = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
+                allowed.append(" and ".join(f"{symbols[k]} {v}" for k, v in f.metadata["bounds"].items()))
+            if f.metadata.get("stage_ref"):
+                allowed.append("the name of an earlier stage" + ("" if default not in ("''", '""') else ", or '' for none"))
+            lines.append(f"    {f.name}: {kind} = {default}" + (f"   [allowed: {'; '.join(allowed)}]" if allowed else ""))
+            if f.name in docs:
+                lines.append(f"        {docs[f.name]}")
+        lines.append("")
+    return "\n".join(lines).rstrip()

@@ -3,12 +3,26 @@ registered plugin (:class:`Entry`).  The hook specifications and the plugin mana
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass
 from typing import Any
 
 from ppsframework.errors import DuplicatePluginError, UnknownPluginError
 
 KINDS = ("body", "perception", "feature", "stage")
+
+#: The documented contract of each kind: the positional arguments the framework calls a
+#: registered object with, and what the call returns.  The hook docstrings state the same (a test
+#: holds them to it), registration checks a factory's signature against it, and the framework's
+#: call sites pass exactly these.
+CONTRACTS: dict[str, tuple[tuple[str, ...], str]] = {
+    "body": (("params", "scene"), "ppsframework.body.Body"),
+    "perception": (("params", "body_info"), "ppsframework.representation.Perception"),
+    "feature": (("graph", "situation"), "numpy.ndarray"),
+    "stage": (("params",), "ppsframework.curriculum.Stage"),
+}
+
+
 @dataclass(frozen=True)
 class Entry:
     """One registered plugin: its name, the object (factory or feature), its params schema and
@@ -24,33 +38,46 @@ class Entry:
 
 
 class Registry:
-    """Named plugins of one kind.  ``add`` validates; ``get`` names the known ones on a miss."""
+    """Named plugins of one kind.  ``add`` validates; ``get`` names the known ones on a miss.
+
+    A hook implementation is handed :meth:`scoped` view of it, which records which plugin (and
+    distribution) registered each entry; ``Registry.add`` itself registers as "(direct)".
+    """
 
     def __init__(self, kind: str):
         if kind not in KINDS:
             raise ValueError(f"unknown plugin kind {kind!r}; allowed: {', '.join(KINDS)}")
         self.kind = kind
         self._entries: dict[str, Entry] = {}
-        self._source = ("?", "?")
 
-    def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "") -> None:
-        """Register ``obj`` under ``name``.  ``params``, when given, must be a dataclass type."""
+    def scoped(self, plugin: str, distribution: str) -> "ScopedRegistry":
+        """The view one plugin registers through: every entry it adds names it as its source."""
+        return ScopedRegistry(self, plugin, distribution)
+
+    def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
+            _source: tuple[str, str] = ("(direct)", "(not installed)")) -> None:
+        """Register ``obj`` under ``name``.  ``params``, when given, must be a dataclass type; a
+        factory must take the kind's documented arguments (:data:`CONTRACTS`); a feature must
+        say a known ``kind``.  Errors name the plugin and its distribution."""
+        plugin, dist = _source
+        where = f"{self.kind} {name!r} of plugin {plugin!r} ({dist})"
         if not isinstance(name, str) or not name:
-            raise ValueError(f"{self.kind} plugin name must be a non-empty string, got {name!r}")
+            raise ValueError(f"{self.kind} plugin name must be a non-empty string, got {name!r} "
+                             f"(plugin {plugin!r}, {dist})")
         if name in self._entries:
             prev = self._entries[name]
             raise DuplicatePluginError(
                 f"{self.kind} {name!r} is already registered by plugin {prev.plugin!r} "
-                f"({prev.distribution}); plugin {self._source[0]!r} ({self._source[1]}) "
-                "cannot register it again")
+                f"({prev.distribution}); plugin {plugin!r} ({dist}) cannot register it again")
         if params is not None and not dataclasses.is_dataclass(params):
-            raise TypeError(f"params of {self.kind} {name!r} must be a dataclass type, got {params!r}")
+            raise TypeError(f"params of {where} must be a dataclass type, got {params!r}")
         if not callable(obj):
-            raise TypeError(f"{self.kind} {name!r} must be callable, got {type(obj).__name__}")
+            raise TypeError(f"{where} must be callable, got {type(obj).__name__}")
+        _check_contract(self.kind, obj, where)
         if not doc:
             lines = (getattr(obj, "__doc__", None) or "").strip().splitlines()
             doc = lines[0] if lines else ""
-        self._entries[name] = Entry(self.kind, name, obj, params, *self._source, doc)
+        self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc)
 
     def get(self, name: str) -> Entry:
         try:
@@ -69,3 +96,40 @@ class Registry:
 
     def __len__(self) -> int:
         return len(self._entries)
+
+
+class ScopedRegistry:
+    """What a ``pps_register_*`` hook receives: :meth:`add` of one kind's registry, on behalf of
+    one plugin.  ``kind`` and ``names()`` tell what is registered so far."""
+
+    def __init__(self, registry: Registry, plugin: str, distribution: str):
+        self._registry, self._source = registry, (plugin, distribution)
+        self.kind = registry.kind
+
+    def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "") -> None:
+        """Register ``obj`` under ``name`` (see :meth:`Registry.add`)."""
+        self._registry.add(name, obj, params=params, doc=doc, _source=self._source)
+
+    def names(self) -> list[str]:
+        return self._registry.names()
+
+
+def _check_contract(kind: str, obj: Any, where: str) -> None:
+    """A factory (or a feature's ``__call__``) accepts the documented positional arguments."""
+    args, returns = CONTRACTS[kind]
+    if kind == "feature":
+        from ppsframework.features import FEATURE_KINDS
+
+        feature_kind = getattr(obj, "kind", None)
+        if feature_kind not in FEATURE_KINDS:
+            raise ValueError(f"{where}: kind {feature_kind!r} is not a feature kind; allowed: "
+                             f"{', '.join(FEATURE_KINDS)} (a feature of no known kind would never be evaluated)")
+    try:
+        signature = inspect.signature(obj)
+    except (TypeError, ValueError):  # a builtin without a signature: nothing to check
+        return
+    try:
+        signature.bind(*args)
+    except TypeError as exc:
+        raise TypeError(f"{where}: a {kind} is called as ({', '.join(args)}) and returns {returns}; "
+                        f"its signature {signature} does not accept that ({exc})") from None

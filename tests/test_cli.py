@@ -45,3 +45,14 @@ def test_pps_report_usage_errors(tmp_path):
     assert out.returncode == 2 and "usage" in out.stderr
     out = _run(["pps-report", str(tmp_path)])
     assert out.returncode == 2 and "summary.json not found" in out.stderr
+
+
+def test_pps_plugins_name_shows_parameters_with_types_defaults_bounds_and_docs():
+    out = _run(["pps-plugins", "reach"])
+    assert out.returncode == 0, out.stderr
+    assert "stage reach: " in out.stdout and "from plugin 'reach' (ppsframework 0.1.0)" in out.stdout
+    assert "    trials: int = 40   [allowed: >= 1]" in out.stdout
+    assert "    detector_from: str = 'observe_bumps'   [allowed: the name of an earlier stage]" in out.stdout
+    assert "Repeats after an occlusion" in out.stdout  # the field's own docstring
+    out = _run(["pps-plugins", "nope"])
+    assert out.returncode == 2 and "unknown plugin 'nope'; registered plugin names: " in out.stderr

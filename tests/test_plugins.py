@@ -18,6 +18,13 @@ class ToyParams:
     size: int = 3
 
 
+class ToyFeature:
+    kind = "centre"
+
+    def __call__(self, graph, situation, k=None):
+        return [k]
+
+
 class ToyPlugin:
     @hookimpl
     def pps_register_bodies(self, registry):
@@ -29,7 +36,7 @@ class ToyPlugin:
 
     @hookimpl
     def pps_register_features(self, registry):
-        registry.add("toy_feature", lambda graph, situation, k=None: [k])
+        registry.add("toy_feature", ToyFeature())
 
     @hookimpl
     def pps_register_stages(self, registry):
@@ -91,14 +98,114 @@ def test_params_are_validated_by_the_plugin_schema():
         plugins.create("perception", "toy_eyes", {"x": 1})
 
 
+def _hook_doc_signature(kind):
+    """The argument list a hook's docstring gives for ``factory(...)`` (``__call__(...)`` for a
+    feature) and the class it says the call returns."""
+    import re
+
+    hook = getattr(hookspecs, {"body": "pps_register_bodies", "perception": "pps_register_perception",
+                               "feature": "pps_register_features", "stage": "pps_register_stages"}[kind])
+    doc = " ".join(hook.__doc__.split())
+    call = re.search(r"``(?:factory|__call__)\(([^)]*)\)``", doc).group(1)
+    returns = re.search(r"returns (?:an object implementing |a |an )?:class:`~?([\w.]+)`", doc).group(1)
+    return tuple(a.strip() for a in call.split(",")), returns
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_hook_docstrings_state_the_contract_the_code_keeps(kind):
+    import importlib
+
+    from ppsframework.registry import CONTRACTS
+
+    args, returns = _hook_doc_signature(kind)
+    assert (args, returns) == CONTRACTS[kind]
+    module, _, name = returns.rpartition(".")
+    assert hasattr(importlib.import_module(module), name), f"{returns} does not exist"
+
+
+def test_the_framework_calls_each_kind_as_documented(tmp_path):
+    """Spies registered for every kind are called by the framework's own call sites with the
+    documented arguments, of the documented types."""
+    from ppsframework.body import BodyInfo
+    from ppsframework.config import SceneConfig
+    from ppsframework.registry import CONTRACTS
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    calls = {}
+
+    def spy(kind, result):
+        def factory(*args):
+            calls[kind] = args
+            return result
+        return factory
+
+    class Info:
+        info = BodyInfo("spy", ("j",), __import__("numpy").array([[-1.0, 1.0]]), __import__("numpy").zeros(1),
+                        (4, 3))
+
+    class Spies:
+        @hookimpl
+        def pps_register_bodies(self, registry):
+            registry.add("spy", spy("body", Info()))
+
+        @hookimpl
+        def pps_register_perception(self, registry):
+            registry.add("spy", spy("perception", "eyes"))
+
+    plugins = build_plugin_manager([Spies()], entry_points=True)
+    from ppsframework.config import PluginChoice
+
+    cfg = compose()
+    cfg.body = PluginChoice("spy", {})
+    cfg.perception = PluginChoice("spy", {})
+    build_world(cfg, plugins)
+    assert len(calls["body"]) == len(CONTRACTS["body"][0]) and isinstance(calls["body"][1], SceneConfig)
+    assert len(calls["perception"]) == len(CONTRACTS["perception"][0])
+    assert isinstance(calls["perception"][1], BodyInfo)
+    stage = plugins.create("stage", "babble", {})
+    assert stage.params.nodes > 0  # a stage factory gets exactly (params,)
+
+
+def test_registration_holds_plugins_to_the_contract_naming_plugin_and_distribution():
+    class BadKind:
+        kind = "centr"
+
+        def __call__(self, graph, situation):
+            return []
+
+    class Bad:
+        @hookimpl
+        def pps_register_features(self, registry):
+            registry.add("f_typo", BadKind())
+
+    with pytest.raises(ValueError, match=r"feature 'f_typo' of plugin 'bad_plugin' \(\(not installed\)\): "
+                                         r"kind 'centr' is not a feature kind; allowed: intersection, centre"):
+        pm_plugins = pluggy.PluginManager(hookspecs.PROJECT)
+        pm_plugins.add_hookspecs(hookspecs)
+        pm_plugins.register(Bad(), name="bad_plugin")
+        from ppsframework.plugins import Plugins
+
+        Plugins(pm_plugins)
+
+    class NoScene:
+        @hookimpl
+        def pps_register_bodies(self, registry):
+            registry.add("lonely", lambda params: None)
+
+    with pytest.raises(TypeError, match=r"body 'lonely' of plugin .*: a body is called as \(params, scene\) "
+                                        r"and returns ppsframework.body.Body; its signature \(params\)"):
+        build_plugin_manager([NoScene()], entry_points=False)
+
+
 def test_registry_validates_what_it_is_given():
-    reg = Registry("feature")
+    reg = Registry("stage")
     with pytest.raises(ValueError, match="non-empty string"):
-        reg.add("", lambda: None)
+        reg.add("", lambda params: None)
     with pytest.raises(TypeError, match="must be callable"):
         reg.add("x", 3)
     with pytest.raises(TypeError, match="dataclass"):
-        reg.add("y", lambda: None, params=dict)
+        reg.add("y", lambda params: None, params=dict)
 
 
 def test_builtin_plugins_come_from_entry_points_with_their_distribution():
