@@ -1,10 +1,11 @@
-# ppsframework: what to run.  Groups: body/, perception/, scene/, curriculum/.
+# ppsframework: what to run.  Groups: body/, perception/, scene/, curriculum/, experiment/.
 defaults:
   - schema
   - body: baxter
   - perception: color
   - scene: three_blocks
-  - curriculum: paper
+  - curriculum: default
+  - experiment: null  # an override file of conf/experiment/ (experiment=measured, ...)
   - _self_
 
 seed: 0

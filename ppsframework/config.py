@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 
@@ -57,18 +57,71 @@ class LookConfig:
 
 @dataclass
 class StageSpec:
-    """One curriculum step: a unique name, a registered stage type, and its parameters."""
+    """One curriculum step: a registered stage type and its parameters, under its name."""
 
-    name: str = MISSING
     type: str = MISSING
     params: dict[str, Any] = field(default_factory=dict)
     paper: dict[str, Any] = field(default_factory=dict)
     """The paper's value of some of this stage's summary figures, shown beside the run's."""
+    name: str = ""
+    """The stage's name is its key in ``curriculum.stages``; given here too, it must agree."""
 
 
 @dataclass
 class CurriculumConfig:
-    stages: list[StageSpec] = field(default_factory=list)
+    """The stages by name, run in the order they are written; ``order``, when given, is the
+    stages that run and their order (an experiment file can drop or move a stage with it).
+    Override a stage by name: ``curriculum.stages.reach_test.params.trials=80``."""
+
+    stages: dict[str, StageSpec] = field(default_factory=dict)
+    order: list[str] = field(default_factory=list)
+
+
+def stage_specs(curriculum: Any) -> list[dict]:
+    """The curriculum's stages in order, each as ``{"name", "type", "params", "paper"}``.
+
+    Reads the configuration as composed (stages by name) and as an older ``run.json`` holds it (a
+    list of stages, each with its name).  Errors name the stage and what is wrong.
+    """
+    if isinstance(curriculum, (DictConfig, ListConfig)):
+        curriculum = OmegaConf.to_container(curriculum, resolve=True)
+    curriculum = curriculum or {}
+    stages = curriculum.get("stages") or {}
+    if isinstance(stages, list):  # the older form: a list, each stage with its name
+        named, seen = [], set()
+        for k, s in enumerate(stages):
+            for key in ("name", "type"):
+                if not s.get(key):
+                    raise ConfigError(f"curriculum.stages[{k}] has no {key!r}; each stage needs "
+                                      "name, type and optional params")
+            if s["name"] in seen:
+                raise ConfigError(f"curriculum.stages[{k}].name {s['name']!r} is used twice; "
+                                  "stage names must be unique")
+            seen.add(s["name"])
+            named.append((s["name"], s))
+    else:
+        named = []
+        for name, s in stages.items():
+            s = dict(s or {})
+            if s.get("name") and s["name"] != name:
+                raise ConfigError(f"curriculum.stages.{name}.name is {s['name']!r}; a stage's name is "
+                                  "its key (leave name out)")
+            if not s.get("type"):
+                raise ConfigError(f"curriculum.stages.{name} has no type; each stage needs a type "
+                                  "(a registered stage) and optional params")
+            named.append((name, s))
+    order = list(curriculum.get("order") or [])
+    if order:
+        by_name = dict(named)
+        unknown = [n for n in order if n not in by_name]
+        twice = sorted({n for n in order if order.count(n) > 1})
+        if unknown or twice:
+            raise ConfigError(f"curriculum.order names {'unknown stages ' + ', '.join(unknown) if unknown else ''}"
+                              f"{'; ' if unknown and twice else ''}{'stages twice: ' + ', '.join(twice) if twice else ''}"
+                              f"; allowed: the stages of curriculum.stages ({', '.join(by_name)}), each once")
+        named = [(n, by_name[n]) for n in order]
+    return [{"name": name, "type": s["type"], "params": dict(s.get("params") or {}),
+             "paper": dict(s.get("paper") or {})} for name, s in named]
 
 
 @dataclass

@@ -25,7 +25,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ppsframework.body import AgentView, Body
-from ppsframework.config import ConfigError, stage_references
+from ppsframework.config import ConfigError, stage_references, stage_specs
 from ppsframework.errors import UnknownPluginError
 from ppsframework.graph import PPSGraph
 from ppsframework.plugins import Plugins
@@ -148,21 +148,8 @@ class Stage(abc.ABC):
 
 
 def _stage_specs(cfg: DictConfig) -> list[dict]:
-    cur = cfg.get("curriculum")
-    if cur is None or not cur.get("stages"):
-        return []
-    specs = OmegaConf.to_container(cur.stages, resolve=True)
-    seen = set()
-    for k, s in enumerate(specs):
-        for key in ("name", "type"):
-            if not s.get(key):
-                raise ConfigError(f"curriculum.stages[{k}] has no {key!r}; each stage needs "
-                                 "name, type and optional params")
-        if s["name"] in seen:
-            raise ConfigError(f"curriculum.stages[{k}].name {s['name']!r} is used twice; "
-                             "stage names must be unique")
-        seen.add(s["name"])
-    return specs
+    """The stages of ``cfg.curriculum`` in order (:func:`ppsframework.config.stage_specs`)."""
+    return stage_specs(cfg.get("curriculum"))
 
 
 @dataclass

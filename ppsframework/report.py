@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from omegaconf import OmegaConf
+from omegaconf import ListConfig, OmegaConf
 
 
 def write_report(run_dir: Path, plugins=None) -> Path:
@@ -54,21 +54,24 @@ def add_paper_numbers(cfg) -> None:
     configuration): from the file of the same stages if there is one, else, stage by stage, from
     the stage of the same name and type in paper.yaml or another file, so a run made before a
     curriculum file gained or lost a stage keeps its paper column."""
-    from ppsframework.config import conf_dir
+    from ppsframework.config import conf_dir, stage_specs
 
-    names = [s.name for s in cfg.curriculum.stages]
+    mine = stage_specs(cfg.curriculum)
+    names = [s["name"] for s in mine]
     files = sorted((conf_dir() / "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
     exact, by_stage = None, {}
     for option in files:
-        stages = OmegaConf.load(option).get("stages") or []
-        if exact is None and [s.get("name") for s in stages] == names:
+        stages = stage_specs(OmegaConf.load(option))
+        if exact is None and [s["name"] for s in stages] == names:
             exact = stages
         for s in stages:
-            if s.get("paper"):
-                by_stage.setdefault((s.get("name"), s.get("type")), s.get("paper"))
-    for k, mine in enumerate(cfg.curriculum.stages):
-        theirs = exact[k].get("paper") if exact is not None else None
-        mine["paper"] = theirs or by_stage.get((mine.name, mine.get("type"))) or {}
+            if s["paper"]:
+                by_stage.setdefault((s["name"], s["type"]), s["paper"])
+    held = cfg.curriculum.stages
+    for k, spec in enumerate(mine):
+        theirs = exact[k]["paper"] if exact is not None else None
+        entry = held[k] if isinstance(held, ListConfig) else held[spec["name"]]
+        entry["paper"] = theirs or by_stage.get((spec["name"], spec["type"])) or {}
 
 
 def headline(summary: dict, specs: list[dict]) -> list[str]:

@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 from omegaconf import DictConfig, OmegaConf
 
+from ppsframework.config import stage_specs
 from ppsframework.records import complete_records, write_json_atomic
 
 
@@ -57,9 +58,16 @@ def fingerprint(cfg: DictConfig) -> dict:
     c = OmegaConf.to_container(cfg, resolve=True)
     for key in UNRECORDED_KEYS:
         c.pop(key, None)
-    for stage in (c.get("curriculum") or {}).get("stages") or []:
+    stages = (c.get("curriculum") or {}).get("stages") or []
+    for stage in stages.values() if isinstance(stages, dict) else stages:
         stage.pop("paper", None)  # the paper's numbers are for the report only
     return c
+
+
+def _recorded_stages(config: dict) -> list[dict]:
+    """The stages of a fingerprint in order, as what decides their records: name, type, params
+    (the same for the list an older run.json holds and for stages by name)."""
+    return [{k: s[k] for k in ("name", "type", "params")} for s in stage_specs(config.get("curriculum"))]
 
 
 def checkpoint_path(run_dir: Path, name: str) -> Path:
@@ -112,8 +120,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         raise ResumeMismatchError(
             f"{run_dir} was started with another configuration (differs in: {', '.join(diff)}); "
             "use another hydra.run.dir or the original overrides")
-    old_stages = (old.get("curriculum") or {}).get("stages") or []
-    new_stages = (fp.get("curriculum") or {}).get("stages") or []
+    old_stages = _recorded_stages(old)
+    new_stages = _recorded_stages(fp)
     for k, spec in enumerate(old_stages):
         state = begun(run_dir, spec["name"])
         if state is None:

@@ -64,7 +64,7 @@ def _cfg(stages, seed=0):
     from ppsframework.config import StageSpec
 
     cfg = compose([f"seed={seed}"])
-    OmegaConf.update(cfg, "curriculum.stages", [StageSpec(**s) for s in stages], merge=False)
+    cfg.curriculum.stages = {s["name"]: StageSpec(**{k: v for k, v in s.items() if k != "name"}) for s in stages}
     return cfg
 
 
@@ -120,9 +120,18 @@ def test_bad_curriculum_entries_are_named(tmp_path):
     with pytest.raises(ConfigError, match="curriculum stage 0 'a' \\(type nope\\): unknown stage 'nope'; "
                                           "registered stage names: .*count"):
         run_curriculum(_cfg([{"name": "a", "type": "nope"}]), tmp_path / "1", _plugins(), FakeWorld)
-    with pytest.raises(ValueError, match=r"curriculum.stages\[1\].name 'a' is used twice"):
-        run_curriculum(_cfg([{"name": "a", "type": "count"}, {"name": "a", "type": "count"}]),
-                       tmp_path / "2", _plugins(), FakeWorld)
+    from ppsframework.config import stage_specs
+
+    # the older form a run.json holds: a list of stages, each naming itself
+    with pytest.raises(ConfigError, match=r"curriculum.stages\[1\].name 'a' is used twice"):
+        stage_specs({"stages": [{"name": "a", "type": "count"}, {"name": "a", "type": "count"}]})
+    with pytest.raises(ConfigError, match=r"curriculum.stages.b has no type"):
+        stage_specs({"stages": {"a": {"type": "count"}, "b": {"params": {}}}})
+    with pytest.raises(ConfigError, match=r"curriculum.order names unknown stages c; stages twice: a; "
+                                          r"allowed: the stages of curriculum.stages \(a, b\), each once"):
+        stage_specs({"stages": {"a": {"type": "count"}, "b": {"type": "count"}}, "order": ["a", "c", "a"]})
+    assert [s["name"] for s in stage_specs({"stages": {"a": {"type": "count"}, "b": {"type": "count"}},
+                                            "order": ["b"]})] == ["b"]
 
 
 def test_bad_push_settings_are_named():
@@ -141,11 +150,16 @@ def test_bad_push_settings_are_named():
 
 def test_every_curriculum_composes_and_names_registered_stages():
     plugins = build_plugin_manager()
-    for option in sorted(p.stem for p in (ROOT / "conf" / "curriculum").glob("*.yaml")):
-        cfg = compose([f"curriculum={option}"])
-        assert cfg.curriculum.stages
-        for s in cfg.curriculum.stages:
-            assert s.type in plugins.registry("stage")
+    from ppsframework.config import stage_specs
+
+    options = [f"curriculum={p.stem}" for p in (ROOT / "conf" / "curriculum").glob("*.yaml")]
+    options += [f"experiment={p.stem}" for p in (ROOT / "conf" / "experiment").glob("*.yaml")]
+    assert "curriculum=paper" in options and "experiment=measured" in options
+    for option in sorted(options):
+        specs = stage_specs(compose([option]).curriculum)
+        assert specs, option
+        for s in specs:
+            assert s["type"] in plugins.registry("stage"), (option, s)
 
 
 # ------------------------------------------------------------------ the real stages (slow)

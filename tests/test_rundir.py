@@ -39,16 +39,16 @@ def _records(run_dir):
 # --- validated before any work -----------------------------------------------------------------
 
 @pytest.mark.parametrize("override, message", [
-    ("curriculum.stages.2.params.trials=-2",
+    ("curriculum.stages.reach_random.params.trials=-2",
      r"curriculum stage 2 'reach_random' \(type reach\): stage\.reach\.params\.trials = -2; allowed: >= 1"),
-    ("curriculum.stages.12.params.apertures=[0,1.5]",
+    ("curriculum.stages.aperture_sweep.params.apertures=[0,1.5]",
      r"stage 12 'aperture_sweep' .*apertures = \[0\.0, 1\.5\]; allowed: >= 0\.0 and <= 1\.0 \(each\)"),
-    ("curriculum.stages.3.params.from_stage=reach_nope",
+    ("curriculum.stages.learn_intersection.params.from_stage=reach_nope",
      r"stage 3 'learn_intersection' .*from_stage = 'reach_nope' names no earlier stage of this "
      r"curriculum; allowed: babble, observe_bumps, reach_random"),
-    ("curriculum.stages.3.params.from_stage=learn_nearest",  # a stage that comes later
+    ("curriculum.stages.learn_intersection.params.from_stage=learn_nearest",  # a stage that comes later
      r"from_stage = 'learn_nearest' names no earlier stage"),
-    ("+curriculum.stages.22.params.trails=3",
+    ("+curriculum.stages.grasp_methods.params.trails=3",
      r"curriculum stage 22 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
     ("body.name=baxterr", r"body: unknown body 'baxterr'; registered body names: baxter"),
 ])
@@ -75,7 +75,7 @@ def test_validate_writes_nothing_and_says_what_would_happen(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "valid: 20 stages (babble, observe_bumps" in out.stdout and "a new run" in out.stdout
     assert not (tmp_path / "r").exists()
-    out = subprocess.run([str(BIN / "pps-run"), "--validate", "curriculum.stages.2.params.trials=-2"],
+    out = subprocess.run([str(BIN / "pps-run"), "--validate", "curriculum.stages.reach_random.params.trials=-2"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert "pps-run: curriculum stage 2 'reach_random'" in out.stderr
@@ -91,7 +91,7 @@ def test_stages_not_begun_may_change_and_be_appended(tmp_path):
     with pytest.raises(KeyboardInterrupt):  # b has begun: it keeps its params (and crashes again)
         _run(edited, tmp_path)
     started = json.loads((tmp_path / "run.json").read_text())
-    assert [s["params"]["trials"] for s in started["config"]["curriculum"]["stages"]] == [3, 4, 5, 1]
+    assert [s["params"]["trials"] for s in started["config"]["curriculum"]["stages"].values()] == [3, 4, 5, 1]
     assert started["edits"][0]["stages"] == ["c", "d"]
 
 

@@ -16,10 +16,10 @@ BIN = Path(sys.executable).parent
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-def _fake_run(d: Path, seed: int, stages: dict, curriculum: str = "paper") -> Path:
+def _fake_run(d: Path, seed: int, stages: dict, curriculum: str = "default") -> Path:
     """A run directory as pps-run leaves it: run.json (config) and summary.json (figures)."""
     cur = OmegaConf.to_container(OmegaConf.load(CONF / "curriculum" / f"{curriculum}.yaml"))
-    for s in cur["stages"]:
+    for s in cur["stages"].values():
         s.pop("paper", None)  # a run's config does not carry the paper's numbers
     d.mkdir(parents=True)
     (d / "run.json").write_text(json.dumps({"config": {"seed": seed, "curriculum": cur}, "commit": "abc"}))
@@ -46,7 +46,8 @@ def test_seeds_report_without_paper_numbers_still_writes_its_table(tmp_path):
     the report still goes into the (new) output folder."""
     a = _fake_run(tmp_path / "a", 0, {"babble": {"nodes": 30}}, "babble")
     run = json.loads((a / "run.json").read_text())
-    run["config"]["curriculum"]["stages"][0]["name"] = "my_babble"
+    stages = run["config"]["curriculum"]["stages"]
+    stages["my_babble"] = stages.pop("babble")
     (a / "run.json").write_text(json.dumps(run))
     out = write_seeds_report([a], tmp_path / "new" / "out")
     assert out.exists() and "seed 0" in out.read_text()
@@ -54,15 +55,15 @@ def test_seeds_report_without_paper_numbers_still_writes_its_table(tmp_path):
 
 
 def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
-    """A run whose stage list no longer matches any curriculum file (here: the paper's protocol
+    """A run whose stages no longer match any curriculum file (here: the default protocol
     without compare_approaches) takes each stage's paper numbers from the stage of the same name
     and type; a stage no file knows gets none."""
     a = _fake_run(tmp_path / "old", 0, {"reach_jacobian": {"reliability_final": 0.9},
                                         "mine": {"grasp": 3}})
     run = json.loads((a / "run.json").read_text())
     stages = run["config"]["curriculum"]["stages"]
-    stages[:] = [s for s in stages if s["name"] != "compare_approaches"]
-    stages.append({"name": "mine", "type": "grasp", "params": {}})
+    del stages["compare_approaches"]
+    stages["mine"] = {"type": "grasp", "params": {}}
     (a / "run.json").write_text(json.dumps(run))
     text = write_seeds_report([a], tmp_path / "out").read_text()
     assert "| reach_jacobian | reliability_final | 90.0% | 90.0% | 90.0% – 90.0% | 100.0% |" in text
@@ -70,7 +71,7 @@ def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
 
 
 def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
-    a = _fake_run(tmp_path / "a", 0, {}, "paper")
+    a = _fake_run(tmp_path / "a", 0, {}, "default")
     b = _fake_run(tmp_path / "b", 1, {}, "quick")
     with pytest.raises(ValueError, match="different curricula: stage 'babble' is"):
         write_seeds_report([a, b], tmp_path)
@@ -85,13 +86,13 @@ def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
 def test_multirun_over_seeds_with_the_joblib_launcher_then_seeds_report(tmp_path):
     sweep = tmp_path / "sweep"
     out = subprocess.run([str(BIN / "pps-run"), "-m", "seed=0,1", "curriculum=babble",
-                          "curriculum.stages.0.params.nodes=25", "parallel.workers=1",
+                          "curriculum.stages.babble.params.nodes=25", "parallel.workers=1",
                           "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     runs = sorted(p.parent for p in sweep.glob("*/summary.json"))
-    assert [r.name for r in runs] == ["curriculum.stages.0.params.nodes=25,curriculum=babble,seed=0",
-                                      "curriculum.stages.0.params.nodes=25,curriculum=babble,seed=1"]
+    assert [r.name for r in runs] == ["curriculum.stages.babble.params.nodes=25,curriculum=babble,seed=0",
+                                      "curriculum.stages.babble.params.nodes=25,curriculum=babble,seed=1"]
     assert [json.loads((r / "run.json").read_text())["config"]["seed"] for r in runs] == [0, 1]
     graphs = [(r / "graph.npz").read_bytes() for r in runs]
     assert graphs[0] != graphs[1], "each seed babbles its own graph"

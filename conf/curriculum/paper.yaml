@@ -1,46 +1,42 @@
-# The paper's protocol, in order.  Each stage: a unique name, a registered type, its params.
+# The paper's protocol and nothing more (Juett & Kuipers): babbling, the reach methods (1)-(4),
+# the Palmar monitoring, the aperture and cosine rules, the cosine approach, the wrist examples
+# from the successful grasps (the paper's linear search over q7), fine-tuning and the test
+# placements; the paper's figures beside each.  The default protocol (default.yaml) adds the
+# stages beyond the paper.  pps-run curriculum=paper
 stages:
-  - name: babble
+  babble:
     type: babble
     params: {nodes: 3000, sigma_fraction: 0.1}
     paper: {nodes: 3000, chain_edges: 2999}
-  - name: observe_bumps
+  observe_bumps:
     type: observe_bumps
     params: {min_rare: 20, max_trials: 1000, n_blocks: 3}
     paper: {trajectories: 102, iou_values: 306, rare_cluster: 21}
-  - name: reach_random
+  reach_random:
     type: reach
     params: {selection: random, trials: 40}
     paper: {reliability_final: 0.2, reliability_true: null}
-  - name: learn_intersection
+  learn_intersection:
     type: learn_intersection
     params: {from_stage: observe_bumps}
     paper: {feature: p_f, best_group: mask and depth, best_p: 0.64}
-  - name: reach_candidates
+  reach_candidates:
     type: reach
     params: {selection: candidates, trials: 40, intersection_from: learn_intersection}
     paper: {reliability_final: 0.525, reliability_true: null}
-  - name: learn_nearest
+  learn_nearest:
     type: learn_nearest
     params: {from_stage: reach_candidates}
     paper: {feature: f_c}
-  - name: reach_nearest
+  reach_nearest:
     type: reach
     params: {selection: nearest, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: 0.775, reliability_true: null}
-  - name: reach_jacobian
+  reach_jacobian:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: 1.0, reliability_true: null}
-  - name: push_sweep
-    type: push_sweep
-    params: {trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
-    paper: {reliability_final: null, reliability_true: null}
-  - name: reach_test
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
-    paper: {reliability_final: null, reliability_true: null}
-  - name: reach_methods
+  reach_methods:
     type: compare
     params:
       rows:
@@ -48,49 +44,38 @@ stages:
         - {stage: reach_candidates, label: "(2) random candidate", paper: 0.525}
         - {stage: reach_nearest, label: "(3) nearest candidate", paper: 0.775}
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
-        - {stage: push_sweep, label: "(5) + push-through (beyond the paper)", paper: null}
-        - {stage: reach_test, label: "(5) on test placements", paper: null}
-  - name: palmar_monitoring
+  palmar_monitoring:
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}
     paper: {palmar_bumps_total: 12, grasp: 5}
-  - name: aperture_sweep
+  aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 40}
     paper: {aperture: 1.0}
-  - name: learn_cosine
+  learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
-  - name: grasp_cosine
+  grasp_cosine:
     type: grasp
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
-  - name: compare_approaches
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
-  - name: approach_babble
-    type: approach_babble
-    params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
-  - name: compare_tie_breaks
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
-  - name: wrist_search
+  wrist_search:
     type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
-  - name: grasp_wrist
+    params: {from_stage: grasp_cosine, values: 17, examples_from: grasps, aperture_from: aperture_sweep, approach_from: learn_cosine}
+  grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
-  - name: fine_tune
+  fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
-  - name: grasp_test
+  grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
-  - name: grasp_methods
+  grasp_methods:
     type: compare
     params:
       columns: [grasp, palmar_bump, true_grasp]

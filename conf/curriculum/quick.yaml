@@ -1,36 +1,36 @@
-# The same stages as paper.yaml, small enough for tests and smoke runs.
+# The same stages as default.yaml, small enough for tests and smoke runs.
 stages:
-  - name: babble
+  babble:
     type: babble
     params: {nodes: 300, sigma_fraction: 0.1, densify_factor: 1.5}
-  - name: observe_bumps
+  observe_bumps:
     type: observe_bumps
     params: {min_rare: 5, max_trials: 8, n_blocks: 3}
-  - name: reach_random
+  reach_random:
     type: reach
     params: {selection: random, trials: 8}
-  - name: learn_intersection
+  learn_intersection:
     type: learn_intersection
     params: {from_stage: observe_bumps}
-  - name: reach_candidates
+  reach_candidates:
     type: reach
     params: {selection: candidates, trials: 8, intersection_from: learn_intersection}
-  - name: learn_nearest
+  learn_nearest:
     type: learn_nearest
     params: {from_stage: reach_candidates}
-  - name: reach_nearest
+  reach_nearest:
     type: reach
     params: {selection: nearest, trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
-  - name: reach_jacobian
+  reach_jacobian:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
-  - name: push_sweep
+  push_sweep:
     type: push_sweep
     params: {trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
-  - name: reach_test
+  reach_test:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 8, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
-  - name: reach_methods
+  reach_methods:
     type: compare
     params:
       rows:
@@ -40,40 +40,40 @@ stages:
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
         - {stage: push_sweep, label: "(5) + push-through (beyond the paper)", paper: null}
         - {stage: reach_test, label: "(5) on test placements", paper: null}
-  - name: palmar_monitoring
+  palmar_monitoring:
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}
-  - name: aperture_sweep
+  aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 8}
-  - name: learn_cosine
+  learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
-  - name: grasp_cosine
+  grasp_cosine:
     type: grasp
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}
-  - name: compare_approaches
+  compare_approaches:
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
-  - name: approach_babble
+  approach_babble:
     type: approach_babble
     params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
-  - name: compare_tie_breaks
+  compare_tie_breaks:
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
-  - name: wrist_search
+  wrist_search:
     type: wrist_search
     params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
-  - name: grasp_wrist
+  grasp_wrist:
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
-  - name: fine_tune
+  fine_tune:
     type: fine_tune
     params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
-  - name: grasp_test
+  grasp_test:
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
-  - name: grasp_methods
+  grasp_methods:
     type: compare
     params:
       columns: [grasp, palmar_bump, true_grasp]

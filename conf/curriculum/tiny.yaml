@@ -1,62 +1,62 @@
 # Every reach stage with a handful of trials: for the resume and determinism tests.
 stages:
-  - name: babble
+  babble:
     type: babble
     params: {nodes: 120, sigma_fraction: 0.1, densify_factor: 1.5}
-  - name: observe_bumps
+  observe_bumps:
     type: observe_bumps
     params: {min_rare: 3, max_trials: 6, min_trials: 6, n_blocks: 3}
-  - name: focused_babble
+  focused_babble:
     type: focused_babble
     params: {nodes: 60, densify_factor: 1.5}
-  - name: measure_jacobians
+  measure_jacobians:
     type: measure_jacobians
     params: {delta: 0.03}
-  - name: reach_random
+  reach_random:
     type: reach
     params: {selection: random, trials: 3}
-  - name: learn_intersection
+  learn_intersection:
     type: learn_intersection
     params: {from_stage: observe_bumps, min_trials: 1}
-  - name: reach_candidates
+  reach_candidates:
     type: reach
     params: {selection: candidates, trials: 4, intersection_from: learn_intersection}
-  - name: learn_nearest
+  learn_nearest:
     type: learn_nearest
     params: {from_stage: reach_candidates, min_trials: 1}
-  - name: reach_jacobian
+  reach_jacobian:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 3, intersection_from: learn_intersection, selection_from: learn_nearest}
-  - name: push_sweep
+  push_sweep:
     type: push_sweep
     params: {trials: 2, lengths: [0.0, 0.5], intersection_from: learn_intersection, selection_from: learn_nearest}
-  - name: palmar_monitoring
+  palmar_monitoring:
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}
-  - name: aperture_sweep
+  aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.5, 1.0], trials: 2}
-  - name: learn_cosine
+  learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep, min_trials: 1}
-  - name: grasp_cosine
+  grasp_cosine:
     type: grasp
     params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
-  - name: compare_approaches
+  compare_approaches:
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
-  - name: approach_babble
+  approach_babble:
     type: approach_babble
     params: {nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
-  - name: compare_tie_breaks
+  compare_tie_breaks:
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 2, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
-  - name: wrist_search
+  wrist_search:
     type: wrist_search
     params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
-  - name: fine_tune
+  fine_tune:
     type: fine_tune
     params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
-  - name: grasp_test
+  grasp_test:
     type: grasp
     params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}

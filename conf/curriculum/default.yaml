@@ -1,51 +1,49 @@
-# The paper's protocol (paper.yaml) with one stage more, beyond the paper: after observe_bumps the
-# agent babbles as many nodes again, in smaller steps, from the nodes whose palm is seen where
-# blocks appeared (README: "What limits reaching and grasping here").
+# The default protocol: the paper's (paper.yaml) and, beyond the paper, push_sweep (the reach's
+# push-through), reach_test, compare_approaches, approach_babble and compare_tie_breaks (the
+# learned approach), with the wrist sweeps on the kept approach's trials.  Stages by name, run in
+# the order written; each: a registered type, its params, and the paper's figures where it has them.
 stages:
-  - name: babble
+  babble:
     type: babble
     params: {nodes: 3000, sigma_fraction: 0.1}
     paper: {nodes: 3000, chain_edges: 2999}
-  - name: observe_bumps
+  observe_bumps:
     type: observe_bumps
     params: {min_rare: 20, max_trials: 1000, n_blocks: 3}
     paper: {trajectories: 102, iou_values: 306, rare_cluster: 21}
-  - name: focused_babble
-    type: focused_babble
-    params: {nodes: 3000, sigma_fraction: 0.05}
-  - name: reach_random
+  reach_random:
     type: reach
     params: {selection: random, trials: 40}
     paper: {reliability_final: 0.2, reliability_true: null}
-  - name: learn_intersection
+  learn_intersection:
     type: learn_intersection
     params: {from_stage: observe_bumps}
     paper: {feature: p_f, best_group: mask and depth, best_p: 0.64}
-  - name: reach_candidates
+  reach_candidates:
     type: reach
     params: {selection: candidates, trials: 40, intersection_from: learn_intersection}
     paper: {reliability_final: 0.525, reliability_true: null}
-  - name: learn_nearest
+  learn_nearest:
     type: learn_nearest
     params: {from_stage: reach_candidates}
     paper: {feature: f_c}
-  - name: reach_nearest
+  reach_nearest:
     type: reach
     params: {selection: nearest, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: 0.775, reliability_true: null}
-  - name: reach_jacobian
+  reach_jacobian:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: 1.0, reliability_true: null}
-  - name: push_sweep
+  push_sweep:
     type: push_sweep
     params: {trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
     paper: {reliability_final: null, reliability_true: null}
-  - name: reach_test
+  reach_test:
     type: reach
     params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
     paper: {reliability_final: null, reliability_true: null}
-  - name: reach_methods
+  reach_methods:
     type: compare
     params:
       rows:
@@ -55,44 +53,47 @@ stages:
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
         - {stage: push_sweep, label: "(5) + push-through (beyond the paper)", paper: null}
         - {stage: reach_test, label: "(5) on test placements", paper: null}
-  - name: palmar_monitoring
+  palmar_monitoring:
     type: palmar_monitoring
     params: {from_stage: reach_jacobian}
     paper: {palmar_bumps_total: 12, grasp: 5}
-  - name: aperture_sweep
+  aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 40}
     paper: {aperture: 1.0}
-  - name: learn_cosine
+  learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
-  - name: grasp_cosine
+  grasp_cosine:
     type: grasp
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
-  - name: compare_approaches
+  compare_approaches:
     type: compare_approaches
     params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
-  - name: approach_babble
+  approach_babble:
     type: approach_babble
-    params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, graph_from: [babble, focused_babble]}
-  - name: wrist_search
+    params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
+  compare_tie_breaks:
+    type: compare_approaches
+    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
+  wrist_search:
     type: wrist_search
-    params: {from_stage: compare_approaches, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_approaches}
-  - name: grasp_wrist
+    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+  grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
-  - name: fine_tune
+  fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
-  - name: grasp_test
+  grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
-  - name: grasp_methods
+  grasp_methods:
     type: compare
     params:
       columns: [grasp, palmar_bump, true_grasp]
