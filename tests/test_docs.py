@@ -1,0 +1,118 @@
+"""Every Python example in docs/ runs, and does what the text around it says."""
+from __future__ import annotations
+
+import json
+import re
+import sys
+import types
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ppsframework.plugins import build_plugin_manager
+from tests.conftest import ROOT
+
+
+def _examples() -> dict[str, dict]:
+    """Each ```python block of docs/*.md, run in a namespace of its own, keyed by the first class
+    or function it defines."""
+    out = {}
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        for block in re.findall(r"```python\n(.*?)```", doc.read_text(), re.S):
+            name = re.search(r"^(?:class|def) (\w+)", block, re.M).group(1)
+            module = types.ModuleType(f"docs_example_{name}")  # a module, as a plugin's would be
+            sys.modules[module.__name__] = module
+            exec(compile(block, f"{doc.name}:{name}", "exec"), module.__dict__)
+            out[name] = module.__dict__
+    return out
+
+
+EXAMPLES = _examples()
+
+
+def test_every_example_in_docs_is_tested_here():
+    assert set(EXAMPLES) == {"DepthGap", "BumpRateParams", "create_my_reach", "LargeObjectsParams",
+                             "NarrowBaxterParams"}
+
+
+def test_feature_example_is_evaluated_with_the_built_in_features():
+    from ppsframework.features import Situation, features_of_kind
+    from tests.test_graph import linear_graph
+
+    plugins = build_plugin_manager([EXAMPLES["DepthGap"]["DepthGapPlugin"]()])
+    centre = features_of_kind(plugins, "centre")
+    assert {"f_depth_gap", "f_c", "f_d"} <= set(centre)
+    graph = linear_graph(30)[0]
+    s = Situation(np.zeros((120, 160), bool), np.array([10.0, 12.0]), np.array([80.0, 60.0, 11.0]))
+    np.testing.assert_allclose(centre["f_depth_gap"](graph, s), centre["f_d"](graph, s))
+
+
+def test_stage_example_summarises_another_stages_records_and_is_checked_before_work(tmp_path):
+    from ppsframework.config import ConfigError
+    from ppsframework.curriculum import plan_run
+    from tests.test_curriculum import _cfg
+
+    ns = EXAMPLES["BumpRateParams"]
+    plugins = build_plugin_manager([ns["BumpRatePlugin"]()])
+    stage = plugins.create("stage", "bump_rate", {"from_stage": "reach_test"})
+    (tmp_path / "records").mkdir()
+    recs = [{"observed": {"bump_final": k < 3}, "truth": {"bump": k < 4}} for k in range(4)]
+    (tmp_path / "records" / "reach_test.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    out = stage.run(SimpleNamespace(run_dir=tmp_path, name="my_rate"))
+    assert out == {"trials": 4, "bump_rate": 0.75, "true_bump_rate": 1.0}
+    with pytest.raises(ConfigError, match=r"bump_rate.params.min_trials = 0; allowed: >= 1"):
+        plugins.create("stage", "bump_rate", {"min_trials": 0})
+    # in a curriculum, its from_stage must be an earlier stage
+    cfg = _cfg([{"name": "my_rate", "type": "bump_rate", "params": {"from_stage": "reach_test"}}])
+    with pytest.raises(ConfigError, match="from_stage = 'reach_test' names no earlier stage"):
+        plan_run(cfg, plugins)
+
+
+def test_skill_example_builds_a_tree_of_the_registered_leaves():
+    import py_trees
+
+    root = EXAMPLES["create_my_reach"]["create_my_reach"]()
+    assert isinstance(root, py_trees.composites.Sequence) and root.name == "MyReach"
+    names = [c.name for c in root.children]
+    assert names[:4] == ["ObserveScene", "SelectTarget", "SelectCandidates", "Nearest"]
+    assert len(names) > 7
+
+
+def test_perception_example_leaves_out_small_objects(world):
+    ns = EXAMPLES["LargeObjectsParams"]
+    plugins = build_plugin_manager([ns["LargeObjectsPlugin"]()])
+    body = world.body
+    body.place_blocks(body.random_placements(np.random.default_rng(0), 1)[0])
+    try:
+        senses = body.senses()
+        everything = plugins.create("perception", "color", {}, body.info).objects(senses)
+        assert everything
+        areas = sorted(int(o.mask.sum()) for o in everything)
+        cut = areas[0] + 1  # leaves out the smallest object seen
+        large = plugins.create("perception", "large_objects", {"min_area_px": cut}, body.info)
+        assert len(large.objects(senses)) == sum(a >= cut for a in areas) < len(everything)
+        colour = plugins.create("perception", "color", {}, body.info)
+        assert (large.hand(senses) is None) == (colour.hand(senses) is None)  # the hand as the inner backend sees it
+    finally:
+        body.place_blocks(None)
+
+
+def test_body_example_registers_with_its_own_defaults():
+    ns = EXAMPLES["NarrowBaxterParams"]
+    plugins = build_plugin_manager([ns["NarrowBaxterPlugin"]()])
+    params = plugins.params_for("body", "narrow_baxter", {})
+    assert params.fovy_deg == 40.0 and params.mesh_ratio == 0.1
+
+
+@pytest.mark.slow
+def test_body_example_builds_a_world_with_the_narrower_camera():
+    from ppsframework.config import SceneConfig
+
+    ns = EXAMPLES["NarrowBaxterParams"]
+    plugins = build_plugin_manager([ns["NarrowBaxterPlugin"]()])
+    body = plugins.create("body", "narrow_baxter", {}, SceneConfig())
+    try:
+        assert body.info.name == "baxter" and body.senses().rgb.shape == (120, 160, 3)
+    finally:
+        body.close()
