@@ -73,7 +73,9 @@ class CurriculumConfig:
     stages that run and their order (an experiment file can drop or move a stage with it).
     Override a stage by name: ``curriculum.stages.reach_test.params.trials=80``."""
 
-    stages: dict[str, StageSpec] = field(default_factory=dict)
+    stages: dict[str, Any] = field(default_factory=dict)
+    """Each value a :class:`StageSpec` (checked by :func:`stage_specs`: left untyped here so that
+    ``+curriculum.stages.NAME={type: ..., params: {...}}`` can add a stage from the command line)."""
     order: list[str] = field(default_factory=list)
 
 
@@ -101,8 +103,16 @@ def stage_specs(curriculum: Any) -> list[dict]:
             named.append((s["name"], s))
     else:
         named = []
+        allowed = [f.name for f in dataclasses.fields(StageSpec)]
         for name, s in stages.items():
-            s = dict(s or {})
+            if not isinstance(s, dict):
+                raise ConfigError(f"curriculum.stages.{name} is {s!r}; a stage is a mapping of "
+                                  f"{', '.join(allowed)}")
+            s = dict(s)
+            unknown = sorted(set(s) - set(allowed))
+            if unknown:
+                raise ConfigError(f"curriculum.stages.{name}: unknown key(s) {', '.join(unknown)}; "
+                                  f"allowed: {', '.join(allowed)}")
             if s.get("name") and s["name"] != name:
                 raise ConfigError(f"curriculum.stages.{name}.name is {s['name']!r}; a stage's name is "
                                   "its key (leave name out)")

@@ -64,7 +64,8 @@ def _cfg(stages, seed=0):
     from ppsframework.config import StageSpec
 
     cfg = compose([f"seed={seed}"])
-    cfg.curriculum.stages = {s["name"]: StageSpec(**{k: v for k, v in s.items() if k != "name"}) for s in stages}
+    cfg.curriculum.stages = {s["name"]: OmegaConf.structured(StageSpec(**{k: v for k, v in s.items() if k != "name"}))
+                             for s in stages}
     return cfg
 
 
@@ -125,6 +126,8 @@ def test_bad_curriculum_entries_are_named(tmp_path):
     # the older form a run.json holds: a list of stages, each naming itself
     with pytest.raises(ConfigError, match=r"curriculum.stages\[1\].name 'a' is used twice"):
         stage_specs({"stages": [{"name": "a", "type": "count"}, {"name": "a", "type": "count"}]})
+    with pytest.raises(ConfigError, match=r"curriculum.stages.a: unknown key\(s\) parms; allowed: type, params, paper, name"):
+        stage_specs({"stages": {"a": {"type": "count", "parms": {"trials": 3}}}})
     with pytest.raises(ConfigError, match=r"curriculum.stages.b has no type"):
         stage_specs({"stages": {"a": {"type": "count"}, "b": {"params": {}}}})
     with pytest.raises(ConfigError, match=r"curriculum.order names unknown stages c; stages twice: a; "

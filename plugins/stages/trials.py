@@ -1,7 +1,16 @@
 """Running trials: one trial per placement, each from a reset world with a fresh tree, recorded
 in order and resumable from where the records end; in joblib worker processes when the run has
 more than one (each worker builds the run's world once and keeps it).  The reach and grasp
-stages all run their trials through :func:`run_trials`."""
+stages all run their trials through :func:`run_trials`, and so may a third party's stage:
+
+    learned = learned_choices(ctx, {"bump_detector": "observe_bumps", ...})   # finished stages
+    run_trials(ctx, placements(ctx, "train", 40, 1), make_tree, learned, params)
+
+``params`` gives ``aperture``, ``retries`` and ``watch`` (``ReachParams`` has them);
+``make_tree()`` builds a fresh tree for each trial (a module-level function, so that worker
+processes can be handed it).  Each record holds the plan, what the agent observed and, apart,
+ground truth (``truth``), for evaluation only.
+"""
 from __future__ import annotations
 
 import json
@@ -14,6 +23,7 @@ from actions.trees import run_tree
 from ppsframework.curriculum import StageContext
 from ppsframework.records import jsonable
 from plugins.stages import common
+from plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
 
 
 def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,

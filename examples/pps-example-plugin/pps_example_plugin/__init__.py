@@ -1,0 +1,1 @@
+"""An example third-party plugin for ppsframework (see README.md)."""
