@@ -13,17 +13,18 @@ from actions import behaviours as b
 from actions.services import Services
 
 
-def retry_if_occluded(max_retries: int) -> py_trees.behaviour.Behaviour:
+def retry_if_occluded(max_retries: int, prefix: str = "") -> py_trees.behaviour.Behaviour:
     """Up to ``max_retries`` times: if the hand only occluded the target, repeat the motion up to
-    where it stopped (ignoring changes), continue watching, return and look again."""
-    seq = py_trees.composites.Sequence("Retry", memory=True)
-    seq.add_children([b.NeedsRetry("NeedsRetry"),
-                      b.MoveForwardWatching("ResumeForward", resume=True),
-                      b.ReturnHome("ReturnHomeAgain", watch=True),
-                      b.ObserveOutcome("ObserveOutcomeAgain")])
-    maybe = py_trees.composites.Selector("MaybeRetry", memory=True,
-                                         children=[seq, py_trees.behaviours.Success("NoRetry")])
-    return py_trees.decorators.Repeat("RetryIfOccluded", child=maybe, num_success=max_retries)
+    where it stopped (ignoring changes), continue watching, return and look again.  ``prefix``
+    goes before every node's name (a tree that uses this twice keeps its names distinct)."""
+    seq = py_trees.composites.Sequence(prefix + "Retry", memory=True)
+    seq.add_children([b.NeedsRetry(prefix + "NeedsRetry"),
+                      b.MoveForwardWatching(prefix + "ResumeForward", resume=True),
+                      b.ReturnHome(prefix + "ReturnHomeAgain", watch=True),
+                      b.ObserveOutcome(prefix + "ObserveOutcomeAgain")])
+    maybe = py_trees.composites.Selector(prefix + "MaybeRetry", memory=True,
+                                         children=[seq, py_trees.behaviours.Success(prefix + "NoRetry")])
+    return py_trees.decorators.Repeat(prefix + "RetryIfOccluded", child=maybe, num_success=max_retries)
 
 
 def create_explore_tree() -> py_trees.behaviour.Behaviour:
@@ -72,15 +73,17 @@ def create_reach_tree(selection: str = "random", jacobian: bool = False,
     return root
 
 
-def act_and_classify(retries: int) -> list:
+def act_and_classify(retries: int, prefix: str = "") -> list:
     """Move watching, come back watching the target, look again, retry after occlusions,
-    check for a grasp and classify: the tail every reach and grasp shares."""
-    return [b.MoveForwardWatching("MoveForwardWatching"),
-            b.ReturnHome("ReturnHome", watch=True),
-            b.ObserveOutcome("ObserveOutcome"),
-            retry_if_occluded(retries),
-            b.CheckGrasp("CheckGrasp"),
-            b.ClassifyReach("Classify")]
+    check for a grasp and classify: the tail every reach and grasp shares.  ``prefix`` goes
+    before every node's name, so that a tree composing it twice (a second attempt, say) has
+    distinct names and a record's ``failed_at`` says which one failed."""
+    return [b.MoveForwardWatching(prefix + "MoveForwardWatching"),
+            b.ReturnHome(prefix + "ReturnHome", watch=True),
+            b.ObserveOutcome(prefix + "ObserveOutcome"),
+            retry_if_occluded(retries, prefix),
+            b.CheckGrasp(prefix + "CheckGrasp"),
+            b.ClassifyReach(prefix + "Classify")]
 
 
 def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bool = False,

@@ -450,3 +450,16 @@ def test_an_unknown_tie_break_is_named():
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "tie_break": "tallest"}}))
     with pytest.raises(ValueError, match="tie_break = 'tallest'; allowed: cosine, longest_g"):
         leaf.tick_once()
+
+
+def test_the_shared_tail_composed_twice_keeps_every_name_distinct():
+    import py_trees
+
+    from actions.trees import act_and_classify, create_reach_tree
+
+    root = py_trees.composites.Sequence("Twice", memory=True,
+                                        children=[*act_and_classify(2), *act_and_classify(2, prefix="Again")])
+    names = [n.name for n in root.iterate()]
+    assert len(names) == len(set(names)) and "AgainClassify" in names and "Classify" in names
+    # the built-in trees keep the names their records use
+    assert "MoveForwardWatching" in [n.name for n in create_reach_tree("random").iterate()]
