@@ -82,16 +82,13 @@ if command -v dpkg-query >/dev/null 2>&1; then
     apt_install() {  # quiet, but a failure shows apt's own words
       $SUDO apt-get install -y -qq --no-install-recommends "$@" >"$log" 2>&1 || { tail -20 "$log" >&2; exit 1; }
     }
-    rest=()
-    for p in "${missing[@]}"; do [ "$p" = mesa-vulkan-drivers ] || rest+=("$p"); done
-    if [[ " ${missing[*]} " == *" mesa-vulkan-drivers "* ]]; then
-      if [ "$codename" = bookworm ]; then
-        apt_install -t bookworm-backports mesa-vulkan-drivers
-      else
-        apt_install mesa-vulkan-drivers
-      fi
+    # One apt call, from backports on bookworm: the EGL/GL side of Mesa (what libegl1 and libgl1
+    # pull in) then comes at the Vulkan driver's version, not bookworm's 22.x beside a 25.x.
+    if [ "$codename" = bookworm ]; then
+      apt_install -t bookworm-backports "${missing[@]}"
+    else
+      apt_install "${missing[@]}"
     fi
-    [ "${#rest[@]}" -eq 0 ] || apt_install "${rest[@]}"
     rm -f "$log"
     for p in "${SYSTEM_PACKAGES[@]}"; do
       pkg_ok "$p" && continue
@@ -102,6 +99,14 @@ if command -v dpkg-query >/dev/null 2>&1; then
   fi
 else
   echo "bootstrap: no dpkg/apt; make sure these are installed: $SONAMES" >&2
+fi
+if command -v dpkg-query >/dev/null 2>&1; then
+  mesa_versions=$(for p in mesa-vulkan-drivers mesa-libgallium libgl1-mesa-dri libegl-mesa0 libglx-mesa0 libgbm1; do
+                    pkg_version "$p"; done | sort -u)
+  if [ "$(printf '%s\n' "$mesa_versions" | grep -c .)" -gt 1 ]; then
+    echo "bootstrap: note: Mesa packages of more than one version are installed ($(echo $mesa_versions));" \
+         "on bookworm: apt-get install -t bookworm-backports libgl1-mesa-dri libegl-mesa0 libglx-mesa0 libgbm1" >&2
+  fi
 fi
 
 PY=${PYTHON:-python3}
