@@ -47,7 +47,9 @@ def test_pps_plugins_lists_the_example_with_its_distribution(installed):
 def test_the_example_takes_part_in_a_tiny_curriculum(installed, tmp_path):
     stage = ("+curriculum.stages.careful={type: careful_reach, params: {trials: 2, "
              "intersection_from: learn_intersection, selection_from: learn_nearest}}")
-    out = subprocess.run([str(BIN / "pps-run"), f"hydra.run.dir={tmp_path}", "curriculum=tiny", stage],
+    order = ("curriculum.order=[babble,observe_bumps,reach_random,learn_intersection,reach_candidates,"
+             "learn_nearest,careful]")  # the tiny curriculum up to what the example needs
+    out = subprocess.run([str(BIN / "pps-run"), f"hydra.run.dir={tmp_path}", "curriculum=tiny", stage, order],
                          capture_output=True, text=True, env=installed, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())["stages"]

@@ -108,8 +108,9 @@ def test_wheel_holds_every_module_and_config_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_wheel_install_runs_tiny_curriculum_from_another_directory(tmp_path):
-    """``pip install`` of the wheel (not editable) into a fresh venv; ``pps-run`` from elsewhere.
+def test_wheel_install_runs_from_another_directory(tmp_path):
+    """``pip install`` of the wheel (not editable) into a fresh venv; ``pps-run`` from elsewhere
+    (check-fresh runs the whole tiny curriculum so, in a venv of its own).
 
     The fresh venv gets the dependencies from this venv's site-packages through a path file
     (nothing is downloaded); ppsframework itself comes only from the wheel: this venv's editable
@@ -135,13 +136,14 @@ def test_wheel_install_runs_tiny_curriculum_from_another_directory(tmp_path):
     assert all(Path(p).is_relative_to(site) for p in where), where
     assert where[1].endswith("ppsframework/conf")
 
-    run_dir = elsewhere / "run"
-    out = subprocess.run([str(venv / "bin" / "pps-run"), "curriculum=tiny", f"hydra.run.dir={run_dir}"],
+    run_dir = elsewhere / "run"  # a short run: the configs, the plugins and the world all load from the wheel
+    out = subprocess.run([str(venv / "bin" / "pps-run"), "curriculum=babble", "curriculum.stages.babble.params.nodes=30",
+                          f"hydra.run.dir={run_dir}"],
                          cwd=elsewhere, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert (run_dir / "report.md").stat().st_size > 0
     import json
 
     started = json.loads((run_dir / "run.json").read_text())
-    assert [s["name"] for s in started["config"]["curriculum"]["stages"]][0] == "babble"
+    assert list(started["config"]["curriculum"]["stages"]) == ["babble"]
     assert started["versions"]["sapien"] == "3.0.3" and started["versions"]["ppsframework"] == "0.1.0"
