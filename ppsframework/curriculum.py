@@ -31,7 +31,8 @@ from ppsframework.graph import PPSGraph
 from ppsframework.plugins import Plugins
 from ppsframework.records import RecordLog, read_records, write_json_atomic
 from ppsframework.rundir import (  # noqa: F401  (ResumeMismatchError, RunDirectoryError: public here too)
-    ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, repair_or_refuse)
+    ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, checkpoint_path, records_path,
+    repair_or_refuse)
 from ppsframework.rundir import inspect as inspect_run_dir
 from ppsframework.representation import Perception
 
@@ -89,7 +90,7 @@ class Artifacts:
         return self._checkpoint(stage, "its summary").get("summary", {})
 
     def _checkpoint(self, stage: str, what: str) -> dict:
-        path = self.run_dir / "checkpoints" / f"{stage}.json"
+        path = checkpoint_path(self.run_dir, stage)
         if not path.exists():
             raise LookupError(f"stage {stage!r} has not finished in {self.run_dir}; {what} is not available")
         return json.loads(path.read_text())
@@ -210,7 +211,7 @@ def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
     fatal = [d for d in damages if not d.repairable]
     if fatal:
         raise RunDirectoryError(f"{run_dir} is damaged:\n  " + "\n  ".join(map(str, fatal)))
-    done = [n for n in names if (run_dir / "checkpoints" / f"{n}.json").exists()]
+    done = [n for n in names if checkpoint_path(run_dir, n).exists()]
     resume = cfg.get("resume") or {}
     notes: list[str] = []
     check_resume(cfg, run_dir, plugins, stages_to_run=len(done) < len(names) or bool(damages),
@@ -232,7 +233,7 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     planned = plan_run(cfg, plugins)
     names = [p.name for p in planned]
     damages = inspect_run_dir(run_dir, names) if run_dir.exists() else []
-    to_run = damages or [p for p in planned if not (run_dir / "checkpoints" / f"{p.name}.json").exists()]
+    to_run = damages or [p for p in planned if not checkpoint_path(run_dir, p.name).exists()]
     run_dir.mkdir(parents=True, exist_ok=True)
     resume = cfg.get("resume") or {}
     check_resume(cfg, run_dir, plugins, stages_to_run=bool(to_run),
@@ -245,13 +246,13 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     world = None
     for step in planned:
         name, stage = step.name, step.stage
-        ckpt = run_dir / "checkpoints" / f"{name}.json"
+        ckpt = checkpoint_path(run_dir, name)
         if ckpt.exists():
             summary["stages"][name] = json.loads(ckpt.read_text())["summary"]
             continue
         if world is None and stage.needs_world:
             world = make_world()
-        records = RecordLog(run_dir / "records" / f"{name}.jsonl", log=lambda m, n=name: log(f"[{n}] {m}"))
+        records = RecordLog(records_path(run_dir, name), log=lambda m, n=name: log(f"[{n}] {m}"))
         if len(records):
             log(f"[{name}] resuming after {len(records)} finished records")
         body = world.body if stage.needs_world else None
@@ -285,11 +286,11 @@ def stage_reports(run_dir: Path, cfg_stages: list[dict], plugins: Plugins) -> li
     lines: list[str] = []
     for spec in cfg_stages:
         name = spec["name"]
-        ckpt = run_dir / "checkpoints" / f"{name}.json"
+        ckpt = checkpoint_path(run_dir, name)
         if not ckpt.exists():
             continue
         data = json.loads(ckpt.read_text())
         stage = plugins.create("stage", spec["type"], spec.get("params") or {})
-        records = read_records(run_dir / "records" / f"{name}.jsonl")
+        records = read_records(records_path(run_dir, name))
         lines += stage.report(run_dir, name, data["summary"], records)
     return lines

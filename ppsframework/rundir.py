@@ -109,7 +109,7 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     fp = fingerprint(cfg)
     if not path.exists():
         if write:
-                write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
                                      "commit": _commit(), "machine": _machine(),
                                      "versions": installed_versions(plugins)})
         return
@@ -210,7 +210,7 @@ def inspect(run_dir: Path, names: list[str]) -> list[Damage]:
                 what = (f"holds {n} complete records in {size} bytes; the finished stage wrote "
                         f"{claims['records']} in {claims['records_bytes']} bytes")
             damages.append(Damage(name, rec, what, repairable=not later_begun and size is not None))
-        if "graph" in claims and k == finished[-1] and not any(states[k + 1:]):
+        if "graph" in claims and k == finished[-1] and not later_begun:
             graph = run_dir / "graph.npz"
             if not graph.exists():
                 damages.append(Damage(name, graph, f"missing; stage {name!r} finished with a graph of "
