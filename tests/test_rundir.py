@@ -213,46 +213,49 @@ def test_every_run_file_has_one_mode(tmp_path):
 
 # --- writes that fail --------------------------------------------------------------------------
 
-def test_a_full_disk_ends_with_an_error_and_the_run_resumes_to_the_same_records(tmp_path, monkeypatch):
-    stages = [_count("a", trials=6)]
+def _drill(tmp_path, monkeypatch, stages, owner, attr, failing, match):
+    """Run ``stages`` with ``owner.attr`` replaced by ``failing`` (a write that fails): the run ends
+    with an OSError matching ``match``; run again with the real write, its records are those of an
+    uninterrupted run."""
     _run(stages, tmp_path / "full")
-    real_append = RecordLog.append
-    calls = {"n": 0}
-
-    def append(self, record):
-        calls["n"] += 1
-        if calls["n"] == 4:  # half a line reaches the disk, then the disk is full
-            self._f.write('{"i":3,"x":0.')
-            self._f.flush()
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
-        return real_append(self, record)
-
-    monkeypatch.setattr(RecordLog, "append", append)
-    with pytest.raises(OSError, match="No space left on device"):
+    real = getattr(owner, attr)
+    monkeypatch.setattr(owner, attr, failing(real))
+    with pytest.raises(OSError, match=match):
         _run(stages, tmp_path / "part")
-    monkeypatch.setattr(RecordLog, "append", real_append)
+    monkeypatch.setattr(owner, attr, real)
     _run(stages, tmp_path / "part")
     assert _records(tmp_path / "part") == _records(tmp_path / "full")
+
+
+def test_a_full_disk_ends_with_an_error_and_the_run_resumes_to_the_same_records(tmp_path, monkeypatch):
+    def disk_fills(real_append):
+        calls = {"n": 0}
+
+        def append(self, record):
+            calls["n"] += 1
+            if calls["n"] == 4:  # half a line reaches the disk, then the disk is full
+                self._f.write('{"i":3,"x":0.')
+                self._f.flush()
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+            return real_append(self, record)
+        return append
+
+    _drill(tmp_path, monkeypatch, [_count("a", trials=6)], RecordLog, "append", disk_fills,
+           "No space left on device")
 
 
 def test_a_read_only_directory_ends_with_an_error_and_the_run_resumes(tmp_path, monkeypatch):
     import ppsframework.curriculum as curriculum
 
-    stages = [_count("a", trials=3), _count("b", trials=2)]
-    _run(stages, tmp_path / "full")
-    real = curriculum.write_json_atomic
+    def read_only(real):
+        def write(path, data):
+            if Path(path).name == "b.json":
+                raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+            return real(path, data)
+        return write
 
-    def read_only(path, data):
-        if Path(path).name == "b.json":
-            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
-        return real(path, data)
-
-    monkeypatch.setattr(curriculum, "write_json_atomic", read_only)
-    with pytest.raises(OSError, match="Read-only file system"):
-        _run(stages, tmp_path / "part")
-    monkeypatch.setattr(curriculum, "write_json_atomic", real)
-    _run(stages, tmp_path / "part")
-    assert _records(tmp_path / "part") == _records(tmp_path / "full")
+    _drill(tmp_path, monkeypatch, [_count("a", trials=3), _count("b", trials=2)], curriculum,
+           "write_json_atomic", read_only, "Read-only file system")
     assert (tmp_path / "part" / "checkpoints" / "b.json").exists()
 
 
