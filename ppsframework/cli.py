@@ -12,7 +12,6 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from ppsframework.report import headline, report_damages, write_report  # noqa: F401  (public here too)
 
 
-
 def _run_dir() -> Path:
     from hydra.core.hydra_config import HydraConfig
 
@@ -67,7 +66,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
         print(f"pps-run: {exc}", file=sys.stderr)
         raise SystemExit(2)
     except OSError as exc:
-        print(f"pps-run: could not write {exc.filename or run_dir}: {exc.strerror or exc}. Every "
+        print(f"pps-run: {exc.strerror or exc}: {exc.filename or run_dir}. Every "
               f"finished trial is saved; once that is mended, resume with: pps-run "
               f"hydra.run.dir={run_dir} (and the same overrides)", file=sys.stderr)
         raise SystemExit(1)
