@@ -125,10 +125,11 @@ def stage_specs(curriculum: Any) -> list[dict]:
         by_name = dict(named)
         unknown = [n for n in order if n not in by_name]
         twice = sorted({n for n in order if order.count(n) > 1})
-        if unknown or twice:
-            raise ConfigError(f"curriculum.order names {'unknown stages ' + ', '.join(unknown) if unknown else ''}"
-                              f"{'; ' if unknown and twice else ''}{'stages twice: ' + ', '.join(twice) if twice else ''}"
-                              f"; allowed: the stages of curriculum.stages ({', '.join(by_name)}), each once")
+        problems = ([f"unknown stages {', '.join(unknown)}"] if unknown else []) + \
+                   ([f"stages twice: {', '.join(twice)}"] if twice else [])
+        if problems:
+            raise ConfigError(f"curriculum.order names {'; '.join(problems)}; allowed: the stages of "
+                              f"curriculum.stages ({', '.join(by_name)}), each once")
         named = [(n, by_name[n]) for n in order]
     return [{"name": name, "type": s["type"], "params": dict(s.get("params") or {}),
              "paper": dict(s.get("paper") or {})} for name, s in named]
