@@ -238,6 +238,11 @@ _RELATION = {"ge": (">=", lambda x, b: x >= b), "gt": (">", lambda x, b: x > b),
              "le": ("<=", lambda x, b: x <= b), "lt": ("<", lambda x, b: x < b)}
 
 
+def describe_bounds(bounds: dict[str, float]) -> str:
+    """A ``bounded`` field's range in words: ``>= 0.0 and <= 1.0``."""
+    return " and ".join(f"{_RELATION[k][0]} {b}" for k, b in bounds.items())
+
+
 def check_bounds(obj: Any, where: str) -> None:
     """Every ``bounded`` field of the dataclass ``obj`` (and of nested ones) within its range."""
     if not dataclasses.is_dataclass(obj):
@@ -251,7 +256,7 @@ def check_bounds(obj: Any, where: str) -> None:
             continue
         for x in value if isinstance(value, (list, tuple)) else [value]:
             if not all(test(x, bounds[k]) for k, (_, test) in _RELATION.items() if k in bounds):
-                allowed = " and ".join(f"{_RELATION[k][0]} {b}" for k, b in bounds.items())
+                allowed = describe_bounds(bounds)
                 raise ConfigError(f"{where}.{f.name} = {value!r}; allowed: {allowed}"
                                   + (" (each)" if isinstance(value, (list, tuple)) else ""))
 

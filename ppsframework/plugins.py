@@ -119,6 +119,8 @@ def describe_plugin(plugins: Plugins, name: str) -> str:
     allowed, doc), as ``--help`` shows a command's options."""
     import dataclasses
 
+    from ppsframework.config import describe_bounds
+
     entries = [plugins.registry(kind).get(name) for kind in KINDS if name in plugins.registry(kind)]
     if not entries:
         known = sorted({n for kind in KINDS for n in plugins.registry(kind).names()})
@@ -142,8 +144,7 @@ def describe_plugin(plugins: Plugins, name: str) -> str:
             kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
             allowed = []
             if f.metadata.get("bounds"):
-                symbols = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
-                allowed.append(" and ".join(f"{symbols[k]} {v}" for k, v in f.metadata["bounds"].items()))
+                allowed.append(describe_bounds(f.metadata["bounds"]))
             if f.metadata.get("stage_ref"):
                 allowed.append("the name of an earlier stage" + ("" if default not in ("''", '""') else ", or '' for none"))
             lines.append(f"    {f.name}: {kind} = {default}" + (f"   [allowed: {'; '.join(allowed)}]" if allowed else ""))
