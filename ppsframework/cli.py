@@ -143,10 +143,9 @@ def report_main(argv: list[str] | None = None) -> None:
         print(f"pps-report: {run_dir}/summary.json not found; is {run_dir} a run directory?",
               file=sys.stderr)
         raise SystemExit(2)
-    report = write_report(run_dir)
-    print(report)
     started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else None
     damages = report_damages(run_dir, OmegaConf.create(started["config"]) if started else None)
+    print(write_report(run_dir, damages=damages))
     for d in damages:
         print(f"pps-report: damaged: {d}", file=sys.stderr)
     if damages:

@@ -8,8 +8,9 @@ from pathlib import Path
 from omegaconf import ListConfig, OmegaConf
 
 
-def write_report(run_dir: Path, plugins=None) -> Path:
-    """``report.md`` from ``summary.json``, the records and the graph: every stage's figures."""
+def write_report(run_dir: Path, plugins=None, damages: list | None = None) -> Path:
+    """``report.md`` from ``summary.json``, the records and the graph: every stage's figures.
+    ``damages``: what :func:`report_damages` found, when the caller already asked."""
     from ppsframework.curriculum import _stage_specs, stage_reports
     from ppsframework.plugins import build_plugin_manager
 
@@ -21,7 +22,8 @@ def write_report(run_dir: Path, plugins=None) -> Path:
     if "curriculum" in started.get("config", {}):
         add_paper_numbers(cfg)
     lines = ["# ppsframework run report", ""]
-    damages = report_damages(run_dir, cfg if started else None)
+    if damages is None:
+        damages = report_damages(run_dir, cfg if started else None)
     if damages:
         lines += ["**This run directory is damaged**: the figures below are drawn from what is on disk, "
                   "not from what the stages finished with.", "", *[f"* `{d}`" for d in damages], ""]
