@@ -44,21 +44,21 @@ fi
 
 mounts_under() { awk -v r="$1" '$2 == r || index($2, r "/") == 1 {print $2}' /proc/mounts | sort -r; }
 
-release() {  # unmount everything under ROOT; remove ROOT only when nothing is mounted there any more
+release() {  # unmount everything under ROOT; then remove ROOT (unless $1 is 1), only when nothing is mounted there
   local m
   for m in $(mounts_under "$root"); do umount "$m" 2>/dev/null || umount -l "$m"; done
   if [ -n "$(mounts_under "$root")" ]; then
     echo "check-fresh: still mounted under $root; not removing it" >&2
     return 1
   fi
-  if [ "$keep" -eq 0 ]; then rm -rf --one-file-system "$root"; else echo "check-fresh: kept $root"; fi
+  if [ "${1:-0}" -eq 0 ]; then rm -rf --one-file-system "$root"; else echo "check-fresh: kept $root"; fi
 }
 
 if [ -e "$root" ]; then
   echo "check-fresh: removing the previous $root"
-  keep_was=$keep; keep=0; release; keep=$keep_was
+  release 0
 fi
-trap release EXIT
+trap 'release "$keep"' EXIT
 trap 'echo "check-fresh: FAILED (line $LINENO: $BASH_COMMAND)" >&2' ERR
 
 if found=$(python3 "$here/scripts/debian_mirror.py" --suite bookworm); then
