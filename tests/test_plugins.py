@@ -103,8 +103,9 @@ def _hook_doc_signature(kind):
     feature) and the class it says the call returns."""
     import re
 
-    hook = getattr(hookspecs, {"body": "pps_register_bodies", "perception": "pps_register_perception",
-                               "feature": "pps_register_features", "stage": "pps_register_stages"}[kind])
+    from ppsframework.plugins import _HOOK_OF_KIND
+
+    hook = getattr(hookspecs, _HOOK_OF_KIND[kind])
     doc = " ".join(hook.__doc__.split())
     call = re.search(r"``(?:factory|__call__)\(([^)]*)\)``", doc).group(1)
     returns = re.search(r"returns (?:an object implementing |a |an )?:class:`~?([\w.]+)`", doc).group(1)
