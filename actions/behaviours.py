@@ -1,9 +1,15 @@
-"""Leaf behaviours of the Explore and Reach skills.
+"""Leaf behaviours of the Explore, Reach and Grasp skills.
 
-Each leaf does one thing and completes in the tick that starts it (the body's motion primitive
-blocks), so a tree runs to completion in one tick.  Leaves read and write the blackboard under
-``/trial/``; the shared services (agent, graph, perception, features, learned choices) arrive in
-``setup(services=...)``.  No leaf sees ground truth.
+Each leaf does one thing.  A leaf that decides (a target, a node, a path) completes in the tick
+that starts it; a leaf that moves the arm (:class:`MotionLeaf`) takes time: it returns RUNNING
+and advances its motion one event (a waypoint reached, the Palmar reflex firing) per tick, so a
+guard above it, a monitor beside it in a parallel, or any composite can preempt it between
+events (the arm then stops where it is).  The reflex's effect on the arm is such a guard
+(:class:`StopArmOnReflex`), not code inside the moving leaf.
+
+Leaves read and write the blackboard under ``/trial/``; the shared services (agent, graph,
+perception, features, learned choices) arrive in ``setup(services=...)``.  No leaf sees ground
+truth.
 """
 from __future__ import annotations
 
@@ -12,8 +18,10 @@ import py_trees
 from py_trees.common import Access, Status
 
 from actions.services import Services
+from ppsframework.body import Motion, MotionEvent
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
+from ppsframework.senses import MoveResult
 
 NS = "/trial/"
 
@@ -295,48 +303,133 @@ class PushThrough(Leaf):
         return Status.SUCCESS
 
 
-class MoveForwardWatching(Leaf):
+class MotionLeaf(Leaf):
+    """A leaf that moves the arm: it starts its motion on its first tick and advances it one
+    event per tick, RUNNING until the motion ends (SUCCESS).  The running motion is on the
+    blackboard as ``motion``, where a guard finds it; when a composite above preempts the leaf
+    (a guard that fired, a monitor that succeeded in a parallel) the arm stops where it is and
+    the leaf still writes what its motion did, with ``stopped_by`` the halt's reason
+    (``preempted`` unless the guard gave one)."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.motion: Motion | None = None
+        self._written = True
+
+    def start(self) -> Motion:
+        """Begin the motion (``self.services.agent.start_motion``)."""
+        raise NotImplementedError
+
+    def on_event(self, event: MotionEvent) -> None:
+        """See each event of the running motion; may ``self.motion.halt(reason)``."""
+
+    def write(self, result: MoveResult) -> None:
+        """Put what the motion did on the blackboard."""
+        raise NotImplementedError
+
+    def initialise(self) -> None:
+        self.motion, self._written = None, False
+
+    def update(self) -> Status:
+        if self.motion is None:
+            self.motion = self.start()
+            self.set("motion", self.motion)
+        if not self.motion.done:
+            event = self.motion.step()
+            if not self.motion.done:
+                self.on_event(event)
+        if self.motion.done:
+            self._write()
+            return Status.SUCCESS
+        self.feedback_message = f"at waypoint {self.motion.reached}"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.motion is not None and not self._written:
+            self.motion.halt("preempted")  # a guard that halted it first gave its own reason
+            self._write()
+
+    def _write(self) -> None:
+        if not self._written:
+            self._written = True
+            self.write(self.motion.result())
+
+
+REFLEX_POLICIES = ("learned", "innate")
+"""When :class:`StopArmOnReflex` stops the arm: ``learned``, when the agent has learned to
+(``Services.stop_on_reflex``, which fine-tuning learns; None: the body's own way); ``innate``,
+as the body's reflex arc does (``reflex_stops_arm``)."""
+
+
+class StopArmOnReflex(Leaf):
+    """Guard of a moving leaf (the first child of a ``Selector(memory=False)`` whose second is
+    the mover): SUCCESS, having stopped the arm where it is while the fingers close, when the
+    running motion's last event was the Palmar reflex and the ``policy`` says the arm stops
+    then; FAILURE otherwise, so that the motion goes on."""
+
+    reads = ("motion",)
+
+    def __init__(self, name: str = "StopArmOnReflex", policy: str = "learned"):
+        super().__init__(name)
+        if policy not in REFLEX_POLICIES:
+            raise ValueError(f"StopArmOnReflex policy {policy!r}; allowed: {', '.join(REFLEX_POLICIES)}")
+        self.policy = policy
+
+    def update(self) -> Status:
+        motion = self.get("motion") if self.has("motion") else None
+        if motion is None or not motion.at_reflex:
+            return Status.FAILURE
+        learned = self.services.stop_on_reflex
+        stops = self.services.agent.reflex_stops_arm if self.policy == "innate" or learned is None \
+            else bool(learned)
+        if not stops:
+            return Status.FAILURE
+        motion.halt("reflex")
+        self.feedback_message = f"arm stopped before waypoint {motion.reached + 1}"
+        return Status.SUCCESS
+
+
+class MoveForwardWatching(MotionLeaf):
     """Follow the path (ending at q_final), watching the initial object masks for a significant
     change; stop at the first change.  With ``resume``, first repeat the motion up to where the
     previous pass stopped, ignoring changes, then continue watching."""
 
     reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
-    writes = ("forward", "forward_frames")
+    writes = ("forward", "forward_frames", "motion")
 
     def __init__(self, name: str = "MoveForwardWatching", resume: bool = False):
         super().__init__(name)
         self.resume = resume
 
-    def update(self) -> Status:
-        g, agent = self.services.graph, self.services.agent
+    def start(self) -> Motion:
+        g = self.services.graph
         path = self.get("path")
         if self.has("approach"):  # pre-shaped: the whole path, then q*_p and q*_f
             waypoints = [g.q[n] for n in path[1:]] + list(self.get("approach"))
         else:
             waypoints = [g.q[n] for n in path[1:-1]] + [self.get("q_final")]
         waypoints = with_wrist(self, waypoints)
-        home = self.get("home_senses").rgb
-        masks = [o.mask for o in self.get("objects").values()]
-        ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
-        seen = {"at": None}
-        frames = []
+        self._home = self.get("home_senses").rgb
+        self._masks = [o.mask for o in self.get("objects").values()]
+        self._ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
+        self._change_at, self._frames, self._last = None, [], len(waypoints) - 1
+        return self.services.agent.start_motion(waypoints, self.services.aperture, percepts=True)
 
-        def stop(i, senses):
-            frames.append(senses.rgb)
-            if i <= ignore_until:
-                return False
-            if _changed(home, senses.rgb, masks, self.services.watch):
-                seen["at"] = i
-                return True
-            return False
+    def on_event(self, event: MotionEvent) -> None:
+        if event.kind != "waypoint":
+            return
+        self._frames.append(event.senses.rgb)
+        if event.index > self._ignore_until and \
+                _changed(self._home, event.senses.rgb, self._masks, self.services.watch):
+            self._change_at = event.index
+            self.motion.halt("callback")
 
-        res = agent.move_through(waypoints, self.services.aperture, stop_when=stop,
-                                 stop_on_reflex=self.services.stop_on_reflex)
-        last = len(waypoints) - 1
+    def write(self, res: MoveResult) -> None:
+        last, frames = self._last, self._frames
         # the final motion ends at the final pose, or where the reflex stopped it on the way
         final_motion = res.reached == last or (res.stopped_by == "reflex" and res.reached == last - 1)
-        forward = {"waypoints": len(waypoints), "stopped_at": res.reached,
-                   "change_at": seen["at"], "reached_final": bool(final_motion),
+        forward = {"waypoints": last + 1, "stopped_at": res.reached,
+                   "change_at": self._change_at, "reached_final": bool(final_motion),
                    "reflex": res.reflex_fired, "stopped_by": res.stopped_by,
                    "aperture_end": float(res.final.aperture) if res.final is not None else None,
                    "passes": (self.get("forward")["passes"] + 1) if self.resume else 1,
@@ -348,30 +441,30 @@ class MoveForwardWatching(Leaf):
         self.set("forward", forward)
         self.set("forward_frames", frames)
         self.feedback_message = f"stopped at {res.reached}/{last} ({res.stopped_by})"
-        return Status.SUCCESS
 
 
-class ReturnHome(Leaf):
+class ReturnHome(MotionLeaf):
     """Retrace the path from where the arm stopped back to home; with ``watch`` keep the
     percept P'' at every node of the return (for the grasp check)."""
 
     reads = ("path", "forward", "wrist")
-    writes = ("returned",)
+    writes = ("returned", "motion")
 
     def __init__(self, name: str = "ReturnHome", watch: bool = False):
         super().__init__(name)
         self.watch = watch
 
-    def update(self) -> Status:
+    def start(self) -> Motion:
         g = self.services.graph
         path, fwd = self.get("path"), self.get("forward")
         # waypoint k of the forward motion is path node k + 1; retrace the nodes passed
-        nodes = list(reversed(path[:min(fwd["stopped_at"] + 2, len(path))]))
-        res = self.services.agent.move_through(with_wrist(self, [g.q[n] for n in nodes]),
-                                               self.services.aperture, record=self.watch)
-        self.set("returned", {"nodes": nodes, "reached_home": res.reached == len(nodes) - 1,
+        self._nodes = list(reversed(path[:min(fwd["stopped_at"] + 2, len(path))]))
+        return self.services.agent.start_motion(with_wrist(self, [g.q[n] for n in self._nodes]),
+                                                self.services.aperture, record=self.watch)
+
+    def write(self, res: MoveResult) -> None:
+        self.set("returned", {"nodes": self._nodes, "reached_home": res.reached == len(self._nodes) - 1,
                               "senses": res.senses})
-        return Status.SUCCESS
 
 
 class CheckGrasp(Leaf):

@@ -13,14 +13,22 @@ from actions import behaviours as b
 from actions.services import Services
 
 
+def reflex_guarded(move: b.MotionLeaf, policy: str = "learned") -> py_trees.behaviour.Behaviour:
+    """``move`` under the Palmar reflex's guard: a ``Selector(memory=False)`` that asks the guard
+    (:class:`~actions.behaviours.StopArmOnReflex`) before each step of the motion, so that when
+    the reflex fires and the arm is to stop, the guard stops it and preempts the move."""
+    return py_trees.composites.Selector(move.name + "Guarded", memory=False,
+                                        children=[b.StopArmOnReflex(move.name + "ReflexGuard", policy), move])
+
+
 def retry_if_occluded(max_retries: int, prefix: str = "") -> py_trees.behaviour.Behaviour:
     """Up to ``max_retries`` times: if the hand only occluded the target, repeat the motion up to
     where it stopped (ignoring changes), continue watching, return and look again.  ``prefix``
     goes before every node's name (a tree that uses this twice keeps its names distinct)."""
     seq = py_trees.composites.Sequence(prefix + "Retry", memory=True)
     seq.add_children([b.NeedsRetry(prefix + "NeedsRetry"),
-                      b.MoveForwardWatching(prefix + "ResumeForward", resume=True),
-                      b.ReturnHome(prefix + "ReturnHomeAgain", watch=True),
+                      reflex_guarded(b.MoveForwardWatching(prefix + "ResumeForward", resume=True)),
+                      reflex_guarded(b.ReturnHome(prefix + "ReturnHomeAgain", watch=True), "innate"),
                       b.ObserveOutcome(prefix + "ObserveOutcomeAgain")])
     maybe = py_trees.composites.Selector(prefix + "MaybeRetry", memory=True,
                                          children=[seq, py_trees.behaviours.Success(prefix + "NoRetry")])
@@ -34,8 +42,8 @@ def create_explore_tree() -> py_trees.behaviour.Behaviour:
     root.add_children([b.ObserveScene("ObserveScene"),
                        b.ChooseFinalNode("RandomFinalNode", mode="random"),
                        b.PlanPath("ShortestPath"),
-                       b.MoveForwardWatching("MoveForwardWatching"),
-                       b.ReturnHome("ReturnHome"),
+                       reflex_guarded(b.MoveForwardWatching("MoveForwardWatching")),
+                       reflex_guarded(b.ReturnHome("ReturnHome"), "innate"),
                        b.ObserveOutcome("ObserveOutcome")])
     return root
 
@@ -78,8 +86,8 @@ def act_and_classify(retries: int, prefix: str = "") -> list:
     check for a grasp and classify: the tail every reach and grasp shares.  ``prefix`` goes
     before every node's name, so that a tree composing it twice (a second attempt, say) has
     distinct names and a record's ``failed_at`` says which one failed."""
-    return [b.MoveForwardWatching(prefix + "MoveForwardWatching"),
-            b.ReturnHome(prefix + "ReturnHome", watch=True),
+    return [reflex_guarded(b.MoveForwardWatching(prefix + "MoveForwardWatching")),
+            reflex_guarded(b.ReturnHome(prefix + "ReturnHome", watch=True), "innate"),
             b.ObserveOutcome(prefix + "ObserveOutcome"),
             retry_if_occluded(retries, prefix),
             b.CheckGrasp(prefix + "CheckGrasp"),
@@ -113,25 +121,46 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
     return root
 
 
+MAX_TICKS = 100_000
+"""A trial's tree that has not finished after this many ticks is an error (a leaf that never
+stops returning RUNNING)."""
+
+
 def run_tree(root: py_trees.behaviour.Behaviour, services: Services) -> dict:
-    """Set up and tick ``root`` to completion; return the trial's blackboard values."""
+    """Set up and tick ``root`` to completion; return the trial's blackboard values, its
+    ``status`` and, when it failed, ``failed_at``: the leaf whose failure failed the tree."""
     py_trees.blackboard.Blackboard.storage.clear()
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(services=services)
-    for _ in range(10000):
+    done = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
+    for _ in range(MAX_TICKS):
         tree.tick()
-        if root.status in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+        if root.status in done:
             break
+    else:
+        tip = root.tip()
+        raise RuntimeError(f"tree {root.name} still running after {MAX_TICKS} ticks "
+                           f"(at {tip.name if tip else '?'}: {tip.feedback_message if tip else ''})")
     out = {k[len(b.NS):]: v for k, v in py_trees.blackboard.Blackboard.storage.items()
            if k.startswith(b.NS)}
     out["status"] = root.status.value
     out["failed_at"] = None
     if root.status == py_trees.common.Status.FAILURE:
-        for node in root.iterate():
-            if node.status == py_trees.common.Status.FAILURE and not node.children:
-                out["failed_at"] = f"{node.name}: {node.feedback_message}"
-                break
+        node = failed_leaf(root)
+        out["failed_at"] = f"{node.name}: {node.feedback_message}"
     return out
+
+
+def failed_leaf(root: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
+    """Follow a failed tree down to the leaf that failed it: at each composite its last failed
+    child (a sequence stops at its failed child; a selector fails after its last)."""
+    node = root
+    while node.children:
+        failed = [c for c in node.children if c.status == py_trees.common.Status.FAILURE]
+        if not failed:
+            break
+        node = failed[-1]
+    return node
 
 
 def write_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, name: str) -> None:

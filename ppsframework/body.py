@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -17,6 +17,119 @@ from ppsframework.senses import MoveResult, SafetyVerdict, Senses
 
 #: ``stop_when(index, senses) -> bool`` is asked after each waypoint; True stops the motion.
 StopWhen = Callable[[int, Senses], bool]
+
+MOTION_EVENTS = ("waypoint", "reflex", "end")
+
+
+@dataclass(frozen=True)
+class MotionEvent:
+    """What one :meth:`Motion.step` brought: ``waypoint`` (waypoint ``index`` reached; its percept
+    in ``senses`` when the motion takes percepts), ``reflex`` (on the way to waypoint ``index``
+    the beam broke and the fingers closed; the arm is still moving) or ``end`` (the last
+    waypoint was reached and nothing stopped the motion there)."""
+
+    kind: str
+    index: int
+    senses: Senses | None = None
+
+
+class Motion:
+    """A motion through joint-space waypoints, advanced event by event, so that whoever drives it
+    (a behaviour tree's leaf, a guard above it, :meth:`Body.move_through`) decides between events
+    whether it goes on.
+
+    A body builds one from a generator that moves the arm and yields ``("waypoint", i)`` when
+    waypoint ``i`` is reached and ``("reflex", i)`` when the Palmar reflex closes the fingers on
+    the way to it, plus three functions of its own: ``senses()`` takes a percept, ``hold()``
+    holds the arm where it is while the fingers close (a halt at a reflex event) and ``rest()``
+    brings the arm to rest where it stands and returns its joint angles.
+
+    ``percepts``: take a percept at each waypoint (``MotionEvent.senses``); ``record``: keep them
+    in the result.
+    """
+
+    def __init__(self, events: Iterator[tuple[str, int]], *, senses: Callable[[], Senses],
+                 hold: Callable[[], None], rest: Callable[[], np.ndarray], percepts: bool = False,
+                 record: bool = False):
+        self._events, self._senses, self._hold, self._rest = events, senses, hold, rest
+        self.percepts = bool(percepts or record)
+        self.record = bool(record)
+        self.reached = -1
+        self.reflex_fired = False
+        self.last_event: MotionEvent | None = None
+        self._kept: list[Senses] = []
+        self._last: Senses | None = None
+        self._result: MoveResult | None = None
+
+    @property
+    def done(self) -> bool:
+        return self._result is not None
+
+    @property
+    def at_reflex(self) -> bool:
+        """The motion is running and its last event was the reflex firing."""
+        return not self.done and self.last_event is not None and self.last_event.kind == "reflex"
+
+    def step(self) -> MotionEvent:
+        """Move on to the next event; after the last waypoint, ``end`` (and the motion is done)."""
+        if self.done:
+            raise RuntimeError("this motion has ended; start a new one")
+        try:
+            kind, index = next(self._events)
+        except StopIteration:
+            self._finish("end", at_reflex=False)
+            self.last_event = MotionEvent("end", self.reached, self._last)
+            return self.last_event
+        if kind == "reflex":
+            self.reflex_fired = True
+            event = MotionEvent("reflex", index)
+        elif kind == "waypoint":
+            self.reached = index
+            s = self._senses() if self.percepts else None
+            if s is not None:
+                self._last = s
+                if self.record:
+                    self._kept.append(s)
+            event = MotionEvent("waypoint", index, s)
+        else:
+            raise ValueError(f"motion event {kind!r}; allowed: waypoint, reflex")
+        self.last_event = event
+        return event
+
+    def halt(self, reason: str) -> MoveResult:
+        """Stop here: at a reflex event the arm holds where it is while the fingers close, at a
+        waypoint it stays there.  ``reason`` becomes the result's ``stopped_by``."""
+        if self.done:
+            return self._result
+        at_reflex = self.at_reflex
+        if at_reflex:
+            self._hold()
+        self._finish(reason, at_reflex)
+        return self._result
+
+    def _finish(self, stopped_by: str, at_reflex: bool) -> None:
+        self._events.close()
+        q_end = self._rest()
+        if at_reflex and self.percepts:
+            self._last = self._senses()
+        self._result = MoveResult(self.reached, stopped_by, self.reflex_fired, q_end, self._kept, self._last)
+
+    def result(self) -> MoveResult:
+        if self._result is None:
+            raise RuntimeError("the motion is still running; step() it to its end or halt() it")
+        return self._result
+
+
+def drive(motion: Motion, *, stop_on_reflex: bool, stop_when: StopWhen | None = None) -> MoveResult:
+    """Run ``motion`` to its end: halted (``reflex``) when the reflex fires and
+    ``stop_on_reflex``, or (``callback``) at the first waypoint where ``stop_when`` says so."""
+    while not motion.done:
+        event = motion.step()
+        if event.kind == "reflex" and stop_on_reflex:
+            motion.halt("reflex")
+        elif event.kind == "waypoint" and stop_when is not None and stop_when(event.index, event.senses):
+            motion.halt("callback")
+    return motion.result()
 
 
 @dataclass(frozen=True)
@@ -78,22 +191,36 @@ class Body(abc.ABC):
 
     info: BodyInfo
 
+    #: Whether the arm stops where it is when the Palmar reflex fires, unless the mover says
+    #: otherwise (``move_through``'s ``stop_on_reflex``, a tree's reflex guard).
+    reflex_stops_arm: bool = True
+
     # --- agent side -------------------------------------------------------------------------
     @abc.abstractmethod
     def senses(self) -> Senses:
         """Take a percept now."""
 
     @abc.abstractmethod
+    def start_motion(self, waypoints: Sequence[np.ndarray] | np.ndarray, aperture: float, *,
+                     percepts: bool = False, record: bool = False) -> Motion:
+        """Start a motion through joint-space waypoints (linear interpolation under PD control),
+        advanced by the returned :class:`Motion`'s ``step()``.
+
+        The gripper is driven to ``aperture`` (in [0, 1]) first.  When the Palmar reflex fires
+        the fingers close and the motion reports a ``reflex`` event; whether the arm then stops
+        is the driver's decision (``Motion.halt``).  Bad waypoints or aperture raise before
+        anything moves.
+        """
+
     def move_through(self, waypoints: Sequence[np.ndarray] | np.ndarray, aperture: float, *,
                      record: bool = False, stop_when: StopWhen | None = None,
                      stop_on_reflex: bool | None = None) -> MoveResult:
-        """Move through joint-space waypoints by linear interpolation under PD control.
-
-        The gripper is driven to ``aperture`` (in [0, 1]) first.  With ``record`` the percept at
-        each waypoint is returned.  Stops early when ``stop_when`` says so, or when the Palmar
-        reflex fires (the fingers close and, if ``stop_on_reflex`` -- default: the body's
-        configuration -- the arm stops where it is).
-        """
+        """The whole motion in one call: stops early when ``stop_when`` says so, or when the
+        Palmar reflex fires and ``stop_on_reflex`` (default: ``reflex_stops_arm``).  With
+        ``record`` the percept at each waypoint is returned."""
+        motion = self.start_motion(waypoints, aperture, percepts=stop_when is not None, record=record)
+        stops = self.reflex_stops_arm if stop_on_reflex is None else bool(stop_on_reflex)
+        return drive(motion, stop_on_reflex=stops, stop_when=stop_when)
 
     # --- body's own safety check for babbling (may use the simulator's kinematics) ------------
     @abc.abstractmethod
@@ -144,6 +271,14 @@ class AgentView:
 
     def senses(self) -> Senses:
         return self._body.senses()
+
+    @property
+    def reflex_stops_arm(self) -> bool:
+        return self._body.reflex_stops_arm
+
+    def start_motion(self, waypoints, aperture: float, *, percepts: bool = False,
+                     record: bool = False) -> Motion:
+        return self._body.start_motion(waypoints, aperture, percepts=percepts, record=record)
 
     def move_through(self, waypoints, aperture: float, *, record: bool = False,
                      stop_when: StopWhen | None = None, stop_on_reflex: bool | None = None) -> MoveResult:

@@ -7,10 +7,10 @@ import pytest
 
 from actions.services import Services
 from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
-from ppsframework.body import BodyInfo
+from ppsframework.body import BodyInfo, Motion
 from ppsframework.learning import TwoClusters
 from ppsframework.representation import ObjectRep
-from ppsframework.senses import MoveResult, Senses
+from ppsframework.senses import Senses
 from tests.test_graph import SHAPE, linear_graph
 
 
@@ -35,17 +35,22 @@ class ScriptedAgent:
     def senses(self):
         return self._senses()
 
-    def move_through(self, waypoints, aperture, record=False, stop_when=None, stop_on_reflex=None):
-        forward = stop_when is not None
+    reflex_stops_arm = True
+
+    def start_motion(self, waypoints, aperture, percepts=False, record=False):
+        forward = percepts and not record  # the forward pass watches; the return records
         self.calls.append(("forward" if forward else "back", len(waypoints)))
-        for i in range(len(waypoints)):
-            if forward and i == self.bump_at:
-                self.moved = True
-            s = self._senses(occluded=forward and (i in self.occlude_at or (i == self.bump_at)))
-            if forward and stop_when(i, s):
-                return MoveResult(i, "callback", False, np.zeros(7), [], s)
-        shots = [self._senses() for _ in waypoints] if record else []
-        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), shots, None)
+        self.occluded = False
+
+        def events():
+            for i in range(len(waypoints)):
+                if forward and i == self.bump_at:
+                    self.moved = True
+                self.occluded = forward and (i in self.occlude_at or i == self.bump_at)
+                yield "waypoint", i
+
+        return Motion(events(), senses=lambda: self._senses(self.occluded), hold=lambda: None,
+                      rest=lambda: np.zeros(7), percepts=percepts, record=record)
 
 
 class ScriptedPerception:
@@ -156,18 +161,26 @@ class GraspingAgent(ScriptedAgent):
         self.graph = graph
         self.held = False
 
-    def move_through(self, waypoints, aperture, record=False, stop_when=None, stop_on_reflex=None):
-        forward = stop_when is not None
+    def start_motion(self, waypoints, aperture, percepts=False, record=False):
+        forward = percepts and not record
         self.calls.append(("forward" if forward else "back", len(waypoints)))
-        if forward:
-            for i in range(len(waypoints) - 1):
-                if stop_when(i, self._senses()):
-                    return MoveResult(i, "callback", False, np.zeros(7), [], None)
-            self.moved = self.held = True
-            return MoveResult(len(waypoints) - 2, "reflex", True, np.asarray(waypoints[-1]), [], None)
-        shots = [Senses(np.asarray(q, float), 0.3, np.zeros((*SHAPE, 3), np.uint8),
-                        np.ones(SHAPE, np.float32), True) for q in waypoints] if record else []
-        return MoveResult(len(waypoints) - 1, "end", False, np.zeros(7), shots, None)
+        self.q = np.zeros(7)
+
+        def events():
+            for i, q in enumerate(waypoints):
+                if forward and i == len(waypoints) - 1:  # the beam breaks on the final motion
+                    self.moved = self.held = True
+                    yield "reflex", i
+                self.q = np.asarray(q, float)
+                yield "waypoint", i
+
+        def senses():
+            if forward:
+                return self._senses()
+            return Senses(self.q, 0.3, np.zeros((*SHAPE, 3), np.uint8), np.ones(SHAPE, np.float32), True)
+
+        return Motion(events(), senses=senses, hold=lambda: None, rest=lambda: self.q,
+                      percepts=percepts, record=record)
 
 
 def _node_at(graph, senses) -> int:
@@ -463,3 +476,85 @@ def test_the_shared_tail_composed_twice_keeps_every_name_distinct():
     assert len(names) == len(set(names)) and "AgainClassify" in names and "Classify" in names
     # the built-in trees keep the names their records use
     assert "MoveForwardWatching" in [n.name for n in create_reach_tree("random").iterate()]
+
+
+# ------------------------------------------------------------------------ reactive motion leaves
+def _tick_counts(root, services):
+    """Run ``root``; how many ticks it took and how many of them ended RUNNING."""
+    py_trees.blackboard.Blackboard.storage.clear()
+    tree = py_trees.trees.BehaviourTree(root)
+    tree.setup(services=services)
+    ticks = running = 0
+    while root.status not in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+        tree.tick()
+        ticks += 1
+        running += root.status == py_trees.common.Status.RUNNING
+    return ticks, running
+
+
+def test_a_moving_leaf_advances_one_waypoint_per_tick(graph):
+    agent = ScriptedAgent()
+    services = _services(agent, graph, seed=3)
+    n_fwd = run_tree(create_explore_tree(), services)["forward"]["waypoints"]
+    agent = ScriptedAgent()
+    ticks, running = _tick_counts(create_explore_tree(), _services(agent, graph, seed=3))
+    # forward: n waypoint events and the end; back: n waypoints (home included) and the end
+    assert running == (n_fwd + 1) + (n_fwd + 1) - 1
+    assert ticks == running + 1
+
+
+@pytest.mark.parametrize("learned_stop", [True, False])
+def test_the_reflex_guard_stops_the_arm_only_when_learned(graph, learned_stop):
+    agent = GraspingAgent(graph)
+    services = _services(agent, graph, {"bump_detector": TwoClusters(0.5, 5, 100, 0.0, 1.0)})
+    services.perception = GraspingPerception(agent)
+    services.stop_on_reflex = learned_stop
+    out = run_tree(create_reach_tree("random"), services)
+    fwd = out["forward"]
+    assert fwd["reflex"] and fwd["reached_final"]
+    if learned_stop:
+        assert fwd["stopped_by"] == "reflex" and fwd["stopped_at"] == fwd["waypoints"] - 2
+    else:  # the fingers closed, the arm carried on to the final pose
+        assert fwd["stopped_by"] == "end" and fwd["stopped_at"] == fwd["waypoints"] - 1
+
+
+class StopAfter(py_trees.behaviour.Behaviour):
+    """A user's monitor: succeeds once the running motion has reached ``k`` waypoints."""
+
+    def __init__(self, name, k):
+        super().__init__(name)
+        self.k = k
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(key="/trial/motion", access=py_trees.common.Access.READ)
+
+    def update(self):
+        if self.bb.exists("/trial/motion") and self.bb.get("/trial/motion").reached >= self.k:
+            return py_trees.common.Status.SUCCESS
+        return py_trees.common.Status.RUNNING
+
+
+def test_a_monitor_in_parallel_preempts_a_move_without_touching_the_leaf(graph):
+    from actions import behaviours as b
+
+    agent = ScriptedAgent()
+    services = _services(agent, graph, seed=3)
+    n = run_tree(create_explore_tree(), services)["forward"]["waypoints"]
+    assert n > 3
+    root = py_trees.composites.Sequence("Explore", memory=True, children=[
+        b.ObserveScene("ObserveScene"), b.ChooseFinalNode("RandomFinalNode", mode="random"),
+        b.PlanPath("ShortestPath"),
+        py_trees.composites.Parallel("MoveWithMonitor",
+                                     policy=py_trees.common.ParallelPolicy.SuccessOnOne(),
+                                     children=[b.MoveForwardWatching("MoveForwardWatching"),
+                                               StopAfter("StopAfter2", 2)]),
+        b.ReturnHome("ReturnHome")])
+    out = run_tree(root, _services(ScriptedAgent(), graph, seed=3))
+    assert out["forward"]["stopped_by"] == "preempted" and out["forward"]["stopped_at"] == 2
+    assert out["returned"]["nodes"][0] == out["plan"]["path"][3], "home from where the monitor stopped it"
+
+
+def test_a_guard_policy_outside_the_allowed_values_is_rejected():
+    from actions.behaviours import StopArmOnReflex
+
+    with pytest.raises(ValueError, match="allowed: learned, innate"):
+        StopArmOnReflex("g", policy="always")

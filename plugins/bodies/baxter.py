@@ -20,11 +20,11 @@ from typing import Sequence
 
 import numpy as np
 
-from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Placement,
+from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Motion, Placement,
                                check_aperture, check_joint_targets)
 from ppsframework.config import SceneConfig
 from ppsframework.hookspecs import hookimpl
-from ppsframework.senses import MoveResult, SafetyVerdict, Senses
+from ppsframework.senses import SafetyVerdict, Senses
 from plugins.bodies import sapien_world as sw
 from plugins.bodies.meshes import decimated_urdf
 
@@ -405,42 +405,56 @@ class BaxterBody(Body):
             return self.camera.get_picture("PositionSegmentation")[..., 3]
         return self.camera.get_picture("Segmentation")[..., 1]
 
-    def move_through(self, waypoints, aperture: float, *, record: bool = False,
-                     stop_when=None, stop_on_reflex: bool | None = None) -> MoveResult:
+    @property
+    def reflex_stops_arm(self) -> bool:
+        return bool(self.p.reflex_stops_arm)
+
+    def start_motion(self, waypoints, aperture: float, *, percepts: bool = False,
+                     record: bool = False) -> Motion:
         aperture = check_aperture(aperture)
-        stops = self.p.reflex_stops_arm if stop_on_reflex is None else bool(stop_on_reflex)
         wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
         wps = np.stack([check_joint_targets(w, self.info) for w in wps])
+
+        def rest():
+            self._come_to_rest(aperture)
+            return self._arm_q()
+
+        return Motion(self._motion_events(wps, aperture), senses=self.senses, hold=self._hold_arm,
+                      rest=rest, percepts=percepts, record=record)
+
+    def _motion_events(self, wps: np.ndarray, aperture: float):
+        """Drive the arm through ``wps``: each segment's targets interpolated in steps no longer
+        than the joints' rated speed allows, then settled; yields ("waypoint", i) at each
+        waypoint and ("reflex", i) at the physics step where the beam breaks (the fingers are
+        then closing and the arm still moving, until the driver halts it)."""
         p = self.p
         reflex_armed = not self._marker_held and not self._fingers_closed_by_reflex
         self._set_finger_targets(aperture if not self._fingers_closed_by_reflex else 0.0)
         max_step = p.speed_scale * self._velocity * p.timestep
         start = self._arm_q()
-        out: list[Senses] = []
-        last: Senses | None = None
-        reached, stopped_by, fired = -1, "end", False
-        for i, wp in enumerate(wps):
-            n = max(1, int(math.ceil(np.max(np.abs(wp - start) / max_step))))
-            fired_here = self._run_segment(start, wp, n, reflex_armed, stops)
-            if fired_here:
-                fired = True
-                stopped_by = "reflex" if stops else stopped_by
-                reflex_armed = False
-                if stops:
+        for i, goal in enumerate(wps):
+            n = max(1, int(math.ceil(np.max(np.abs(goal - start) / max_step))))
+            # velocity feed-forward: the drive's damping term tracks the segment's constant
+            # velocity instead of lagging behind the moving position target
+            self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
+            for s in range(1, n + 1):
+                self._set_arm_targets(start + (goal - start) * (s / n))
+                self.sim.step()
+                if reflex_armed and self.beam_broken():
+                    reflex_armed = False
+                    self._close_fingers()
+                    yield "reflex", i
+            self._set_arm_velocity_targets(np.zeros(len(_ARM)))
+            for _ in range(p.max_settle_steps):
+                if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
                     break
-            reached = i
-            start = wp
-            if record or stop_when is not None:
-                last = self.senses()
-                if record:
-                    out.append(last)
-                if stop_when is not None and stop_when(i, last):
-                    stopped_by = "callback"
-                    break
-        self._come_to_rest(aperture)
-        if stopped_by == "reflex" and (record or stop_when is not None):
-            last = self.senses()
-        return MoveResult(reached, stopped_by, fired, self._arm_q(), out, last)
+                self.sim.step()
+                if reflex_armed and self.beam_broken():
+                    reflex_armed = False
+                    self._close_fingers()
+                    yield "reflex", i
+            start = goal
+            yield "waypoint", i
 
     def _come_to_rest(self, aperture: float) -> None:
         """End a motion in a canonical state: velocities zero, the arm held where it is, the
@@ -463,48 +477,17 @@ class BaxterBody(Body):
     #: experimenter resets the arm: the grasp holds through the return trip.
     _fingers_closed_by_reflex = False
 
-    def _run_segment(self, start, goal, n: int, reflex_armed: bool, stops: bool) -> bool:
-        """Interpolate drive targets from ``start`` to ``goal`` in ``n`` steps, then settle.
-        Returns True when the reflex fired (fingers closed; arm held if configured)."""
-        p = self.p
-        scene = self.sim
-        fired = False
-        # velocity feed-forward: the drive's damping term tracks the segment's constant velocity
-        # instead of lagging behind the moving position target
-        self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
-        for s in range(1, n + 1):
-            self._set_arm_targets(start + (goal - start) * (s / n))
-            scene.step()
-            if reflex_armed and self.beam_broken():
-                self._set_arm_velocity_targets(np.zeros(len(_ARM)))
-                self._reflex(stops)
-                if stops:
-                    return True
-                reflex_armed = False
-                self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
-                fired = True
-        self._set_arm_velocity_targets(np.zeros(len(_ARM)))
-        for _ in range(p.max_settle_steps):
-            if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
-                break
-            scene.step()
-            if reflex_armed and self.beam_broken():
-                self._reflex(stops)
-                if stops:
-                    return True
-                reflex_armed = False
-                fired = True
-        return fired
-
-    def _reflex(self, stop_arm: bool) -> None:
-        """Palmar reflex: close the fingers.  When the arm stops too, hold it where it is while
-        the fingers close; otherwise the fingers close as the arm moves on."""
+    def _close_fingers(self) -> None:
+        """Palmar reflex: the fingers close (and stay closed until the arm is reset)."""
         self._set_finger_targets(0.0)
         self._fingers_closed_by_reflex = True
-        if stop_arm:
-            self._set_arm_targets(self._arm_q())
-            for _ in range(self.p.finger_close_steps):
-                self.sim.step()
+
+    def _hold_arm(self) -> None:
+        """The arm stopped where it is while the reflex closes the fingers."""
+        self._set_arm_velocity_targets(np.zeros(len(_ARM)))
+        self._set_arm_targets(self._arm_q())
+        for _ in range(self.p.finger_close_steps):
+            self.sim.step()
 
     # ------------------------------------------------------------------ safety (body's FK)
     def is_safe(self, q: np.ndarray) -> SafetyVerdict:
