@@ -11,11 +11,13 @@ Leaves read and write the blackboard under ``/trial/``; the shared services (age
 perception, features, learned choices) arrive in ``setup(services=...)``.  No leaf sees ground
 truth.
 """
-from __future__ import annotations
+import inspect
+import typing
 
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
+from py_trees.ports import PortsMixin
 
 from actions.services import Services
 from ppsframework.body import Motion, MotionEvent
@@ -26,14 +28,34 @@ from ppsframework.senses import MoveResult
 NS = "/trial/"
 
 
-class Leaf(py_trees.behaviour.Behaviour):
-    """A behaviour with blackboard keys declared up front (so the data flow can be printed)."""
+class Leaf(PortsMixin, py_trees.behaviour.Behaviour):
+    """A behaviour with blackboard keys declared up front (so the data flow can be printed).
 
+    Leaves talk through the trial's blackboard (``/trial/``: ``reads`` and ``writes``), whose
+    keys the trial's record is made from, not through py_trees ports, so they declare no ports.
+    They derive from py_trees' ``PortsMixin`` so that its XML parser can build them: an XML
+    element's attributes other than ``name`` are the constructor's keyword arguments (see
+    :meth:`attributes`).  A leaf class reaches XML trees by being registered
+    (``pps_register_leaves``), not through py_trees' global registry.
+    """
+
+    INPUT_PORTS: dict = {}
+    OUTPUT_PORTS: dict = {}
     reads: tuple[str, ...] = ()
     writes: tuple[str, ...] = ()
 
-    def __init__(self, name: str):
-        super().__init__(name)
+    def __init_subclass__(cls, **kwargs):
+        kwargs.setdefault("register", False)
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is not None:  # the XML parser converts attributes by these hints, so resolve
+            try:              # postponed (string) annotations to the types they name
+                init.__annotations__ = typing.get_type_hints(init)
+            except (NameError, TypeError):
+                pass
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
         self.bb = self.attach_blackboard_client(name=name)
         for k in self.reads:
             self.bb.register_key(key=NS + k, access=Access.READ)
@@ -47,6 +69,13 @@ class Leaf(py_trees.behaviour.Behaviour):
             raise KeyError(f"{self.name}: setup needs services=Services(...), got {type(services).__name__}")
         self.services = services
 
+    def attributes(self) -> dict:
+        """The constructor's arguments besides ``name``, as this leaf holds them (an XML
+        element's attributes)."""
+        params = inspect.signature(type(self).__init__).parameters
+        return {k: getattr(self, k) for k, v in params.items()
+                if k not in ("self", "name") and v.kind is v.POSITIONAL_OR_KEYWORD}
+
     def get(self, key):
         return self.bb.get(NS + key)
 
@@ -55,6 +84,13 @@ class Leaf(py_trees.behaviour.Behaviour):
 
     def has(self, key) -> bool:
         return self.bb.exists(NS + key)
+
+
+class Succeed(Leaf):
+    """Always SUCCESS (the branch a selector takes when nothing else is to be done)."""
+
+    def update(self) -> Status:
+        return Status.SUCCESS
 
 
 class ObserveScene(Leaf):
@@ -77,8 +113,8 @@ class SelectTarget(Leaf):
     reads = ("objects",)
     writes = ("target", "situation")
 
-    def __init__(self, name: str = "SelectTarget", label: str | None = None):
-        super().__init__(name)
+    def __init__(self, name: str = "SelectTarget", label: str | None = None, **kwargs):
+        super().__init__(name, **kwargs)
         self.label = label
 
     def update(self) -> Status:
@@ -133,8 +169,8 @@ class ChooseFinalNode(Leaf):
     reads = ("candidates", "candidate_group", "situation")
     writes = ("final_node", "q_final", "plan")
 
-    def __init__(self, name: str = "ChooseFinalNode", mode: str = "random"):
-        super().__init__(name)
+    def __init__(self, name: str = "ChooseFinalNode", mode: str = "random", **kwargs):
+        super().__init__(name, **kwargs)
         if mode not in ("random", "random_candidate", "feature"):
             raise ValueError(f"ChooseFinalNode mode {mode!r}; allowed: random, random_candidate, feature")
         self.mode = mode
@@ -214,8 +250,8 @@ class PlanPath(Leaf):
     reads = ("final_node", "path_goal", "approach", "situation", "plan")
     writes = ("path", "plan")
 
-    def __init__(self, name: str = "PlanPath", avoid_target: bool = False):
-        super().__init__(name)
+    def __init__(self, name: str = "PlanPath", avoid_target: bool = False, **kwargs):
+        super().__init__(name, **kwargs)
         self.avoid_target = avoid_target
 
     def update(self) -> Status:
@@ -311,8 +347,8 @@ class MotionLeaf(Leaf):
     the leaf still writes what its motion did, with ``stopped_by`` the halt's reason
     (``preempted`` unless the guard gave one)."""
 
-    def __init__(self, name: str):
-        super().__init__(name)
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name, **kwargs)
         self.motion: Motion | None = None
         self._written = True
 
@@ -369,8 +405,8 @@ class StopArmOnReflex(Leaf):
 
     reads = ("motion",)
 
-    def __init__(self, name: str = "StopArmOnReflex", policy: str = "learned"):
-        super().__init__(name)
+    def __init__(self, name: str = "StopArmOnReflex", policy: str = "learned", **kwargs):
+        super().__init__(name, **kwargs)
         if policy not in REFLEX_POLICIES:
             raise ValueError(f"StopArmOnReflex policy {policy!r}; allowed: {', '.join(REFLEX_POLICIES)}")
         self.policy = policy
@@ -397,8 +433,8 @@ class MoveForwardWatching(MotionLeaf):
     reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
     writes = ("forward", "forward_frames", "motion")
 
-    def __init__(self, name: str = "MoveForwardWatching", resume: bool = False):
-        super().__init__(name)
+    def __init__(self, name: str = "MoveForwardWatching", resume: bool = False, **kwargs):
+        super().__init__(name, **kwargs)
         self.resume = resume
 
     def start(self) -> Motion:
@@ -450,8 +486,8 @@ class ReturnHome(MotionLeaf):
     reads = ("path", "forward", "wrist")
     writes = ("returned", "motion")
 
-    def __init__(self, name: str = "ReturnHome", watch: bool = False):
-        super().__init__(name)
+    def __init__(self, name: str = "ReturnHome", watch: bool = False, **kwargs):
+        super().__init__(name, **kwargs)
         self.watch = watch
 
     def start(self) -> Motion:

@@ -25,13 +25,15 @@ def retry_if_occluded(max_retries: int, prefix: str = "") -> py_trees.behaviour.
     """Up to ``max_retries`` times: if the hand only occluded the target, repeat the motion up to
     where it stopped (ignoring changes), continue watching, return and look again.  ``prefix``
     goes before every node's name (a tree that uses this twice keeps its names distinct)."""
+    if max_retries == 0:  # no retry (py_trees' Repeat with num_success=0 would never succeed)
+        return b.Succeed(prefix + "NoRetry")
     seq = py_trees.composites.Sequence(prefix + "Retry", memory=True)
     seq.add_children([b.NeedsRetry(prefix + "NeedsRetry"),
                       reflex_guarded(b.MoveForwardWatching(prefix + "ResumeForward", resume=True)),
                       reflex_guarded(b.ReturnHome(prefix + "ReturnHomeAgain", watch=True), "innate"),
                       b.ObserveOutcome(prefix + "ObserveOutcomeAgain")])
     maybe = py_trees.composites.Selector(prefix + "MaybeRetry", memory=True,
-                                         children=[seq, py_trees.behaviours.Success(prefix + "NoRetry")])
+                                         children=[seq, b.Succeed(prefix + "NoRetry")])
     return py_trees.decorators.Repeat(prefix + "RetryIfOccluded", child=maybe, num_success=max_retries)
 
 
@@ -164,7 +166,14 @@ def failed_leaf(root: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behavi
 
 
 def write_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, name: str) -> None:
-    """The tree as text and as Graphviz dot, into ``out_dir``."""
+    """The tree as text, as Graphviz dot and, when every node has an XML form, as a
+    BehaviorTree.CPP XML file (loadable by the ``tree`` stage), into ``out_dir``."""
+    from actions.tree_xml import TreeFileError, tree_to_xml
+
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / f"{name}.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
     (out_dir / f"{name}.dot").write_text(py_trees.display.dot_tree(root).to_string())
+    try:
+        (out_dir / f"{name}.xml").write_text(tree_to_xml(root))
+    except TreeFileError:
+        pass  # a node of the user's own with no XML form: the text and dot still show the tree

@@ -65,3 +65,14 @@ def pps_register_stages(registry: Registry) -> None:
     ``registry.add(name, factory, params=ParamsDataclass)``; ``factory(params)`` returns an object
     implementing :class:`ppsframework.curriculum.Stage`.
     """
+
+
+@hookspec
+def pps_register_leaves(registry: Registry) -> None:
+    """Register behaviour-tree leaves by the tag XML trees use for them.
+
+    ``registry.add(tag, leaf_class)``; ``factory(name)``, with an XML element's other attributes
+    as keyword arguments, returns a :class:`py_trees.behaviour.Behaviour`.  The class derives
+    :class:`actions.behaviours.Leaf` (py_trees' ``PortsMixin`` and ``Behaviour``, as its XML
+    parser needs); another is an error at registration.
+    """

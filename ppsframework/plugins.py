@@ -21,6 +21,7 @@ _HOOK_OF_KIND = {
     "perception": "pps_register_perception",
     "feature": "pps_register_features",
     "stage": "pps_register_stages",
+    "leaf": "pps_register_leaves",
 }
 
 #: Plugin modules that belong to the core itself (none yet: every concrete body, backend, feature

@@ -9,7 +9,7 @@ from typing import Any
 
 from ppsframework.errors import DuplicatePluginError, UnknownPluginError
 
-KINDS = ("body", "perception", "feature", "stage")
+KINDS = ("body", "perception", "feature", "stage", "leaf")
 
 #: The documented contract of each kind: the positional arguments the framework calls a
 #: registered object with, and what the call returns.  The hook docstrings state the same (a test
@@ -20,6 +20,7 @@ CONTRACTS: dict[str, tuple[tuple[str, ...], str]] = {
     "perception": (("params", "body_info"), "ppsframework.representation.Perception"),
     "feature": (("graph", "situation"), "numpy.ndarray"),
     "stage": (("params",), "ppsframework.curriculum.Stage"),
+    "leaf": (("name",), "py_trees.behaviour.Behaviour"),
 }
 
 
@@ -124,6 +125,13 @@ def _check_contract(kind: str, obj: Any, where: str) -> None:
         if feature_kind not in FEATURE_KINDS:
             raise ValueError(f"{where}: kind {feature_kind!r} is not a feature kind; allowed: "
                              f"{', '.join(FEATURE_KINDS)} (a feature of no known kind would never be evaluated)")
+    if kind == "leaf":
+        from py_trees.behaviour import Behaviour
+        from py_trees.ports import PortsMixin
+
+        if not (inspect.isclass(obj) and issubclass(obj, PortsMixin) and issubclass(obj, Behaviour)):
+            raise TypeError(f"{where}: a leaf is a class deriving actions.behaviours.Leaf (py_trees' "
+                            f"PortsMixin and Behaviour, so that XML trees can build it), got {obj!r}")
     try:
         signature = inspect.signature(obj)
     except (TypeError, ValueError):  # a builtin without a signature: nothing to check

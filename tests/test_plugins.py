@@ -4,7 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import pluggy
+import py_trees
 import pytest
+
+from actions.behaviours import Leaf
 
 from ppsframework import hookspecs
 from ppsframework.config import ConfigError
@@ -25,6 +28,11 @@ class ToyFeature:
         return [k]
 
 
+class ToyLeaf(Leaf):
+    def update(self):
+        return py_trees.common.Status.SUCCESS
+
+
 class ToyPlugin:
     @hookimpl
     def pps_register_bodies(self, registry):
@@ -42,6 +50,10 @@ class ToyPlugin:
     def pps_register_stages(self, registry):
         registry.add("toy_stage", lambda params: "stage")
 
+    @hookimpl
+    def pps_register_leaves(self, registry):
+        registry.add("ToyLeaf", ToyLeaf)
+
 
 def test_inline_plugin_is_found_by_name_in_every_kind():
     plugins = build_plugin_manager([ToyPlugin()], entry_points=False)
@@ -50,6 +62,7 @@ def test_inline_plugin_is_found_by_name_in_every_kind():
     assert plugins.create("perception", "toy_eyes") == "eyes"
     assert plugins.get("feature", "toy_feature").obj(None, None, k=2) == [2]
     assert plugins.create("stage", "toy_stage") == "stage"
+    assert plugins.get("leaf", "ToyLeaf").obj("a leaf").name == "a leaf"
 
 
 def test_every_hook_has_a_kind_and_is_exercised_here():
@@ -197,6 +210,18 @@ def test_registration_holds_plugins_to_the_contract_naming_plugin_and_distributi
     with pytest.raises(TypeError, match=r"body 'lonely' of plugin .*: a body is called as \(params, scene\) "
                                         r"and returns ppsframework.body.Body; its signature \(params\)"):
         build_plugin_manager([NoScene()], entry_points=False)
+
+    class PlainBehaviour(py_trees.behaviour.Behaviour):
+        pass
+
+    class NotALeaf:
+        @hookimpl
+        def pps_register_leaves(self, registry):
+            registry.add("Plain", PlainBehaviour)
+
+    with pytest.raises(TypeError, match=r"leaf 'Plain' of plugin .*: a leaf is a class deriving "
+                                        r"actions.behaviours.Leaf"):
+        build_plugin_manager([NotALeaf()], entry_points=False)
 
 
 def test_registry_validates_what_it_is_given():

@@ -57,6 +57,25 @@ def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: fl
             bar.update(1)
 
 
+def summarise_trials(records: list[dict]) -> dict:
+    """The figures every trial stage can give: trials, the agent's verdicts (a bump at the final
+    node, anywhere; miss / bump / palmar_bump / grasp) beside ground truth (bump, grasp), and
+    trees that failed before acting."""
+    n = len(records)
+    out = {"trials": n}
+    for key in ("bump_final", "bump_any"):
+        out[f"observed_{key}"] = int(sum(bool(r["observed"].get(key)) for r in records))
+    out["true_bump"] = int(sum(bool(r["truth"]["bump"]) for r in records))
+    for outcome in ("miss", "bump", "palmar_bump", "grasp"):
+        out[outcome] = int(sum(r["observed"].get("outcome", "miss") == outcome for r in records))
+    out["true_grasp"] = int(sum(bool(r["truth"].get("grasp")) for r in records))
+    out["failed_trees"] = int(sum(r["status"] != "SUCCESS" for r in records))
+    for key, count in (("reliability_final", out["observed_bump_final"]), ("reliability_true", out["true_bump"]),
+                       ("grasp_rate", out["grasp"]), ("true_grasp_rate", out["true_grasp"])):
+        out[key] = round(count / n, 3) if n else 0.0
+    return out
+
+
 def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float):
     """One trial from a reset world: the record, and the frames when it was a grasp."""
     graph = ctx.artifacts.graph

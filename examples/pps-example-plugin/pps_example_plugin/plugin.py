@@ -1,17 +1,19 @@
-"""The plugin module ppsframework loads through the entry point: one feature, one stage."""
+"""The plugin module ppsframework loads through the entry point: one feature, one leaf, one stage."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import py_trees
+from py_trees.common import Status
 
 from actions import behaviours as b
 from actions.trees import act_and_classify
+from ppsframework.config import bounded
 from ppsframework.curriculum import Stage
 from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
 from plugins.stages.reach import ReachParams
-from plugins.stages.trials import learned_choices, placements, run_trials
+from plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
 
 
 class DepthGap(FeatureFunction):
@@ -23,14 +25,37 @@ class DepthGap(FeatureFunction):
         return graph.centre_distances(situation.target_centre, (2,))
 
 
-def create_careful_reach() -> py_trees.behaviour.Behaviour:
-    """The nearest candidate, corrected by the local Jacobian, and no retries after an occlusion."""
+class WaypointBudget(b.Leaf):
+    """A monitor: RUNNING while the running motion has passed fewer than ``waypoints``
+    waypoints, then SUCCESS (in a parallel beside the motion, that preempts it: the arm stops
+    where it is and the motion's record says ``stopped_by: preempted``)."""
+
+    reads = ("motion",)
+
+    def __init__(self, name: str = "WaypointBudget", waypoints: int = 20, **kwargs):
+        super().__init__(name, **kwargs)
+        self.waypoints = waypoints
+
+    def update(self) -> Status:
+        motion = self.get("motion") if self.has("motion") else None
+        if motion is not None and not motion.done and motion.reached + 1 >= self.waypoints:
+            self.feedback_message = f"{self.waypoints} waypoints passed: enough"
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+def create_careful_reach(budget: int = 20) -> py_trees.behaviour.Behaviour:
+    """The nearest candidate, corrected by the local Jacobian, no retries after an occlusion, and
+    a forward motion that gives up after ``budget`` waypoints (a monitor in parallel with it)."""
     root = py_trees.composites.Sequence("CarefulReach", memory=True)
+    move, back, *rest = act_and_classify(retries=0)
+    monitored = py_trees.composites.Parallel("MoveWithinBudget", policy=py_trees.common.ParallelPolicy.SuccessOnOne(),
+                                             children=[move, WaypointBudget("WaypointBudget", budget)])
     root.add_children([b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget"),
                        b.SelectCandidates("SelectCandidates"),
                        b.ChooseFinalNode("ChooseByFeature", mode="feature"),
                        b.CorrectWithJacobian("CorrectWithJacobian"),
-                       b.PlanPath("PlanPath", avoid_target=True), *act_and_classify(retries=0)])
+                       b.PlanPath("PlanPath", avoid_target=True), monitored, back, *rest])
     return root
 
 
@@ -38,27 +63,33 @@ def create_careful_reach() -> py_trees.behaviour.Behaviour:
 class CarefulReachParams(ReachParams):
     selection: str = "nearest"
     jacobian: bool = True
+    budget: int = bounded(20, ge=1)
+    """Waypoints the forward motion may pass before the monitor stops it."""
 
 
 class CarefulReach(Stage):
     """Reach with the careful tree on the training (or test) placements."""
 
     def run(self, ctx):
+        from functools import partial
+
         p = self.params
         learned = learned_choices(ctx, {"bump_detector": p.detector_from,
                                         "intersection": p.intersection_from,
                                         "selection": p.selection_from})
-        run_trials(ctx, placements(ctx, p.placements, p.trials, 1), create_careful_reach, learned, p)
-        recs = ctx.records.records
-        seen = sum(bool(r["observed"]["bump_final"]) for r in recs)
-        true = sum(bool(r["truth"]["bump"]) for r in recs)
-        return {"trials": len(recs), "observed_bump_final": seen, "true_bump": true,
-                "reliability_final": seen / len(recs), "reliability_true": true / len(recs)}
+        run_trials(ctx, placements(ctx, p.placements, p.trials, 1), partial(create_careful_reach, p.budget),
+                   learned, p)
+        return summarise_trials(ctx.records.records)
 
 
 @hookimpl
 def pps_register_features(registry):
     registry.add("f_depth_gap", DepthGap())
+
+
+@hookimpl
+def pps_register_leaves(registry):
+    registry.add("WaypointBudget", WaypointBudget)
 
 
 @hookimpl

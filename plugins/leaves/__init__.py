@@ -1,0 +1,1 @@
+"""Behaviour-tree leaves offered to XML trees."""

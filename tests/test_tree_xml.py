@@ -1,0 +1,103 @@
+"""Trees as BehaviorTree.CPP XML files: the built-in trees written out and read back by py_trees'
+parser are the same trees and run the same trials; a bad file is refused before any trial, naming
+the element and what is allowed."""
+from __future__ import annotations
+
+import py_trees
+import pytest
+
+from actions.tree_xml import TreeFileError, load_tree, tree_text, tree_to_xml
+from actions.trees import create_explore_tree, create_grasp_tree, create_reach_tree, run_tree
+from plugins.leaves.builtin import builtin_leaves
+from ppsframework.learning import TwoClusters
+from ppsframework.records import jsonable
+from tests.test_trees import ScriptedAgent, _services, graph  # noqa: F401  (fixture)
+
+BUILT_IN = {
+    "explore": create_explore_tree,
+    "reach_random": lambda: create_reach_tree("random"),
+    "reach_nearest_push": lambda: create_reach_tree("nearest", jacobian=True, push=True, retries=3),
+    "grasp": lambda: create_grasp_tree(wrist=True, offset=True),
+    "grasp_nearest": lambda: create_grasp_tree("nearest", preshape=False, retries=0),
+}
+
+
+def _write(tmp_path, text, name="tree.xml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("which", sorted(BUILT_IN))
+def test_a_built_in_tree_written_and_read_back_is_the_same_tree(tmp_path, which):
+    tree = BUILT_IN[which]()
+    loaded = load_tree(_write(tmp_path, tree_to_xml(tree)), builtin_leaves())
+    assert tree_text(loaded) == tree_text(tree)
+    assert py_trees.display.unicode_tree(loaded) == py_trees.display.unicode_tree(tree)
+    repeats = [(n.name, n.num_success) for n in tree.iterate() if isinstance(n, py_trees.decorators.Repeat)]
+    assert repeats == [(n.name, n.num_success) for n in loaded.iterate()
+                       if isinstance(n, py_trees.decorators.Repeat)]
+
+
+def test_the_loaded_tree_runs_the_same_trial(tmp_path, graph):  # noqa: F811
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    path = _write(tmp_path, tree_to_xml(create_reach_tree("random")))
+    outs = []
+    for root in (create_reach_tree("random"), load_tree(path, builtin_leaves())):
+        out = run_tree(root, _services(ScriptedAgent(occlude_at={0}), graph, {"bump_detector": detector}, seed=5))
+        outs.append(jsonable({k: out[k] for k in ("plan", "forward", "result", "status")}))
+    assert outs[0] == outs[1]
+
+
+MINIMAL = """<root BTCPP_format="4" main_tree_to_execute="Look">
+  <BehaviorTree ID="Look">
+    <Sequence memory="true">
+      <ObserveScene/>
+      <SelectTarget/>
+      <ObserveScene/>
+      {extra}
+    </Sequence>
+  </BehaviorTree>
+</root>
+"""
+
+
+def test_unnamed_nodes_are_named_by_their_tag_not_at_random(tmp_path):
+    names = [[n.name for n in load_tree(_write(tmp_path, MINIMAL.format(extra="")), builtin_leaves()).iterate()]
+             for _ in range(2)]
+    assert names[0] == names[1] == ["ObserveScene", "SelectTarget", "ObserveScene2", "Sequence"]
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("<Teleport/>", r"<Teleport> at Look/Sequence/Teleport is not a known node; allowed: CheckGrasp, "),
+    ('<PlanPath avoid="true"/>', r"unknown attribute\(s\) avoid; allowed: avoid_target"),
+    ('<SelectTarget label="{target}"/>', r"not through port remappings"),
+    ('<ChooseFinalNode mode="closest"/>', r"ChooseFinalNode mode 'closest'; allowed: random, random_candidate, feature"),
+])
+def test_a_bad_tree_file_names_the_element_and_what_is_allowed(tmp_path, extra, message):
+    with pytest.raises(TreeFileError, match=message):
+        load_tree(_write(tmp_path, MINIMAL.format(extra=extra)), builtin_leaves())
+
+
+def test_a_missing_or_broken_file_or_tree_id_is_named(tmp_path):
+    with pytest.raises(TreeFileError, match="does not exist"):
+        load_tree(tmp_path / "nope.xml", builtin_leaves())
+    with pytest.raises(TreeFileError, match="not well-formed XML"):
+        load_tree(_write(tmp_path, "<root><BehaviorTree>"), builtin_leaves())
+    with pytest.raises(TreeFileError, match=r"no BehaviorTree with ID 'Other'; it has: Look"):
+        load_tree(_write(tmp_path, MINIMAL.format(extra="")), builtin_leaves(), "Other")
+
+
+def test_a_node_with_no_xml_form_is_named_when_writing():
+    root = py_trees.composites.Sequence("S", memory=True, children=[py_trees.behaviours.Running("Spin")])
+    with pytest.raises(TreeFileError, match=r"Spin: a py_trees.behaviours.Running has no XML form"):
+        tree_to_xml(root)
+
+
+def test_the_tree_stage_refuses_a_bad_file_before_the_run(tmp_path):
+    from plugins.stages.tree import TreeParams, TreeStage
+
+    with pytest.raises(TreeFileError, match="is not a known node"):
+        TreeStage(TreeParams(tree=str(_write(tmp_path, MINIMAL.format(extra="<Fly/>")))))
+    with pytest.raises(ValueError, match="params.tree is required"):
+        TreeParams()
