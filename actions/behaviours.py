@@ -138,13 +138,13 @@ class SelectCandidates(Leaf):
     writes = ("candidates", "candidate_group")
 
     def update(self) -> Status:
-        learned = self.services.learned.get("intersection")
+        learned = self.services.learned.intersection
         if not learned:
             self.feedback_message = "no intersection criterion learned yet"
             return Status.FAILURE
-        feature = self.services.features[learned["feature"]]
+        feature = self.services.features[learned.feature]
         groups = feature(self.services.graph, self.get("situation"))
-        for level, group in enumerate(learned["order"]):
+        for level, group in enumerate(learned.order):
             idx = np.nonzero(groups == group)[0] if group is not None else \
                 np.arange(self.services.graph.n_nodes)
             if len(idx):
@@ -156,7 +156,7 @@ class SelectCandidates(Leaf):
                 return Status.SUCCESS
         idx = np.arange(self.services.graph.n_nodes)
         self.set("candidates", idx)
-        self.set("candidate_group", {"level": len(learned["order"]), "group": None,
+        self.set("candidate_group", {"level": len(learned.order), "group": None,
                                      "name": "any node", "count": int(len(idx))})
         return Status.SUCCESS
 
@@ -193,7 +193,7 @@ class ChooseFinalNode(Leaf):
                 nf = int(cand[int(np.argmin(d))])
                 plan["selection_feature"] = "||c^t - c^p|| (fallback group)"
             else:
-                name = self.services.learned["selection"]["feature"]
+                name = self.services.learned.selection.feature
                 values = self.services.features[name](g, self.get("situation"))[cand]
                 nf = int(cand[int(np.argmin(values))])
                 plan["selection_feature"] = name
@@ -319,7 +319,7 @@ class PushThrough(Leaf):
     writes = ("q_final", "plan")
 
     def update(self) -> Status:
-        push = float(self.services.learned.get("push", 0.0))
+        push = float(self.services.learned.push)
         path = self.get("path")
         if push == 0.0 or len(path) < 2:
             return Status.SUCCESS
@@ -594,7 +594,7 @@ class ObserveOutcome(Leaf):
         final = {o.label: o for o in self.services.perception.objects(s)}
         ious = {label: (iou(o.mask, final[label].mask) if label in final else 0.0)
                 for label, o in self.get("objects").items()}
-        detector = self.services.learned.get("bump_detector")
+        detector = self.services.learned.bump_detector
         bumps = {k: detector.is_rare(v) for k, v in ious.items()} if detector else {}
         self.set("outcome", {"ious": ious, "bumps": bumps, "aperture": float(s.aperture)})
         return Status.SUCCESS
@@ -667,22 +667,24 @@ class ChooseByCosine(Leaf):
 
     def update(self) -> Status:
         g = self.services.graph
-        rule = self.services.learned["approach"]
+        rule = self.services.learned.approach
+        if rule is None:
+            raise LookupError(f"{self.name}: no approach rule learned (the stage's approach_from)")
         cand = np.asarray(self.get("candidates"))
         t = self.get("target")
-        limit = self.services.learned.get("final_motion_limit")
+        limit = self.services.learned.final_motion_limit
         if limit:
             near = cand[g.centre_distances(t.centre)[cand] < limit]
             cand = near if len(near) else cand
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
-        score = np.abs(cos - rule["g_f~o"])
+        score = np.abs(cos - rule.cosine)
         k = int(np.argmin(score))
-        tie = rule.get("tie_break", "cosine")
+        tie = rule.tie_break
         if tie not in TIE_BREAKS:
             raise ValueError(f"learned approach tie_break = {tie!r}; allowed: {', '.join(TIE_BREAKS)}")
         if tie == "longest_g":
-            inside = np.nonzero(score <= rule["band"])[0]
+            inside = np.nonzero(score <= rule.band)[0]
             if len(inside):
                 k = int(inside[np.argmax(np.linalg.norm(g.g[cand[inside], :2].astype(float), axis=1))])
         nf = int(cand[k])
@@ -708,7 +710,7 @@ class Preshape(Leaf):
     def update(self) -> Status:
         g = self.services.graph
         nf = self.get("final_node")
-        length = float(self.services.learned["approach"]["preshape_length"])
+        length = float(self.services.learned.approach.preshape_length)
         gf = g.g[nf].astype(float)
         norm = np.linalg.norm(gf)
         q_f = np.asarray(self.get("q_final"), float)
@@ -738,16 +740,16 @@ class WristFromExamples(Leaf):
     writes = ("wrist", "plan")
 
     def update(self) -> Status:
-        examples = self.services.learned.get("wrist_examples") or []
+        examples = self.services.learned.wrist_examples
         if not examples:
             self.feedback_message = "no example grasp yet"
             return Status.SUCCESS
         q = np.asarray(self.get("q_final"), float)
-        qs = np.array([e["q"] for e in examples], float)
+        qs = np.array([e.q for e in examples], float)
         k = int(np.argmin(np.linalg.norm(qs[:, :-1] - q[:-1], axis=1)))
         plan = dict(self.get("plan"))
-        plan.update({"wrist": examples[k]["wrist"], "wrist_example": k})
-        self.set("wrist", float(examples[k]["wrist"]))
+        plan.update({"wrist": examples[k].wrist, "wrist_example": k})
+        self.set("wrist", float(examples[k].wrist))
         self.set("plan", plan)
         return Status.SUCCESS
 
@@ -760,7 +762,7 @@ class OffsetTarget(Leaf):
     writes = ("target",)
 
     def update(self) -> Status:
-        off = self.services.learned.get("target_offset")
+        off = self.services.learned.target_offset
         if not off:
             return Status.SUCCESS
         t = self.get("target")

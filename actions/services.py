@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ppsframework.body import AgentView
+from ppsframework.choices import LearnedChoices
 from ppsframework.graph import PPSGraph
 from ppsframework.representation import Perception
 
@@ -30,10 +31,14 @@ class Services:
     graph: PPSGraph
     perception: Perception
     features: dict[str, Any]
-    learned: dict[str, Any]
+    learned: LearnedChoices
+    """What earlier stages learned (a dict in the checkpoint form is converted on creation)."""
     rng: np.random.Generator
     watch: WatchParams = field(default_factory=WatchParams)
     aperture: float = 1.0
     max_retries: int = 12
     stop_on_reflex: bool | None = None
     """Stop the arm when the reflex fires (None: the body's default)."""
+
+    def __post_init__(self):
+        self.learned = LearnedChoices.from_dict(self.learned)

@@ -1,0 +1,128 @@
+"""What earlier stages learned, as the leaves of a skill read it: :class:`LearnedChoices`, typed
+and read by attribute (``learned.approach.cosine``), built from the plain form stages write in
+their checkpoints (``learned`` of a summary: JSON objects keyed as the paper names them, e.g.
+``"g_f~o"``) by :meth:`LearnedChoices.from_dict`, the one codec between the two.
+
+A third party's own choices (keys this module does not know) travel in ``extra``, untouched.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from ppsframework.learning import TwoClusters
+
+
+@dataclass(frozen=True)
+class IntersectionRule:
+    """Which nodes are candidates: the intersection feature and its groups in the order tried
+    (``None``: any node), with the groups' names (learn_intersection)."""
+
+    feature: str
+    order: tuple
+    names: tuple = ()
+
+
+@dataclass(frozen=True)
+class SelectionRule:
+    """Which candidate is the final node: the one with the smallest value of ``feature``
+    (learn_nearest)."""
+
+    feature: str
+
+
+@dataclass(frozen=True)
+class ApproachRule:
+    """How a grasp approaches (learn_cosine, compare_approaches): the cosine C(g_f, o) the
+    gripper vector makes with the target's major axis (``"g_f~o"``), the one with the palm's
+    final motion (``"g_f~m_pf"``), whether to pre-shape and by how long a move back along g_f
+    (image px), the tie-break among near-equal candidates and the cosine band it applies in."""
+
+    cosine: float
+    cosine_to_motion: float | None = None
+    preshape: bool | None = None
+    preshape_length: float | None = None
+    tie_break: str = "cosine"
+    band: float | None = None
+
+    _KEYS = {"cosine": "g_f~o", "cosine_to_motion": "g_f~m_pf"}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "ApproachRule":
+        names = {f.name for f in dataclasses.fields(cls)}
+        keys = {cls._KEYS.get(n, n): n for n in names}
+        unknown = set(d) - set(keys)
+        if unknown:
+            raise ValueError(f"learned approach: unknown key(s) {', '.join(sorted(unknown))}; allowed: "
+                             f"{', '.join(sorted(keys))}")
+        if "g_f~o" not in d:
+            raise ValueError("learned approach has no 'g_f~o' (the cosine rule)")
+        return cls(**{keys[k]: v for k, v in d.items()})
+
+
+@dataclass(frozen=True)
+class WristExample:
+    """A past success: q*_f (all joints) and the wrist roll it was made with."""
+
+    q: np.ndarray
+    wrist: float
+
+
+_KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
+          "target_offset", "final_motion_limit", "stop_on_reflex", "aperture")
+
+
+@dataclass(frozen=True)
+class LearnedChoices:
+    """The learned choices a trial's tree may use (every field optional: a stage hands in what
+    its skill needs)."""
+
+    bump_detector: TwoClusters | None = None
+    """The IOU boundary of a bump (observe_bumps)."""
+    intersection: IntersectionRule | None = None
+    selection: SelectionRule | None = None
+    approach: ApproachRule | None = None
+    push: float = 0.0
+    """Push-through length in target major-axis lengths (push_sweep; 0: none)."""
+    wrist_examples: tuple = ()
+    """Past successes (:class:`WristExample`) the wrist roll is copied from."""
+    target_offset: tuple | None = None
+    """The aim point's offset (u, v, d) in major-axis lengths (fine_tune)."""
+    final_motion_limit: float | None = None
+    """Candidates farther than this (px) from the target centre are not chosen (fine_tune)."""
+    stop_on_reflex: bool | None = None
+    aperture: float | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    """Choices of other keys (a third party's own), as their stages wrote them."""
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | "LearnedChoices" | None) -> "LearnedChoices":
+        """From the checkpoint form ({key: JSON value}; a bump detector may already be a
+        :class:`TwoClusters`)."""
+        if isinstance(d, LearnedChoices):
+            return d
+        d = dict(d or {})
+        out: dict[str, Any] = {"extra": {k: v for k, v in d.items() if k not in _KNOWN}}
+        det = d.get("bump_detector")
+        if det is not None:
+            out["bump_detector"] = det if isinstance(det, TwoClusters) else TwoClusters.from_dict(det)
+        if d.get("intersection"):
+            r = d["intersection"]
+            out["intersection"] = IntersectionRule(r["feature"], tuple(r["order"]), tuple(r.get("names", ())))
+        if d.get("selection"):
+            out["selection"] = SelectionRule(d["selection"]["feature"])
+        if d.get("approach"):
+            out["approach"] = ApproachRule.from_dict(d["approach"])
+        if d.get("push") is not None:
+            out["push"] = d["push"]
+        out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"])
+                                      for e in d.get("wrist_examples") or ())
+        if d.get("target_offset") is not None:
+            out["target_offset"] = tuple(d["target_offset"])
+        for key in ("final_motion_limit", "stop_on_reflex", "aperture"):
+            if d.get(key) is not None:
+                out[key] = d[key]
+        return cls(**out)
