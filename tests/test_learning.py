@@ -13,7 +13,7 @@ from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import TwoClusters, best_curve, group_table, p_below_k, two_clusters
 from ppsframework.plugins import build_plugin_manager
-from ppsframework.records import RecordLog
+from ppsframework.records import Observed, RecordLog, Truth
 from tests.test_graph import linear_graph
 
 
@@ -95,20 +95,22 @@ def _ctx(tmp_path: Path, plugins, graph, name="learn"):
 
 
 def _synthetic_reach_records(tmp_path, graph, truth, rng, stage="reach_candidates"):
-    from ppsframework.records import encode_mask
+    """Trial records (which also carry the explore records' ``objects``, so that both learning
+    stages read them) whose bumps are ``truth`` at the final node."""
+    from ppsframework.records import Observed, TrialRecord, Truth, encode_mask
 
     log = RecordLog(tmp_path / "records" / f"{stage}.jsonl")
     for i in range(60):
         nf = int(rng.integers(graph.n_nodes))
         target = graph.palm.get(int(rng.integers(graph.n_nodes)))
         bump = bool(truth[nf])
-        log.append({"i": i, "plan": {"final_node": nf, "path": [graph.home, nf]},
-                    "forward": {"stopped_at": 0},
-                    "target": {"label": "green", "mask": encode_mask(target), "d_range": [0.0, 9.0],
-                               "centre": [80.0, 60.0, 2.0], "o": [0, 0, 0]},
-                    "objects": [{"label": "green", "mask": encode_mask(target), "d_range": [0.0, 9.0],
-                                 "centre": [80.0, 60.0, 2.0], "o": [0, 0, 0]}],
-                    "observed": {"bump_any": bump, "ious": {"green": 0.1 if bump else 1.0}}})
+        obj = {"label": "green", "mask": encode_mask(target), "d_range": [0.0, 9.0],
+               "centre": [80.0, 60.0, 2.0], "o": [0, 0, 0]}
+        rec = TrialRecord(i, [[0.6, 0.2]], 1.0, "SUCCESS", None, {"final_node": nf, "path": [graph.home, nf]},
+                          None, obj, {"stopped_at": 0}, None,
+                          Observed(bump_any=bump, ious={"green": 0.1 if bump else 1.0}),
+                          Truth(bump=bump), extra={"objects": [obj]})
+        log.append(rec.to_json())
     log.close()
 
 
@@ -180,15 +182,25 @@ def test_a_tie_break_is_learned_only_when_it_goes_further_down_the_outcome_order
     assert best_tie_break({"cosine": counts(8, 7, 4), "longest_g": counts(8, 7, 4)}) == "cosine"
 
 
+def trial(**fields):
+    """A trial record with the given fields (the rest a miss on placement (0.6, 0.2))."""
+    from ppsframework.records import TrialRecord
+
+    base = dict(i=0, placement=[[0.6, 0.2]], aperture=1.0, status="SUCCESS", failed_at=None, plan={},
+                candidate_group=None, target=None, forward={}, grasp_check=None, observed=Observed(),
+                truth=Truth())
+    return TrialRecord(**{**base, **fields})
+
+
 def test_wrist_sources_are_the_trials_made_with_the_learned_approach():
     from plugins.stages.grasp import made_with
 
     learned = {"g_f~o": -1.0, "tie_break": "longest_g"}
-    assert made_with({"g_f~o": -1.0, "tie_break": "longest_g"}, learned)
-    assert not made_with({"g_f~o": -1.0}, learned), "the value's trials with the paper's choice"
-    assert not made_with({"g_f~o": -0.5, "tie_break": "longest_g"}, learned)
-    assert made_with({"g_f~o": -1.0}, {"g_f~o": -1.0})
-    assert made_with({"i": 3}, learned), "a grasp stage's trials ran the learned approach"
+    assert made_with(trial(extra={"g_f~o": -1.0, "tie_break": "longest_g"}), learned)
+    assert not made_with(trial(extra={"g_f~o": -1.0}), learned), "the value's trials with the paper's choice"
+    assert not made_with(trial(extra={"g_f~o": -0.5, "tie_break": "longest_g"}), learned)
+    assert made_with(trial(extra={"g_f~o": -1.0}), {"g_f~o": -1.0})
+    assert made_with(trial(i=3), learned), "a grasp stage's trials ran the learned approach"
 
 
 @pytest.mark.parametrize("ties", [["tallest"], ["cosine"], ["longest_g", "longest_g"]])
@@ -211,8 +223,8 @@ def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
     from plugins.stages.grasp import wrist_example
 
     values = np.linspace(-3.0, 3.0, 7)
-    bump = {"i": 4, "observed": {"grasp": False}, "plan": {"q_corrected": [0.1] * 6 + [2.5]}}
-    grasp = {**bump, "observed": {"grasp": True}}
+    bump = trial(i=4, plan={"q_corrected": [0.1] * 6 + [2.5]})
+    grasp = trial(i=4, plan={"q_corrected": [0.1] * 6 + [2.5]}, observed=Observed(grasp=True))
     ex = wrist_example(bump, [False, True, True, False, True, True, True], values)
     assert ex["wrist"] == pytest.approx(2.0) and ex["range"] == [1.0, 3.0] and ex["source_trial"] == 4
     assert wrist_example(bump, [False] * 7, values) is None, "no roll grasped: nothing learned"
@@ -233,9 +245,9 @@ def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
         nf = int(rng.integers(1, graph.n_nodes))
         path = graph.shortest_path(nf)
         across = i % 2 == 0  # target axis along u: perpendicular to the fingers
-        log.append({"i": i, "placement": [[0.01 * i, 0.2]], "aperture": 1.0, "plan": {"path": path, "final_node": nf},
-                    "target": {"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
-                    "observed": {"palmar_bump": across}})
+        log.append(trial(i=i, placement=[[0.01 * i, 0.2]], plan={"path": path, "final_node": nf},
+                         target={"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
+                         observed=Observed(palmar_bump=across)).to_json())
     log.close()
     params = LearnCosineParams(from_stages=["reach_jacobian"], aperture_from="")
     out = LearnCosineStage(params).run(_ctx(tmp_path, build_plugin_manager(), graph))
@@ -257,10 +269,10 @@ def test_learn_cosine_counts_a_repeated_trial_once(tmp_path):
     for i in range(6):
         nf = int(rng.integers(1, graph.n_nodes))
         across = i < 2  # only two trials approach across the block's axis; both Palmar bumps
-        trials.append({"placement": [[0.1 * i, 0.2]], "aperture": 1.0,
-                       "plan": {"path": graph.shortest_path(nf), "final_node": nf, "q_corrected": [float(i)] * 7},
-                       "target": {"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
-                       "observed": {"palmar_bump": across}})
+        trials.append(trial(placement=[[0.1 * i, 0.2]],
+                            plan={"path": graph.shortest_path(nf), "final_node": nf, "q_corrected": [float(i)] * 7},
+                            target={"centre": [80.0, 60.0, 2.0], "o": [10.0, 0.0, 0.0] if across else [0.0, -10.0, 0.0]},
+                            observed=Observed(palmar_bump=across)).to_json())
     for stage, recs in (("reach_jacobian", trials), ("aperture_sweep", trials)):  # the same six again
         log = RecordLog(tmp_path / "records" / f"{stage}.jsonl")
         for k, r in enumerate(recs):
@@ -348,10 +360,10 @@ def test_a_swept_trial_is_repeated_on_its_own_placement():
     from ppsframework.body import Placement
 
     places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(40)]
-    rec = {"i": 45, "placement": [[0.55, 0.2]]}
+    rec = trial(i=45, placement=[[0.55, 0.2]])
     assert placement_of(rec, places) is places[5]
     with pytest.raises(LookupError, match="trial 45 was made on a placement"):
-        placement_of({"i": 45, "placement": [[9.0, 9.0]]}, places)
+        placement_of(trial(i=45, placement=[[9.0, 9.0]]), places)
 
 
 def test_compare_approaches_copies_the_learned_values_trials_only_when_they_match(tmp_path):
@@ -365,7 +377,7 @@ def test_compare_approaches_copies_the_learned_values_trials_only_when_they_matc
     places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(3)]
     (tmp_path / "records").mkdir()
     (tmp_path / "checkpoints").mkdir()
-    recs = [{"i": k, "placement": [list(pl.xy[0])], "aperture": 1.0, "observed": {"grasp": k == 1}}
+    recs = [trial(i=k, placement=[list(pl.xy[0])], observed=Observed(grasp=k == 1)).to_json()
             for k, pl in enumerate(places)]
     (tmp_path / "records" / "grasp_cosine.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     (tmp_path / "checkpoints" / "grasp_cosine.json").write_text(json.dumps({"summary": {"method": "GraspCosinePreshape"}}))

@@ -24,7 +24,7 @@ from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.graph import PPSGraph
 from ppsframework.hookspecs import hookimpl
-from ppsframework.records import decode_mask, encode_mask, floats
+from ppsframework.records import decode_mask, decode_rep, encode_rep, floats
 from ppsframework.representation import HandRep
 from ppsframework.senses import SAFETY_REASONS
 from plugins.stages.common import records_of
@@ -45,22 +45,6 @@ class BabbleParams:
     densify_factor: float = 1.0
     """Edges join nodes closer than this times the mean chain-edge length (the paper: 1).  Small
     smoke-test graphs use more, so that their paths stay short."""
-
-
-def _hand_record(hand: HandRep | None) -> dict | None:
-    if hand is None:
-        return None
-    return {"palm": encode_mask(hand.palm), "hand": encode_mask(hand.hand),
-            "d_palm": hand.d_palm, "d_hand": hand.d_hand, "c_palm": hand.c_palm,
-            "c_hand": hand.c_hand, "g": hand.g}
-
-
-def _hand_from_record(rec: dict | None, shape) -> HandRep | None:
-    if rec is None:
-        return None
-    return HandRep(decode_mask(rec["palm"], shape), decode_mask(rec["hand"], shape),
-                   floats(rec["d_palm"]), floats(rec["d_hand"]), floats(rec["c_palm"]),
-                   floats(rec["c_hand"]), floats(rec["g"]))
 
 
 def _rejection_counts(records: list[dict]) -> dict[str, int]:
@@ -117,7 +101,7 @@ class BabbleStage(Stage):
         graph = PPSGraph(info.n_joints, shape)
         done = ctx.records.records
         for rec in done:
-            graph.add_node(floats(rec["q"]), rec["a"], _hand_from_record(rec["hand"], shape))
+            graph.add_node(floats(rec["q"]), rec["a"], decode_rep(HandRep, rec["hand"], shape))
         ctx.world.hold_marker(True)
         t0 = time.perf_counter()
         if done:
@@ -139,7 +123,7 @@ class BabbleStage(Stage):
                 q = senses.q
                 graph.add_node(q, senses.aperture, hand)
                 ctx.records.append({"i": i, "q": q, "a": senses.aperture, "view": hand is not None,
-                                    "rejections": rejections, "hand": _hand_record(hand),
+                                    "rejections": rejections, "hand": encode_rep(hand),
                                     "truth": {"hand_position": truth.hand_position,
                                               **({"table": truth.table_corners} if i == 0 else {})}})
                 if i == 0:
@@ -250,7 +234,7 @@ class FocusedBabbleStage(BabbleStage):
         graph = PPSGraph(info.n_joints, shape)
         qs, parents = [], []
         for rec in base:  # babble's chain: each node's parent is the one before it
-            graph.add_node(floats(rec["q"]), rec["a"], _hand_from_record(rec["hand"], shape))
+            graph.add_node(floats(rec["q"]), rec["a"], decode_rep(HandRep, rec["hand"], shape))
             qs.append(floats(rec["q"]))
             parents.append(int(rec.get("parent", len(parents) - 1)))
         n0 = len(base)
@@ -291,7 +275,7 @@ class FocusedBabbleStage(BabbleStage):
             return int(seeds[k]), old.translated_q(qs[seeds[k]], delta, limits=info.limits), aim
 
         for rec in ctx.records.records:
-            add(floats(rec["q"]), rec["a"], _hand_from_record(rec["hand"], shape), rec["parent"])
+            add(floats(rec["q"]), rec["a"], decode_rep(HandRep, rec["hand"], shape), rec["parent"])
         ctx.world.place_blocks(None)  # babbling sees the hand alone, as the first babble did
         ctx.world.hold_marker(True)
         t0 = time.perf_counter()
@@ -308,7 +292,7 @@ class FocusedBabbleStage(BabbleStage):
                 inside = add(senses.q, senses.aperture, hand, parent)
                 rec = {"i": step, "q": senses.q, "a": senses.aperture,
                        "view": hand is not None, "parent": parent, "in_region": inside,
-                       "rejections": dict(rej), "hand": _hand_record(hand),
+                       "rejections": dict(rej), "hand": encode_rep(hand),
                        "truth": {"hand_position": truth.hand_position}}
                 if aim is not None:
                     rec["aim"] = aim.tolist()

@@ -8,7 +8,7 @@ from ppsframework.body import Placement
 from ppsframework.curriculum import StageContext
 from ppsframework.features import Situation
 from ppsframework.learning import TwoClusters
-from ppsframework.records import decode_mask, encode_mask, floats, read_records
+from ppsframework.records import TrialRecord, decode_rep, read_records, trial_records
 from ppsframework.representation import ObjectRep
 
 PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003}
@@ -61,18 +61,9 @@ def services(ctx: StageContext, trial: int, learned: dict, watch: WatchParams,
                     False if stop_on_reflex is None else bool(stop_on_reflex))
 
 
-def object_record(o: ObjectRep) -> dict:
-    return {"label": o.label, "mask": encode_mask(o.mask), "d_range": o.d_range,
-            "centre": o.centre, "o": o.o}
-
-
-def object_from_record(r: dict, shape) -> ObjectRep:
-    return ObjectRep(r["label"], decode_mask(r["mask"], shape), floats(r["d_range"]),
-                     floats(r["centre"]), floats(r["o"]))
-
-
 def situation_from_record(graph, r: dict, predecessor: np.ndarray) -> Situation:
-    o = object_from_record(r, graph.image_shape)
+    """The situation of an object as a record holds it (:func:`~ppsframework.records.encode_rep`)."""
+    o = decode_rep(ObjectRep, r, graph.image_shape)
     return Situation(o.mask, o.d_range, o.centre, predecessor)
 
 
@@ -86,6 +77,11 @@ def truth_of_blocks(gt) -> dict:
     return {b.name: {"displaced": b.displaced, "displacement_mm": 1000 * b.displacement_m,
                      "rotation_deg": b.rotation_deg, "on_table": b.on_table, "held": b.held,
                      "position": b.position} for b in gt.blocks}
+
+
+def trials_of(ctx: StageContext, stage: str) -> list[TrialRecord]:
+    """The trial records of a finished (or running) trial stage of this run, typed."""
+    return trial_records(records_of(ctx, stage))
 
 
 def records_of(ctx: StageContext, stage: str) -> list[dict]:

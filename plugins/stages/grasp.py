@@ -30,7 +30,7 @@ from actions.trees import create_grasp_tree, create_reach_tree, write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
-from ppsframework.records import floats
+from ppsframework.records import TrialRecord, floats, trial_records
 from plugins.stages import common
 from plugins.stages.reach import outcome_counts
 from plugins.stages.trials import run_trials
@@ -40,14 +40,16 @@ VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
 
 
 def grasp_summary(records: list[dict], **extra) -> dict:
-    n = len(records)
+    """A grasp stage's figures: outcomes by the agent's rule and the paper's, beside ground truth."""
     counts = outcome_counts(records)
+    records = trial_records(records)
+    n = len(records)
     return {"trials": n, **counts,
-            "observed_bump_final": int(sum(r["observed"]["bump_final"] for r in records)),
-            "observed_bump_any": int(sum(r["observed"]["bump_any"] for r in records)),
-            "true_bump": int(sum(r["truth"]["bump"] for r in records)),
-            "grasp_paper_rule": int(sum(bool((r.get("grasp_check") or {}).get("held_strict"))
-                                        and bool(r["observed"]["palmar_bump"]) for r in records)),
+            "observed_bump_final": int(sum(r.observed.bump_final for r in records)),
+            "observed_bump_any": int(sum(r.observed.bump_any for r in records)),
+            "true_bump": int(sum(r.truth.bump for r in records)),
+            "grasp_paper_rule": int(sum(bool((r.grasp_check or {}).get("held_strict"))
+                                        and bool(r.observed.palmar_bump) for r in records)),
             "grasp_rate": round(counts["grasp"] / n, 3) if n else 0.0,
             "true_grasp_rate": round(counts["true_grasp"] / n, 3) if n else 0.0, **extra}
 
@@ -67,7 +69,7 @@ class PalmarMonitoringStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         recs = common.records_of(ctx, self.params.from_stage)
         return grasp_summary(recs, source=self.params.from_stage,
-                             palmar_bumps_total=int(sum(r["observed"]["palmar_bump"] for r in recs)))
+                             palmar_bumps_total=int(sum(r.observed.palmar_bump for r in trial_records(recs))))
 
     def report(self, run_dir, name, summary, records):
         return [f"## {name}", "", f"Among the {summary['trials']} reaches of {summary['source']}: "
@@ -167,12 +169,12 @@ class ApertureSweepStage(Stage):
             run_trials(ctx, places, make, learned, p, aperture=float(a), first=k * p.trials)
         per = {}
         for a in p.apertures:
-            recs = [r for r in ctx.records.records if r["aperture"] == float(a)]
+            recs = [r for r in trial_records(ctx.records.records) if r.aperture == float(a)]
             per[str(a)] = {"trials": len(recs),
-                           "observed_bump": int(sum(r["observed"]["bump_any"] for r in recs)),
-                           "true_bump": int(sum(r["truth"]["bump"] for r in recs)),
-                           "palmar_bump": int(sum(r["observed"]["palmar_bump"] for r in recs)),
-                           "grasp": int(sum(r["observed"]["grasp"] for r in recs))}
+                           "observed_bump": int(sum(r.observed.bump_any for r in recs)),
+                           "true_bump": int(sum(r.truth.bump for r in recs)),
+                           "palmar_bump": int(sum(r.observed.palmar_bump for r in recs)),
+                           "grasp": int(sum(r.observed.grasp for r in recs))}
         best = max(p.apertures, key=lambda a: (per[str(a)]["palmar_bump"], a))
         return {"trials": len(ctx.records), "per_aperture": per, "aperture": best,
                 "learned": {"aperture": float(best)}}
@@ -195,29 +197,29 @@ class LearnCosineParams:
     aperture_from: str = stage_ref("aperture_sweep")
 
 
-def trial_vectors(graph, rec: dict) -> dict | None:
+def trial_vectors(graph, rec: TrialRecord) -> dict | None:
     """g_p, g_f, m_pf, m_pt, m_ft and o of a recorded trial (from the agent's own graph)."""
-    path = rec["plan"].get("path") or []
-    if rec.get("target") is None or len(path) < 2:
+    path = rec.plan.get("path") or []
+    if rec.target is None or len(path) < 2:
         return None
     n_p, n_f = int(path[-2]), int(path[-1])
     if not (graph.has_view[n_p] and graph.has_view[n_f]):
         return None
-    c_t = np.asarray(floats(rec["target"]["centre"]), float)
+    c_t = np.asarray(floats(rec.target["centre"]), float)
     cp, cf = graph.c_palm[n_p].astype(float), graph.c_palm[n_f].astype(float)
     return {"g_p": graph.g[n_p].astype(float), "g_f": graph.g[n_f].astype(float), "m_pf": cf - cp,
-            "m_pt": c_t - cp, "m_ft": c_t - cf, "o": np.asarray(floats(rec["target"]["o"]), float)}
+            "m_pt": c_t - cp, "m_ft": c_t - cf, "o": np.asarray(floats(rec.target["o"]), float)}
 
 
-def distinct_trials(recs: list[dict]) -> tuple[list[dict], int]:
+def distinct_trials(recs: list[TrialRecord]) -> tuple[list[TrialRecord], int]:
     """The records with repeats left out: a trial with the same placement, path, final pose and
     aperture as an earlier one (the aperture sweep at the learned aperture repeats the final
     reaches exactly) is the same evidence, not more of it.  Returns (distinct, dropped)."""
     seen, out = set(), []
     for r in recs:
-        plan = r.get("plan") or {}
-        key = (json.dumps(r.get("placement")), json.dumps(plan.get("path")),
-               json.dumps(plan.get("q_corrected")), r.get("aperture", 1.0))
+        plan = r.plan or {}
+        key = (json.dumps(r.placement), json.dumps(plan.get("path")),
+               json.dumps(plan.get("q_corrected")), r.aperture)
         if key not in seen:
             seen.add(key)
             out.append(r)
@@ -238,10 +240,10 @@ class LearnCosineStage(Stage):
         p = self.params
         graph = ctx.artifacts.graph
         aperture = ctx.artifacts.learned(p.aperture_from).get("aperture") if p.aperture_from else None
-        recs = [r for s in p.from_stages for r in common.records_of(ctx, s)
-                if aperture is None or r.get("aperture", 1.0) == aperture]
+        recs = [r for s in p.from_stages for r in common.trials_of(ctx, s)
+                if aperture is None or r.aperture == aperture]
         recs, repeats = distinct_trials(recs)
-        rows = [(trial_vectors(graph, r), bool(r["observed"]["palmar_bump"]), r) for r in recs]
+        rows = [(trial_vectors(graph, r), bool(r.observed.palmar_bump), r) for r in recs]
         rows = [(v, pb, r) for v, pb, r in rows if v is not None]
         table: dict[str, dict[str, dict]] = {}
         best: dict[str, float] = {}
@@ -294,7 +296,7 @@ class GraspStage(Stage):
             p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
         examples = list(learned.get("wrist_examples", []))
         if p.keep_learning:  # successes of this stage so far join the examples
-            for r in ctx.records.records:
+            for r in trial_records(ctx.records.records):
                 examples += _new_example(r)
         learned["wrist_examples"] = examples
         make = _tree_factory(p)
@@ -302,7 +304,7 @@ class GraspStage(Stage):
         places = common.placements(ctx, p.placements, p.trials, 1)
         learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
-                   after=(lambda rec: examples.extend(_new_example(rec))) if learn else None)
+                   after=(lambda rec: examples.extend(_new_example(TrialRecord.from_json(rec)))) if learn else None)
         return grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
 
     def report(self, run_dir, name, summary, records):
@@ -323,13 +325,14 @@ def grasp_params(p, **changes) -> GraspParams:
     return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
 
 
-def _new_example(rec: dict) -> list[dict]:
-    if not rec["observed"].get("grasp"):
+def _new_example(rec: TrialRecord) -> list[dict]:
+    """A grasp as a new wrist example (the paper: new successes are new example grasps)."""
+    if not rec.observed.grasp:
         return []
-    q = rec["plan"].get("q_corrected")
+    q = rec.plan.get("q_corrected")
     if q is None:
         return []
-    wrist = rec["plan"].get("wrist", q[-1])
+    wrist = rec.plan.get("wrist", q[-1])
     return [{"q": q, "wrist": float(wrist)}]
 
 
@@ -364,13 +367,13 @@ def best_approach(per: dict, learned: float) -> float:
     return max((float(v) for v in per), key=lambda v: (*outcome_order(per[str(v)]), v == float(learned)))
 
 
-def made_with(rec: dict, approach: dict) -> bool:
+def made_with(rec: TrialRecord, approach: dict) -> bool:
     """Whether a trial was made with the learned approach: compare_approaches' records carry
     the value (and tie-break) they tried; other stages' records ran the learned one."""
-    if "g_f~o" not in rec:
+    if "g_f~o" not in rec.extra:
         return True
-    return rec["g_f~o"] == approach.get("g_f~o") and \
-        rec.get("tie_break", "cosine") == approach.get("tie_break", "cosine")
+    return rec.extra["g_f~o"] == approach.get("g_f~o") and \
+        rec.extra.get("tie_break", "cosine") == approach.get("tie_break", "cosine")
 
 
 def best_tie_break(per: dict) -> str:
@@ -421,8 +424,10 @@ class CompareApproachesStage(Stage):
             run_trials(ctx, places, make, choices, p, aperture=_aperture(p, learned), first=b * n,
                        extra=lambda i: {"g_f~o": values[i // n]})
         per = {}
+        records = ctx.records.records
+        typed = trial_records(records)
         for v in values:
-            recs = [r for r in ctx.records.records if r["g_f~o"] == v and "tie_break" not in r]
+            recs = [raw for raw, r in zip(records, typed) if r.extra["g_f~o"] == v and "tie_break" not in r.extra]
             per[str(v)] = {"trials": len(recs), **outcome_counts(recs)}
         best = best_approach(per, rule["g_f~o"])
         kept = {**rule, "g_f~o": best}
@@ -436,13 +441,15 @@ class CompareApproachesStage(Stage):
                        p, aperture=_aperture(p, learned), first=first,
                        extra=lambda i, t=tie: {"g_f~o": best, "tie_break": t})
         per_tie = {"cosine": per[str(best)]}
+        records = ctx.records.records
+        typed = trial_records(records)
         for tie in p.tie_breaks:
-            recs = [r for r in ctx.records.records if r.get("tie_break") == tie]
+            recs = [raw for raw, r in zip(records, typed) if r.extra.get("tie_break") == tie]
             per_tie[tie] = {"trials": len(recs), **outcome_counts(recs)}
         tie = best_tie_break(per_tie)
         if tie != "cosine":
             kept = {**kept, "tie_break": tie, "band": band}
-        chosen = [r for r in ctx.records.records if made_with(r, kept)]
+        chosen = [raw for raw, r in zip(records, typed) if made_with(r, kept)]
         return grasp_summary(chosen, rule_gf_o=best, learned_rule_gf_o=rule["g_f~o"], values=values,
                              tie_break=tie, method=make().name, placements=p.placements,
                              learned={"approach": kept, "per_value": per, "per_tie_break": per_tie})
@@ -456,8 +463,8 @@ class CompareApproachesStage(Stage):
         theirs = common.records_of(ctx, src)[:len(places)]
         theirs_method = ctx.artifacts.summary(src).get("method")
         same = (len(theirs) == len(places) and theirs_method == method
-                and all(placement_of(r, places) is pl and r["aperture"] == aperture
-                        for r, pl in zip(theirs, places)))
+                and all(placement_of(r, places) is pl and r.aperture == aperture
+                        for r, pl in zip(trial_records(theirs), places)))
         if not same:
             raise ValueError(f"compare_approaches learned_trials_from = {src!r}: its trials ({len(theirs)}, "
                              f"{theirs_method}) are not this stage's ({len(places)} training placements in "
@@ -511,8 +518,8 @@ class WristSearchStage(Stage):
         lim = ctx.agent.info.limits[-1]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
-        sources = [r for r in common.records_of(ctx, p.from_stage)
-                   if r["observed"].get(key) and r["plan"].get("q_corrected") is not None
+        sources = [r for r in common.trials_of(ctx, p.from_stage)
+                   if getattr(r.observed, key) and r.plan.get("q_corrected") is not None
                    and made_with(r, learned.get("approach", {}))]
         places = common.placements(ctx, "train", p.trials, 1)
         sweep = grasp_params(p, wrist=True)
@@ -521,16 +528,16 @@ class WristSearchStage(Stage):
         nv = len(values)
 
         def choices(i: int) -> dict:
-            q = sources[i // nv]["plan"]["q_corrected"]
+            q = sources[i // nv].plan["q_corrected"]
             return {**learned, "wrist_examples": [{"q": q, "wrist": float(values[i % nv])}]}
 
         run_trials(ctx, [placement_of(r, places) for r in sources for _ in values], make, choices, sweep,
                    aperture=_aperture(p, learned),
                    extra=lambda i: {"example": i // nv, "wrist": float(values[i % nv]),
-                                    "source_trial": sources[i // nv]["i"]})
+                                    "source_trial": sources[i // nv].i})
         examples, any_roll = [], 0
         for j, rec in enumerate(sources):
-            ok = [bool(r["observed"]["grasp"]) for r in ctx.records.records if r["example"] == j]
+            ok = [bool(r.observed.grasp) for r in trial_records(ctx.records.records) if r.extra["example"] == j]
             example = wrist_example(rec, ok, values)
             any_roll += bool(ok) and all(ok)
             if example is not None:
@@ -540,27 +547,27 @@ class WristSearchStage(Stage):
                 "learned": {"wrist_examples": examples}}
 
 
-def wrist_example(rec: dict, ok: list[bool], values: np.ndarray) -> dict | None:
+def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray) -> dict | None:
     """The wrist example a swept trial teaches: the centre of the longest run of rolls that
     grasped.  None when it teaches nothing about the roll: no roll grasped (and the trial itself
     was not a grasp), or every roll did (the roll does not matter at that pose, and the sweep's
     centre would be copied to poses where it does)."""
     run = _longest_run(ok)
-    if (run is None and not rec["observed"].get("grasp")) or (ok and all(ok)):
+    if (run is None and not rec.observed.grasp) or (ok and all(ok)):
         return None
-    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec["plan"]["q_corrected"][-1])
-    return {"q": rec["plan"]["q_corrected"], "wrist": centre, "source_trial": rec["i"],
+    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][-1])
+    return {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
             "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
 
 
-def placement_of(rec: dict, places: list) -> object:
+def placement_of(rec: TrialRecord, places: list) -> object:
     """The placement a recorded trial was made on (a trial's index is not its placement's when
     a stage ran several trial sets over the same placements, as compare_approaches does)."""
-    xy = tuple(tuple(float(c) for c in b) for b in rec["placement"])
+    xy = tuple(tuple(float(c) for c in b) for b in rec.placement)
     for place in places:
         if tuple(tuple(float(c) for c in b) for b in place.xy) == xy:
             return place
-    raise LookupError(f"trial {rec.get('i')} was made on a placement {xy} that is not among these "
+    raise LookupError(f"trial {rec.i} was made on a placement {xy} that is not among these "
                       f"{len(places)} placements")
 
 
@@ -593,8 +600,8 @@ class FineTuneStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         base = _learned(ctx, p)
-        succ = [r for s in p.from_stages for r in common.records_of(ctx, s) if r["observed"].get("grasp")]
-        lengths = [r["plan"]["centre_features"]["f_c"] for r in succ if "f_c" in r["plan"].get("centre_features", {})]
+        succ = [r for s in p.from_stages for r in common.trials_of(ctx, s) if r.observed.grasp]
+        lengths = [r.plan["centre_features"]["f_c"] for r in succ if "f_c" in r.plan.get("centre_features", {})]
         limit = float(max(lengths)) * 1.05 if lengths else None
         places = common.placements(ctx, "train", p.trials, 1)
         configs: list[dict] = []
@@ -610,7 +617,7 @@ class FineTuneStage(Stage):
                 write_tree(make(), ctx.run_dir / "trees", ctx.name)
             run_trials(ctx, places, make, learned, params, aperture=_aperture(p, base),
                        first=k * p.trials, extra=lambda _i: {"config": k})
-            grasps = sum(r["observed"]["grasp"] for r in ctx.records.records if r["config"] == k)
+            grasps = sum(r.observed.grasp for r in trial_records(ctx.records.records) if r.extra["config"] == k)
             results[tag] = int(grasps)
             return int(grasps)
 

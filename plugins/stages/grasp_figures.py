@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ppsframework.records import TrialRecord, trial_records
+
 from plugins.stages.reach_figures import _plt, _save, placement_map
 
 GRASP_COLOURS = {"grasp": "tab:green", "palmar_bump": "tab:purple", "bump": "tab:orange",
@@ -53,8 +55,8 @@ def cosine_heatmap(run_dir: Path, name: str, table: dict) -> str:
     return _save(fig, run_dir, f"{name}_cosine")
 
 
-def grasp_outcome(r: dict) -> str:
-    return r["observed"].get("outcome", "miss")
+def grasp_outcome(r: TrialRecord) -> str:
+    return r.observed.outcome
 
 
 def grasp_map(run_dir: Path, name: str, records: list[dict]) -> str:
@@ -98,13 +100,13 @@ def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, 
     and across the finger line from the block's centre, and the gripper axis's tilt from
     straight down against that distance.  The figure's path and a table (grasps / trials by
     tilt and distance); None when the records carry no such truth."""
-    recs = [r for r in records if r["truth"].get("approach")]
+    recs = [r for r in trial_records(records) if r.truth.approach]
     if not recs:
         return None
-    aims = [r["truth"]["approach"] for r in recs]
+    aims = [r.truth.approach for r in recs]
     tilt = np.array([a["axis_tilt_deg"] for a in aims])
     dist = np.array([np.hypot(a["along_mm"], a["across_mm"]) for a in aims])
-    ok = np.array([bool(r["observed"].get("grasp")) for r in recs])
+    ok = np.array([bool(r.observed.grasp) for r in recs])
     plt = _plt()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.6, 4.2))
     seen = set()

@@ -21,7 +21,7 @@ from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, best_curve, group_table, p_below_k, two_clusters
-from ppsframework.records import decode_mask
+from ppsframework.records import decode_mask, encode_rep, trial_records
 from plugins.stages import common
 from plugins.stages.trials import run_trials
 
@@ -78,7 +78,7 @@ class ObserveBumpsStage(Stage):
                 truth = common.truth_of_blocks(ctx.world.ground_truth())
                 rec = {"i": i, "placement": placement.xy, "plan": out.get("plan", {}),
                        "forward": out.get("forward"),
-                       "objects": [common.object_record(o) for o in out.get("objects", {}).values()],
+                       "objects": [encode_rep(o) for o in out.get("objects", {}).values()],
                        "observed": {"ious": out["outcome"]["ious"]}, "truth": truth}
                 ctx.records.append(rec)
                 ious += list(out["outcome"]["ious"].values())
@@ -297,28 +297,30 @@ class PushSweepStage(Stage):
 
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
+    """A reach stage's figures: the agent's verdicts beside ground truth, and its method."""
+    raw, records = records, trial_records(records)
     n = len(records)
-    fin = sum(r["observed"]["bump_final"] for r in records)
-    anyb = sum(r["observed"]["bump_any"] for r in records)
-    true = sum(r["truth"]["bump"] for r in records)
-    no_cand = sum(1 for r in records if (r.get("candidate_group") or {}).get("level", 0) > 0)
-    failed = [r["failed_at"] for r in records if r["status"] != "SUCCESS"]
+    fin = sum(r.observed.bump_final for r in records)
+    anyb = sum(r.observed.bump_any for r in records)
+    true = sum(r.truth.bump for r in records)
+    no_cand = sum(1 for r in records if (r.candidate_group or {}).get("level", 0) > 0)
+    failed = [r.failed_at for r in records if r.status != "SUCCESS"]
     return {"trials": n, "observed_bump_final": int(fin), "observed_bump_any": int(anyb),
             "true_bump": int(true), "reliability_final": round(fin / n, 3) if n else 0.0,
             "reliability_true": round(true / n, 3) if n else 0.0,
-            "false_negatives": int(sum(r["truth"]["bump"] and not r["observed"]["bump_any"] for r in records)),
-            "false_positives": int(sum(r["observed"]["bump_any"] and not r["truth"]["bump"] for r in records)),
+            "false_negatives": int(sum(r.truth.bump and not r.observed.bump_any for r in records)),
+            "false_positives": int(sum(r.observed.bump_any and not r.truth.bump for r in records)),
             "no_candidate": int(no_cand), "failed_trees": len(failed),
-            **outcome_counts(records),
+            **outcome_counts(raw),
             "selection": p.selection, "jacobian": p.jacobian, "placements": p.placements}
 
 
 def outcome_counts(records: list[dict]) -> dict:
     """miss, bump, palmar_bump, grasp (the agent's classification) and true_grasp."""
     out = {k: 0 for k in ("miss", "bump", "palmar_bump", "grasp")}
-    for r in records:
-        out[r["observed"].get("outcome", "miss")] += 1
-    out["true_grasp"] = int(sum(r["truth"].get("grasp", False) for r in records))
+    for r in trial_records(records):
+        out[r.observed.outcome] += 1
+    out["true_grasp"] = int(sum(r.truth.grasp for r in trial_records(records)))
     return out
 
 
@@ -339,13 +341,13 @@ class LearnNearestStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        records = [r for r in common.records_of(ctx, p.from_stage) if r.get("target")]
+        records = [r for r in common.trials_of(ctx, p.from_stage) if r.target]
         feats = features_of_kind(ctx.plugins, "centre")
-        bumps = [bool(r["observed"]["bump_any"]) for r in records]
+        bumps = [r.observed.bump_any for r in records]
         values = {name: [] for name in feats}
         for r in records:
-            s = common.situation_from_record(graph, r["target"], np.full(graph.n_nodes, -1))
-            nf = int(r["plan"]["final_node"])
+            s = common.situation_from_record(graph, r.target, np.full(graph.n_nodes, -1))
+            nf = int(r.plan["final_node"])
             for name, f in feats.items():
                 values[name].append(float(f(graph, s)[nf]))
         curves, ks = {}, {}

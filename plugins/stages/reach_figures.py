@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ppsframework.records import TrialRecord, trial_records
+
 
 def _plt():
     import matplotlib
@@ -62,12 +64,12 @@ OUTCOME_COLOURS = {"bump at final node": "tab:green", "bump on the way": "tab:ol
                    "unobserved bump": "tab:orange", "miss": "tab:red"}
 
 
-def reach_outcome(r: dict) -> str:
-    if r["observed"]["bump_final"]:
+def reach_outcome(r: TrialRecord) -> str:
+    if r.observed.bump_final:
         return "bump at final node"
-    if r["observed"]["bump_any"]:
+    if r.observed.bump_any:
         return "bump on the way"
-    return "unobserved bump" if r["truth"]["bump"] else "miss"
+    return "unobserved bump" if r.truth.bump else "miss"
 
 
 def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_outcome,
@@ -75,8 +77,8 @@ def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_o
     plt = _plt()
     fig, ax = plt.subplots(figsize=(4.6, 4.6))
     seen = set()
-    for r in records:
-        x, y = r["placement"][0]
+    for r in trial_records(records):
+        x, y = r.placement[0]
         o = outcome(r)
         ax.scatter(y, x, color=colours[o], s=40, label=None if o in seen else o, edgecolors="k", lw=0.4)
         seen.add(o)

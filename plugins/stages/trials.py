@@ -21,7 +21,7 @@ from joblib import Parallel, delayed
 
 from actions.trees import run_tree
 from ppsframework.curriculum import StageContext
-from ppsframework.records import jsonable
+from ppsframework.records import Observed, TrialRecord, Truth, encode_rep, jsonable, trial_records
 from plugins.stages import common
 from plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
 
@@ -61,15 +61,16 @@ def summarise_trials(records: list[dict]) -> dict:
     """The figures every trial stage can give: trials, the agent's verdicts (a bump at the final
     node, anywhere; miss / bump / palmar_bump / grasp) beside ground truth (bump, grasp), and
     trees that failed before acting."""
+    records = trial_records(records)
     n = len(records)
-    out = {"trials": n}
-    for key in ("bump_final", "bump_any"):
-        out[f"observed_{key}"] = int(sum(bool(r["observed"].get(key)) for r in records))
-    out["true_bump"] = int(sum(bool(r["truth"]["bump"]) for r in records))
+    out = {"trials": n,
+           "observed_bump_final": int(sum(r.observed.bump_final for r in records)),
+           "observed_bump_any": int(sum(r.observed.bump_any for r in records)),
+           "true_bump": int(sum(r.truth.bump for r in records))}
     for outcome in ("miss", "bump", "palmar_bump", "grasp"):
-        out[outcome] = int(sum(r["observed"].get("outcome", "miss") == outcome for r in records))
-    out["true_grasp"] = int(sum(bool(r["truth"].get("grasp")) for r in records))
-    out["failed_trees"] = int(sum(r["status"] != "SUCCESS" for r in records))
+        out[outcome] = int(sum(r.observed.outcome == outcome for r in records))
+    out["true_grasp"] = int(sum(r.truth.grasp for r in records))
+    out["failed_trees"] = int(sum(r.status != "SUCCESS" for r in records))
     for key, count in (("reliability_final", out["observed_bump_final"]), ("reliability_true", out["true_bump"]),
                        ("grasp_rate", out["grasp"]), ("true_grasp_rate", out["true_grasp"])):
         out[key] = round(count / n, 3) if n else 0.0
@@ -83,28 +84,23 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
     ctx.world.place_blocks(place)
     out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
                                                 getattr(p, "stop_on_reflex", None)))
-    truth = common.truth_of_blocks(ctx.world.ground_truth())
+    blocks = common.truth_of_blocks(ctx.world.ground_truth())
     target = out.get("target")
-    result = out.get("result") or {"bump_any": False, "bump_final": False, "iou": None,
-                                   "palmar_bump": False, "grasp": False, "outcome": "miss"}
-    block = truth.get(target.label) if target is not None else next(iter(truth.values()), None)
-    rec = {"i": i, "placement": place.xy, "aperture": aperture, "status": out["status"],
-           "failed_at": out["failed_at"], "plan": out.get("plan", {}),
-           "candidate_group": out.get("candidate_group"),
-           "target": common.object_record(target) if target is not None else None,
-           "forward": dict(out.get("forward") or {}),
-           "grasp_check": out.get("grasp_check"),
-           "observed": {**result, "ious": (out.get("outcome") or {}).get("ious", {})},
-           "truth": {"bump": bool(block["displaced"]) if block else False,
-                     "grasp": bool(block["held"]) if block else False, "blocks": truth}}
-    approach = _approach_truth(ctx, rec["plan"], target)
-    if approach is not None:
-        rec["truth"]["approach"] = approach
+    result = dict(out.get("result") or {})
+    block = blocks.get(target.label) if target is not None else next(iter(blocks.values()), None)
+    plan = out.get("plan", {})
+    observed = Observed(**{k: result.pop(k) for k in ("bump_any", "bump_final", "iou", "palmar_bump", "grasp",
+                                                      "outcome") if k in result},
+                        ious=(out.get("outcome") or {}).get("ious", {}), other=result)
+    truth = Truth(bool(block["displaced"]) if block else False, bool(block["held"]) if block else False, blocks,
+                  _approach_truth(ctx, plan, target))
+    rec = TrialRecord(i, place.xy, aperture, out["status"], out["failed_at"], plan, out.get("candidate_group"),
+                      encode_rep(target), dict(out.get("forward") or {}), out.get("grasp_check"), observed, truth)
     frames = None
-    if result["outcome"] == "grasp":
+    if observed.outcome == "grasp":
         frames = {"forward": np.array(out.get("forward_frames") or []),
                   "back": np.array([s.rgb for s in (out.get("returned") or {}).get("senses", [])])}
-    return jsonable(rec), frames
+    return jsonable(rec.to_json()), frames
 
 
 def _approach_truth(ctx: StageContext, plan: dict, target) -> dict | None:
