@@ -134,9 +134,18 @@ def p_below_k(values, bumps, ks) -> list[dict]:
     return out
 
 
-def best_curve(curves: dict[str, list[dict]], min_trials: int = 3) -> str:
+def best_curve(curves: dict[str, list[dict]], min_trials: int = 3, prefer: tuple[str, ...] = ()) -> str:
     """The feature whose P(bump | f < k) is highest on average over the thresholds where every
-    feature has at least ``min_trials`` trials (the paper: f_c is best for all k)."""
+    feature has at least ``min_trials`` trials (the paper: f_c is best for all k).  On equal
+    means, the higher P at the most selective threshold wins (then the next, ...); features the
+    evidence cannot tell apart go by ``prefer`` (see :func:`tied_curves`), never by their names
+    unless no preference names one of them."""
+    return tied_curves(curves, min_trials, prefer)[0]
+
+
+def tied_curves(curves: dict[str, list[dict]], min_trials: int = 3, prefer: tuple[str, ...] = ()) -> list[str]:
+    """The features that share the best evidence (:func:`best_curve`'s ranking), the chosen
+    first: the first of them in ``prefer``, else the first by name (a tie the report names)."""
     names = sorted(curves)
     if not names:
         raise ValueError("no feature curves to choose from")
@@ -145,11 +154,22 @@ def best_curve(curves: dict[str, list[dict]], min_trials: int = 3) -> str:
     if not usable:
         usable = list(range(n_k))
 
-    def score(f):
+    def evidence(f):
         ps = [curves[f][i]["p"] for i in usable if curves[f][i]["p"] is not None]
-        return float(np.mean(ps)) if ps else -1.0
+        mean = float(np.mean(ps)) if ps else -1.0
+        return (mean, *[-1.0 if curves[f][i]["p"] is None else curves[f][i]["p"] for i in usable])
 
-    return max(names, key=lambda f: (score(f), f))
+    top = max(evidence(f) for f in names)
+    tied = [f for f in names if evidence(f) == top]
+    return prefer_first(tied, prefer)
+
+
+def prefer_first(tied: list, prefer: tuple = ()) -> list:
+    """``tied`` with the first of ``prefer`` that is among them moved to the front."""
+    for want in prefer:
+        if want in tied:
+            return [want] + [t for t in tied if t != want]
+    return list(tied)
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:

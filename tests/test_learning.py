@@ -453,3 +453,25 @@ def test_approach_babble_rejects_a_negative_steer_by_name():
 
     with pytest.raises(ValueError, match=r"approach_babble steer_px = -1.0; allowed: >= 0"):
         ApproachBabbleStage(ApproachBabbleParams(steer_px=-1.0))
+
+
+def test_ties_between_features_go_by_the_evidence_then_by_preference_not_by_name():
+    from ppsframework.learning import tied_curves
+
+    flat = [{"p": 0.5, "trials": 10}, {"p": 0.5, "trials": 10}]
+    sharp = [{"p": 1.0, "trials": 10}, {"p": 0.0, "trials": 10}]  # the same mean, better at the smallest k
+    assert best_curve({"a_feature": flat, "z_feature": sharp}) == "z_feature"
+    assert best_curve({"a_feature": sharp, "z_feature": flat}) == "a_feature"
+    same = {"f_v": flat, "f_c": flat, "f_u": flat}
+    assert tied_curves(same, prefer=("f_c",)) == ["f_c", "f_u", "f_v"]
+    assert tied_curves(same, prefer=("f_x", "f_v")) == ["f_v", "f_c", "f_u"]
+
+
+def test_learn_nearest_names_a_tie_and_breaks_it_by_preference(tmp_path):
+    from plugins.stages.reach import LearnNearestParams, LearnNearestStage
+
+    graph, _ = linear_graph(200, seed=3)
+    rng = np.random.default_rng(0)
+    _synthetic_reach_records(tmp_path, graph, np.zeros(graph.n_nodes, bool), rng)  # no bump: all tie
+    out = LearnNearestStage(LearnNearestParams(prefer=["f_d"])).run(_ctx(tmp_path, build_plugin_manager(), graph))
+    assert out["feature"] == "f_d" and set(out["tied"]) == {"f_c", "f_d", "f_u", "f_v"}

@@ -20,7 +20,7 @@ from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
-from ppsframework.learning import CLUSTERINGS, best_curve, group_table, p_below_k, two_clusters
+from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
 from ppsframework.records import decode_mask, encode_rep, trial_records
 from plugins.stages import common
 from plugins.stages.trials import run_trials
@@ -118,6 +118,9 @@ class LearnIntersectionParams:
     detector_from: str = stage_ref("observe_bumps")
     min_trials: int = bounded(3, ge=1)
     """A group needs this many examples to be chosen."""
+    prefer: list[str] = field(default_factory=lambda: ["p_f"])
+    """Features the evidence cannot tell apart (the same P(bump | group) from as many examples)
+    go to the first of these (the paper's p_f), not to a name."""
 
 
 class LearnIntersectionStage(Stage):
@@ -140,13 +143,14 @@ class LearnIntersectionStage(Stage):
                     groups[name].append(int(f(graph, s)[nf]))
                 bumps.append(detector.is_rare(rec["observed"]["ious"].get(obj["label"], 0.0)))
         tables = {name: group_table(g, bumps) for name, g in groups.items()}
-        best = None
-        for name, table in tables.items():
-            for g, row in table.items():
-                if row["trials"] >= p.min_trials and (best is None or row["p"] > best[2]):
-                    best = (name, g, row["p"])
-        if best is None:
+        # the highest P(bump | group), then the most examples, then the more specific group
+        rows = [((row["p"], row["trials"], g), name) for name, table in tables.items()
+                for g, row in table.items() if row["trials"] >= p.min_trials]
+        if not rows:
             raise RuntimeError(f"no intersection group has {p.min_trials} examples in {p.from_stage}")
+        top = max(key for key, _ in rows)
+        tied = prefer_first(sorted(name for key, name in rows if key == top), tuple(p.prefer))
+        best = (tied[0], top[2], top[0])
         feature = best[0]
         order = [g for g, row in sorted(tables[feature].items(), key=lambda kv: -kv[1]["p"])
                  if row["p"] > 0 and row["trials"] >= p.min_trials]
@@ -155,7 +159,8 @@ class LearnIntersectionStage(Stage):
                    "tables": {n: {GROUP_NAMES[g]: r for g, r in t.items()} for n, t in tables.items()}}
         return {"examples": len(bumps), "bumps": int(sum(bumps)), "feature": feature,
                 "best_group": GROUP_NAMES[best[1]], "best_p": round(best[2], 3),
-                "fallbacks": " -> ".join(learned["intersection"]["names"][1:]), "learned": learned}
+                "fallbacks": " -> ".join(learned["intersection"]["names"][1:]),
+                **({"tied": tied} if len(tied) > 1 else {}), "learned": learned}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
         learned = Artifacts(run_dir).learned(name)
@@ -171,8 +176,17 @@ class LearnIntersectionStage(Stage):
                 cells.append(f"{100 * r['p']:.0f}% ({r['bumps']}/{r['trials']})" if r else "–")
             lines.append(f"| {feat} | " + " | ".join(cells) + " |")
         lines += ["", f"Learned criterion: **{summary['feature']} / {summary['best_group']}**, "
-                  f"fallbacks: {summary['fallbacks']}.", ""]
+                  f"fallbacks: {summary['fallbacks']}." + tie_note(summary), ""]
         return lines
+
+
+def tie_note(summary: dict) -> str:
+    """A sentence naming a tie the evidence left (empty when there was none)."""
+    tied = summary.get("tied")
+    if not tied:
+        return ""
+    return (f" The evidence could not tell {', '.join(tied)} apart; {tied[0]} was taken as the first of "
+            "them in params.prefer (or by name when prefer names none of them).")
 
 
 # ---------------------------------------------------------------------------- reach
@@ -333,6 +347,9 @@ class LearnNearestParams:
                                      ge=0.0, le=1.0)
     """Thresholds k at these quantiles of each feature's values (features differ in units)."""
     min_trials: int = bounded(3, ge=1)
+    prefer: list[str] = field(default_factory=lambda: ["f_c"])
+    """Features whose curves the evidence cannot tell apart go to the first of these (the
+    paper's f_c), not to a name."""
 
 
 class LearnNearestStage(Stage):
@@ -359,8 +376,10 @@ class LearnNearestStage(Stage):
             curves[name] = p_below_k(arr, bumps, k)
             for c, q in zip(curves[name], p.quantiles):
                 c["quantile"] = q
-        best = best_curve(curves, p.min_trials)
+        tied = tied_curves(curves, p.min_trials, tuple(p.prefer))
+        best = tied[0]
         return {"examples": len(records), "bumps": int(sum(bumps)), "feature": best,
+                **({"tied": tied} if len(tied) > 1 else {}),
                 "learned": {"selection": {"feature": best, "rule": "nearest candidate by " + best},
                             "curves": curves}}
 
@@ -371,7 +390,7 @@ class LearnNearestStage(Stage):
         rel = reach_figures.feature_curves(run_dir, name, learned["curves"])
         return [f"## {name}: which centre feature predicts a bump", "",
                 f"Learned selection rule: **{learned['selection']['rule']}** "
-                "(the paper chose f_c, the nearest candidate).", "", f"![P(bump | f)]({rel})", ""]
+                "(the paper chose f_c, the nearest candidate)." + tie_note(summary), "", f"![P(bump | f)]({rel})", ""]
 
 
 # ---------------------------------------------------------------------------- registration
