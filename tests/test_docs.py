@@ -32,8 +32,8 @@ EXAMPLES = _examples()
 
 
 def test_every_example_in_docs_is_tested_here():
-    assert set(EXAMPLES) == {"DepthGap", "BumpRateParams", "create_my_reach", "LargeObjectsParams",
-                             "NarrowBaxterParams"}
+    assert set(EXAMPLES) == {"DepthGap", "BumpRateParams", "create_my_reach", "StopAfter", "grasp_from_file",
+                             "LargeObjectsParams", "NarrowBaxterParams"}
 
 
 def test_feature_example_is_evaluated_with_the_built_in_features():
@@ -57,7 +57,9 @@ def test_stage_example_summarises_another_stages_records_and_is_checked_before_w
     plugins = build_plugin_manager([ns["BumpRatePlugin"]()])
     stage = plugins.create("stage", "bump_rate", {"from_stage": "reach_test"})
     (tmp_path / "records").mkdir()
-    recs = [{"observed": {"bump_final": k < 3}, "truth": {"bump": k < 4}} for k in range(4)]
+    from tests.test_learning import Observed, Truth, trial
+
+    recs = [trial(i=k, observed=Observed(bump_final=k < 3), truth=Truth(bump=k < 4)).to_json() for k in range(4)]
     (tmp_path / "records" / "reach_test.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     out = stage.run(SimpleNamespace(run_dir=tmp_path, name="my_rate"))
     assert out == {"trials": 4, "bump_rate": 0.75, "true_bump_rate": 1.0}
@@ -77,6 +79,33 @@ def test_skill_example_builds_a_tree_of_the_registered_leaves():
     names = [c.name for c in root.children]
     assert names[:4] == ["ObserveScene", "SelectTarget", "SelectCandidates", "Nearest"]
     assert len(names) > 7
+
+
+def test_monitor_example_stops_the_forward_motion_in_parallel():
+    import py_trees
+
+    from actions import behaviours as b
+    from actions.trees import run_tree
+    from tests.test_graph import linear_graph
+    from tests.test_trees import ScriptedAgent, _services
+
+    ns = EXAMPLES["StopAfter"]
+    g, _ = linear_graph(300, seed=7)
+    root = py_trees.composites.Sequence("Explore", memory=True, children=[
+        b.ObserveScene("ObserveScene"), b.ChooseFinalNode("RandomFinalNode", mode="random"),
+        b.PlanPath("ShortestPath"), ns["monitored"], b.ReturnHome("ReturnHome")])
+    out = run_tree(root, _services(ScriptedAgent(), g, seed=3))
+    assert out["forward"]["waypoints"] > 2
+    assert out["forward"]["stopped_by"] == "preempted" and out["forward"]["stopped_at"] == 1
+
+
+def test_xml_example_builds_back_the_same_tree(tmp_path):
+    from actions.tree_xml import tree_text
+    from actions.trees import create_grasp_tree
+
+    path, loaded = EXAMPLES["grasp_from_file"]["grasp_from_file"](tmp_path)
+    assert path.read_text().startswith("<root BTCPP_format=\"4\"")
+    assert tree_text(loaded) == tree_text(create_grasp_tree(wrist=True))
 
 
 def test_perception_example_leaves_out_small_objects(world):
