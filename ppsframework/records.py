@@ -172,9 +172,9 @@ class TrialRecord:
         missing = [k for k in _TRIAL_KEYS if k not in d]
         if missing:
             raise RecordFormatError(
-                f"record {d.get('i', '?')} is not a trial record of this ppsframework: it has no "
+                f"record {d.get('i', '?')} is not a trial record of ppsframework {_version()}: it has no "
                 f"{', '.join(map(repr, missing))} (it has: {', '.join(d)}); a run directory written by "
-                "another version is read by that version")
+                "another version (its run.json names it) is read by that version")
         o, t = d["observed"], d["truth"]
         observed = Observed(**{k: o[k] for k in _OBSERVED_KEYS if k in o}, ious=o.get("ious", {}),
                             other={k: v for k, v in o.items() if k not in _OBSERVED_KEYS and k != "ious"})
@@ -187,6 +187,15 @@ class TrialRecord:
         from ppsframework.representation import ObjectRep
 
         return decode_rep(ObjectRep, self.target, shape)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ppsframework")
+    except PackageNotFoundError:
+        return "(not installed)"
 
 
 def trial_records(records: list[dict]) -> list[TrialRecord]:
