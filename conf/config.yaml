@@ -13,8 +13,10 @@ seed: 0
 hydra:
   run:
     dir: runs/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:  # pps-run -m seed=0,1,2 ...: one run directory per seed (then pps-seeds on them)
-    dir: runs/sweep_${now:%Y-%m-%d_%H-%M-%S}
+  sweep:  # pps-run -m seed=0,1,2 ...: one run directory per job, named by its overrides and the
+    # same on every re-run, so re-running an interrupted sweep resumes each job where it stopped
+    # (then pps-seeds runs/multirun)
+    dir: runs/multirun
     subdir: ${hydra.job.override_dirname}
   job:
     chdir: false

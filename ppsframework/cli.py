@@ -55,8 +55,11 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
         holder["world"] = build_world(cfg, plugins)
         return holder["world"]
 
+    from hydra.core.hydra_config import HydraConfig
+
+    overrides = list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
     try:
-        summary = run_curriculum(cfg, run_dir, plugins, make_world)
+        summary = run_curriculum(cfg, run_dir, plugins, make_world, overrides=overrides)
     except KeyboardInterrupt:
         print(f"\ninterrupted: every finished trial is saved in {run_dir}/records.\n"
               f"resume with: pps-run hydra.run.dir={run_dir} (and the same overrides)",
@@ -183,13 +186,21 @@ def seeds_main(argv: list[str] | None = None) -> None:
 
     ap = argparse.ArgumentParser(prog="pps-seeds", description="Runs of one curriculum side by side: "
                                  "each headline figure per run, mean, range and the paper's.")
-    ap.add_argument("runs", nargs="+", type=Path, help="run directories (each with run.json, summary.json)")
+    ap.add_argument("runs", nargs="+", type=Path,
+                    help="run directories, or directories holding them at any depth (a Hydra sweep's)")
     ap.add_argument("--out", type=Path, default=None,
                     help="where seeds.md and figures/seeds.png go (default: the runs' common parent)")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     out = args.out
     if out is None:
-        parents = {d.resolve().parent for d in args.runs}
+        from ppsframework.seeds import find_runs
+
+        try:
+            found = find_runs(args.runs)
+        except FileNotFoundError as e:
+            print(f"pps-seeds: {e}", file=sys.stderr)
+            raise SystemExit(2)
+        parents = {d.resolve().parent for d in found}
         out = parents.pop() if len(parents) == 1 else Path(".")
     try:
         path = write_seeds_report(args.runs, out)

@@ -135,13 +135,32 @@ def stage_specs(curriculum: Any) -> list[dict]:
              "paper": dict(s.get("paper") or {})} for name, s in named]
 
 
+PARALLEL_BACKENDS = ("processes", "ray", "dask")
+
+
 @dataclass
 class ParallelConfig:
     workers: int = 2
-    """Worker processes for independent trials (joblib; the default uses both cores of the
-    reference machine).  Every placement starts a new physical world, so a trial's records do
-    not depend on which process ran it or what ran before: any number of workers gives the
-    records of ``workers=1`` bit for bit (tested on the tiny curriculum)."""
+    """Worker processes for independent trials (the default uses both cores of the reference
+    machine; on a cluster, how many trials run at once).  Every placement starts a new physical
+    world, so a trial's records do not depend on which process ran it or what ran before: any
+    number of workers, on any backend, gives the records of ``workers=1`` bit for bit (tested on
+    the tiny curriculum)."""
+    backend: str = "processes"
+    """Where the trials run, through joblib: ``processes`` (joblib's own worker processes on this
+    machine), ``ray`` or ``dask`` (a cluster's workers; ``pip install -e .[cluster]``)."""
+    address: str = ""
+    """The cluster to use (ray: ``ray://head:10001`` or ``auto``; dask: ``tcp://scheduler:8786``);
+    empty: start a local one with ``workers`` worker processes for the run."""
+
+    def __post_init__(self):
+        if self.workers < 1:
+            raise ValueError(f"parallel.workers = {self.workers}; allowed: >= 1")
+        if self.backend not in PARALLEL_BACKENDS:
+            raise ValueError(f"parallel.backend = {self.backend!r}; allowed: {', '.join(PARALLEL_BACKENDS)}")
+        if self.address and self.backend == "processes":
+            raise ValueError(f"parallel.address = {self.address!r} needs parallel.backend ray or dask "
+                             "(the processes backend runs on this machine)")
 
 
 @dataclass

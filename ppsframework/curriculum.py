@@ -115,6 +115,8 @@ class StageContext:
     show_progress: bool = False
     workers: int = 1
     """Processes a stage may run independent trials in (``parallel.workers``)."""
+    parallel: Any = None
+    """The run's ``parallel`` config (backend and address besides ``workers``)."""
     extra: dict = field(default_factory=dict)
 
     def rng(self, *key: int) -> np.random.Generator:
@@ -179,6 +181,13 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             plugins.params_for(kind, choice.name, choice.get("params"))
         except (UnknownPluginError, ConfigError) as exc:
             raise ConfigError(f"{kind}: {exc}") from None
+    if cfg.get("parallel") is not None:
+        from ppsframework.config import ParallelConfig, validate_params
+
+        try:
+            validate_params(ParallelConfig, cfg.parallel, "parallel")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
     specs = _stage_specs(cfg)
     names = [s["name"] for s in specs]
     planned = []
@@ -222,7 +231,8 @@ def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
 
 
 def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world: Callable,
-                   show_progress: bool | None = None, log: Callable[[str], None] = print) -> dict:
+                   show_progress: bool | None = None, log: Callable[[str], None] = print,
+                   overrides: list[str] | None = None) -> dict:
     """Run every unfinished stage of ``cfg.curriculum`` into ``run_dir``; return summary.json.
 
     Before anything is written or built: the whole run is checked (:func:`plan_run`), and in an
@@ -237,7 +247,8 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     run_dir.mkdir(parents=True, exist_ok=True)
     resume = cfg.get("resume") or {}
     check_resume(cfg, run_dir, plugins, stages_to_run=bool(to_run),
-                 allow_version_change=bool(resume.get("allow_version_change", False)), log=log)
+                 allow_version_change=bool(resume.get("allow_version_change", False)), log=log,
+                 overrides=overrides)
     repair_or_refuse(run_dir, damages, log)
     show = sys.stderr.isatty() if show_progress is None else show_progress
     summary_path = run_dir / "summary.json"
@@ -260,7 +271,8 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
                            AgentView(body) if body else None, body.is_safe if body else None,
                            world.perception if body else None, plugins,
                            Experimenter(body) if body else None, records, artifacts, show,
-                           workers=int(cfg.get("parallel", {}).get("workers", 1)))
+                           workers=int(cfg.get("parallel", {}).get("workers", 1)),
+                           parallel=cfg.get("parallel"))
         t0 = time.perf_counter()
         try:
             result = stage.run(ctx)

@@ -96,7 +96,7 @@ def file_digest(path: Path) -> dict:
 
 def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_to_run: bool = True,
                  allow_version_change: bool = False, log: Callable[[str], None] = print,
-                 write: bool = True) -> None:
+                 write: bool = True, overrides: list[str] | None = None) -> None:
     """Write ``run.json`` on the first run; on a resume, refuse what would change finished work.
 
     Everything outside the curriculum must be as it was.  In the curriculum, every stage that has
@@ -111,7 +111,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         if write:
             write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
                                      "commit": _commit(), "machine": _machine(),
-                                     "versions": installed_versions(plugins)})
+                                     "versions": installed_versions(plugins),
+                                     "overrides": list(overrides or [])})
         return
     started = json.loads(path.read_text())
     old = started["config"]

@@ -25,8 +25,29 @@ def load_run(run_dir: Path) -> dict:
         raise ValueError(f"{run_dir}/run.json has no curriculum in its config")
     add_paper_numbers(cfg)
     summary = json.loads((run_dir / "summary.json").read_text())
+    overrides = [o for o in started.get("overrides", []) if not o.startswith("seed=")]
     return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
-            "stages": summary.get("stages", {}), "commit": started.get("commit", "?")}
+            "stages": summary.get("stages", {}), "commit": started.get("commit", "?"),
+            "overrides": overrides}
+
+
+def find_runs(paths: list[Path]) -> list[Path]:
+    """The run directories among ``paths`` and below them: a run directory (it has a
+    ``run.json``) as it is, any other directory searched for run directories at any depth (a
+    Hydra sweep's, whatever its jobs' subdirectories are called).  An error names a path with
+    none."""
+    out: list[Path] = []
+    for path in map(Path, paths):
+        if (path / "run.json").exists():
+            found = [path]
+        elif path.is_dir():
+            found = sorted(p.parent for p in path.rglob("run.json"))
+        else:
+            raise FileNotFoundError(f"{path} does not exist")
+        if not found:
+            raise FileNotFoundError(f"{path} holds no run directory (no run.json in it or below it)")
+        out += [f for f in found if f not in out]
+    return out
 
 
 def figure_rows(runs: list[dict]) -> list[dict]:
@@ -122,13 +143,15 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
     """``seeds.md`` (and ``figures/seeds.png``) in ``out_dir`` for the given runs."""
     if not run_dirs:
         raise ValueError("no run directories given")
+    run_dirs = find_runs(run_dirs)
     runs = sorted((load_run(d) for d in run_dirs), key=lambda r: (str(r["seed"]), str(r["dir"])))
     rows = figure_rows(runs)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plot(runs, rows, out_dir / "figures" / "seeds.png")
     lines = ["# ppsframework: runs side by side", "",
-             *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']})" for r in runs], "",
+             *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']}"
+               + (f"; overrides: {' '.join(r['overrides'])}" if r.get("overrides") else "") + ")" for r in runs], "",
              *table(runs, rows), ""]
     if fig is not None:
         lines += ["![rates per seed](figures/seeds.png)", ""]

@@ -70,25 +70,40 @@ def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
     assert "| mine |" not in text, "a stage without paper numbers has no headline row"
 
 
+def test_seeds_finds_the_runs_below_a_sweep_directory_whatever_their_names(tmp_path):
+    from ppsframework.seeds import find_runs
+
+    a = _fake_run(tmp_path / "sweep" / "curriculum=tiny,seed=0", 0, {})
+    b = _fake_run(tmp_path / "sweep" / "nested" / "1", 1, {})
+    c = _fake_run(tmp_path / "lone", 2, {})
+    assert find_runs([tmp_path / "sweep", c, a]) == [a, b, c], "each run once, in the order found"
+    (tmp_path / "nothing").mkdir()
+    with pytest.raises(FileNotFoundError, match="holds no run directory"):
+        find_runs([tmp_path / "nothing"])
+
+
 def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
     a = _fake_run(tmp_path / "a", 0, {}, "default")
     b = _fake_run(tmp_path / "b", 1, {}, "quick")
     with pytest.raises(ValueError, match="different curricula: stage 'babble' is"):
         write_seeds_report([a, b], tmp_path)
     (tmp_path / "empty").mkdir()
-    with pytest.raises(FileNotFoundError, match="not a run directory .no run.json, summary.json"):
+    with pytest.raises(FileNotFoundError, match="holds no run directory"):
         write_seeds_report([tmp_path / "empty"], tmp_path)
+    (tmp_path / "half" / "run").mkdir(parents=True)
+    (tmp_path / "half" / "run" / "run.json").write_text("{}")
+    with pytest.raises(FileNotFoundError, match="not a run directory .no summary.json"):
+        write_seeds_report([tmp_path / "half"], tmp_path)
     out = subprocess.run([str(BIN / "pps-seeds"), str(tmp_path / "empty")], capture_output=True, text=True)
-    assert out.returncode == 2 and "pps-seeds: " in out.stderr and "not a run directory" in out.stderr
+    assert out.returncode == 2 and "pps-seeds: " in out.stderr and "holds no run directory" in out.stderr
 
 
 @pytest.mark.slow
 def test_multirun_over_seeds_with_the_joblib_launcher_then_seeds_report(tmp_path):
     sweep = tmp_path / "sweep"
-    out = subprocess.run([str(BIN / "pps-run"), "-m", "seed=0,1", "curriculum=babble",
-                          "curriculum.stages.babble.params.nodes=25", "parallel.workers=1",
-                          "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"],
-                         capture_output=True, text=True, timeout=600)
+    cmd = [str(BIN / "pps-run"), "-m", "seed=0,1", "curriculum=babble", "curriculum.stages.babble.params.nodes=25",
+           "parallel.workers=1", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     runs = sorted(p.parent for p in sweep.glob("*/summary.json"))
     assert [r.name for r in runs] == ["curriculum.stages.babble.params.nodes=25,curriculum=babble,seed=0",
@@ -96,6 +111,33 @@ def test_multirun_over_seeds_with_the_joblib_launcher_then_seeds_report(tmp_path
     assert [json.loads((r / "run.json").read_text())["config"]["seed"] for r in runs] == [0, 1]
     graphs = [(r / "graph.npz").read_bytes() for r in runs]
     assert graphs[0] != graphs[1], "each seed babbles its own graph"
-    rep = subprocess.run([str(BIN / "pps-seeds"), *map(str, runs)], capture_output=True, text=True)
+    rep = subprocess.run([str(BIN / "pps-seeds"), str(sweep)], capture_output=True, text=True)
     assert rep.returncode == 0, rep.stderr
-    assert "| babble | nodes | 25 | 25 | 25 | 25 – 25 | 3000 |" in (sweep / "seeds.md").read_text()
+    text = (sweep / "seeds.md").read_text()
+    assert "| babble | nodes | 25 | 25 | 25 | 25 – 25 | 3000 |" in text, "the sweep's runs found below it"
+    assert "overrides: curriculum=babble curriculum.stages.babble.params.nodes=25" in text
+    # an interrupted sweep: seed 1 lost its checkpoint and half its records; the same command resumes
+    done = (runs[0] / "graph.npz").stat().st_mtime_ns
+    log = runs[1] / "records" / "babble.jsonl"
+    lines = log.read_text().splitlines(keepends=True)
+    log.write_text("".join(lines[:len(lines) // 2]))
+    (runs[1] / "checkpoints" / "babble.json").unlink()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (runs[0] / "graph.npz").stat().st_mtime_ns == done, "a finished job is left as it is"
+    assert (runs[1] / "graph.npz").read_bytes() == graphs[1], "the other resumed to the same graph"
+    assert len(log.read_text().splitlines()) == len(lines)
+
+
+@pytest.mark.slow
+def test_a_sweep_runs_on_the_submitit_launcher(tmp_path):
+    """The SLURM launcher's local twin (hydra-submitit-launcher's submitit_local) runs a job."""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep = tmp_path / "sweep"
+    out = subprocess.run([str(BIN / "pps-run"), "-m", "seed=3", "curriculum=babble",
+                          "curriculum.stages.babble.params.nodes=15", "parallel.workers=1",
+                          "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
+                          f"hydra.sweep.dir={sweep}"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = [p.parent for p in sweep.rglob("summary.json")]
+    assert len(runs) == 1 and json.loads((runs[0] / "run.json").read_text())["config"]["seed"] == 3

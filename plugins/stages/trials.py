@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from joblib import Parallel, delayed
+from joblib import Parallel, delayed, parallel_config
 
 from actions.trees import run_tree
 from ppsframework.curriculum import StageContext
@@ -166,7 +166,82 @@ def _run(run_dir, name, index, seed, i, place, make_tree, learned, p, aperture):
 
 def parallel_trials(ctx, jobs, make_tree, p, aperture):
     """Results of ``one_trial`` for each (index, placement, learned choices), in order, as
-    they finish."""
+    they finish, on the run's ``parallel.backend``."""
     args = (str(ctx.run_dir), ctx.name, ctx.index, ctx.seed)
-    return Parallel(n_jobs=ctx.workers, return_as="generator")(
-        delayed(_run)(*args, i, place, make_tree, learned, p, aperture) for i, place, learned in jobs)
+    par = ctx.parallel or {}
+    backend, address = par.get("backend", "processes"), par.get("address", "")
+    calls = [delayed(_run)(*args, i, place, make_tree, learned, p, aperture) for i, place, learned in jobs]
+    with parallel_config(backend=cluster_backend(backend, address, ctx.workers)):
+        if backend != "ray":
+            return Parallel(n_jobs=ctx.workers, return_as="generator")(calls)
+    return _in_batches(calls, ctx.workers, backend)
+
+
+def _in_batches(calls, workers: int, backend: str):
+    """The results of ``calls`` in order, a batch of two per worker at a time (for a joblib
+    backend that cannot hand results back as they finish: ray's), so that an interruption
+    loses at most the batch in flight.  The pool of workers (and the world each has built) is
+    kept for the whole run."""
+    import atexit
+
+    key = ("pool", backend, workers)
+    if key not in _CLUSTERS:
+        with parallel_config(backend=backend):
+            pool = Parallel(n_jobs=workers)
+        pool.__enter__()
+        atexit.register(pool.__exit__, None, None, None)
+        _CLUSTERS[key] = pool
+    parallel = _CLUSTERS[key]
+    size = 2 * workers
+    for start in range(0, len(calls), size):
+        yield from parallel(calls[start:start + size])
+
+
+_CLUSTERS: dict = {}
+
+
+def cluster_backend(backend: str, address: str, workers: int) -> str:
+    """The joblib backend name for ``parallel.backend``, its cluster connected (or, with no
+    address, started on this machine with ``workers`` single-threaded worker processes) on first
+    use and kept for the rest of the run."""
+    if backend == "processes":
+        return "loky"
+    key = (backend, address, workers)
+    if key not in _CLUSTERS:
+        _CLUSTERS[key] = _connect(backend, address, workers)
+    return backend
+
+
+def _connect(backend: str, address: str, workers: int):
+    import atexit
+
+    try:
+        if backend == "ray":
+            import ray
+            from ray.util.joblib import register_ray
+        elif backend == "dask":
+            from dask.distributed import Client, LocalCluster
+        else:
+            raise ValueError(f"parallel.backend = {backend!r}; allowed: processes, ray, dask")
+    except ImportError as exc:
+        raise ImportError(f"parallel.backend = {backend} needs the cluster extra: pip install -e .[cluster] "
+                          f"({exc})") from None
+    if backend == "ray":
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            atexit.register(ray.shutdown)
+        register_ray()
+        return ray
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)  # its INFO lines would fill the run's log
+    if address:
+        client = Client(address)
+    else:  # processes, one thread each: a worker process holds one simulated world
+        client = Client(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                     dashboard_address=None))
+    atexit.register(client.close)
+    return client
