@@ -35,3 +35,4 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_world.py
 	$(VENV)/bin/python benchmarks/bench_graph.py
 	$(VENV)/bin/python benchmarks/bench_protocol.py
+	@echo 'given a finished run: $(VENV)/bin/python benchmarks/bench_trial.py RUN_DIR [STAGE]; benchmarks/bench_workers.py RUN_DIR [STAGE] --workers 1,2,4'

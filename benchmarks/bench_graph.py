@@ -4,7 +4,8 @@ densification time, memory per node, and the local Jacobian's accuracy on the re
 Usage: ``.venv/bin/python benchmarks/bench_graph.py [RUN_DIR]`` where RUN_DIR holds a babbled
 ``graph.npz`` and its ``summary.json`` (e.g. from ``pps-run``); without it only the synthetic
 figures are printed.  Goals (issue 3): 3000-node babble <= 90 s; candidate query <= 5 ms and
-shortest path <= 50 ms at 30,000 nodes.  Prints figures; asserts nothing.
+shortest path <= 50 ms at 30,000 nodes; (issue 19) every query <= 5 / 50 / 150 ms at 3k / 30k /
+100k nodes, and the graph's memory at 100k.  Prints figures; asserts nothing.
 """
 from __future__ import annotations
 
@@ -67,9 +68,11 @@ def query_figures(g: PPSGraph, label: str, rng) -> None:
     goals = [(int(i),) for i in rng.choice(g.n_nodes, 50)]
     path_ms = _median_ms(lambda j: g.shortest_path(j), goals)
     swept_ms = _median_ms(lambda t, d: g.swept_intersects(t, d), targets[:10])
+    jac_ms = _median_ms(lambda j: g.jacobian(j), [(int(i),) for i in rng.choice(visible, 50)])
     print(f"[{label}] {g.n_nodes} nodes, {g.n_edges} edges: candidate query {cand_ms:.2f} ms, "
-          f"shortest path from home {path_ms:.2f} ms, swept-mask test of every edge {swept_ms:.1f} ms, "
-          f"{g.nbytes() / g.n_nodes:.0f} bytes per node")
+          f"shortest path from home {path_ms:.2f} ms, local Jacobian {jac_ms:.2f} ms, swept-mask test "
+          f"of every edge {swept_ms:.1f} ms; {g.nbytes() / g.n_nodes:.0f} bytes per node, "
+          f"{g.nbytes() / 2**20:.0f} MiB in all")
 
 
 def jacobian_accuracy(run_dir: Path, g: PPSGraph, trials: int = 60) -> None:
@@ -123,7 +126,8 @@ def main() -> None:
         g = PPSGraph.load(run_dir / "graph.npz")
         query_figures(g, "babbled", rng)
         jacobian_accuracy(run_dir, g)
-    for n in (3000, 30000):
+    # goals (issue 19): candidate, path and Jacobian queries <= 5 / 50 / 150 ms at 3k / 30k / 100k nodes
+    for n in (3000, 30000, 100000):
         t = time.perf_counter()
         g, dens = synthetic_graph(n)
         print(f"[synthetic {n}] built in {time.perf_counter() - t:.1f} s; densify {dens:.2f} s")

@@ -261,10 +261,32 @@ class PPSGraph:
             u1 = np.maximum(b0[:, 2], b1[:, 2])
             v1 = np.maximum(b0[:, 3], b1[:, 3])
             ok &= (u0 < tb[2]) & (tb[0] < u1) & (v0 < tb[3]) & (tb[1] < v1)
+            # each swept mask drawn on one reused image (as swept_mask draws it) and compared
+            # with the target only over the target's box; the hulls are kept for later calls
+            import cv2
+
+            canvas = np.zeros(self.image_shape, np.uint8)
+            crop = (slice(int(tb[1]), int(tb[3])), slice(int(tb[0]), int(tb[2])))
+            target_crop = target_mask[crop]
             for k in np.nonzero(ok)[0]:
-                i, j = e[k]
-                ok[k] = bool(np.any(self.swept_mask(int(i), int(j)) & target_mask))
+                canvas[:] = 0
+                cv2.fillConvexPoly(canvas, self._edge_hull(int(idx[k])), 1)
+                ok[k] = bool(np.any(canvas[crop].view(bool) & target_crop))
         return ok
+
+    def _edge_hull(self, k: int) -> np.ndarray:
+        """The convex hull of edge ``k``'s two endpoint hand hulls (for :meth:`swept_mask`'s
+        drawing), computed once per graph."""
+        cache = self.__dict__.setdefault("_edge_hulls", {})
+        hull = cache.get(k)
+        if hull is None:
+            import cv2
+
+            i, j = self.edges[k]
+            pts = np.concatenate([self._hull(int(i)), self._hull(int(j))])
+            hull = cv2.convexHull(np.asarray(pts, np.int32).reshape(-1, 1, 2))
+            cache[k] = hull
+        return hull
 
     def shortest_path(self, goal: int, source: int | None = None,
                       exclude_edges: np.ndarray | None = None) -> list[int] | None:

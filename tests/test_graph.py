@@ -203,6 +203,15 @@ def test_swept_mask_is_the_hull_of_both_hand_masks():
     assert hit[e]
     brute = np.array([bool((g.swept_mask(int(a), int(b)) & target).any()) for a, b in g.edges])
     np.testing.assert_array_equal(hit, brute)
+    # small targets anywhere, a subset of edges, and the hulls kept from the calls before
+    rng = np.random.default_rng(2)
+    for _ in range(6):
+        small = np.zeros(SHAPE, bool)
+        v, u = rng.integers(0, SHAPE[0] - 6), rng.integers(0, SHAPE[1] - 6)
+        small[v:v + rng.integers(1, 6), u:u + rng.integers(1, 6)] = True
+        some = rng.choice(len(g.edges), 20, replace=False)
+        brute = np.array([bool((g.swept_mask(int(a), int(b)) & small).any()) for a, b in g.edges[some]])
+        np.testing.assert_array_equal(g.swept_intersects(small, np.array([-100, 100.0]), edges=some), brute)
 
 
 def test_home_is_the_visible_node_nearest_rest():

@@ -1,0 +1,189 @@
+"""One trial's cost, part by part, beside each part's floor on this machine (issue 19).
+
+Re-runs a few trials of one finished stage of a run (in a scratch copy of the run directory, in
+this process, with one worker) and times, inside each trial: rendering (``Body.senses``), physics
+(the arm's motion, set-up and coming to rest), perception, each of the agent's graph queries,
+ground truth (evaluation), and the rest (the behaviour tree, records).  The floors: one frame rendered in a
+still scene, and one babble-sized move's physics with no frame taken.
+
+Usage: ``.venv/bin/python benchmarks/bench_trial.py RUN_DIR [STAGE] [--trials N]`` (default: the
+run's ``grasp_test``, 10 trials).  Prints figures; asserts nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+GRAPH_QUERIES = ("candidates", "centre_distances", "swept_intersects", "shortest_path", "jacobian",
+                 "corrected_q", "translated_q", "predecessors")
+
+
+class Clock:
+    """Seconds and calls per part; a part timed inside another is taken out of the outer one."""
+
+    def __init__(self):
+        self.seconds = collections.Counter()
+        self.calls = collections.Counter()
+        self._stack: list[list] = []
+
+    def wrap(self, part: str, fn):
+        def timed(*args, **kwargs):
+            self._stack.append([part, 0.0])
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                dt = time.perf_counter() - t
+                _, inner = self._stack.pop()
+                self.seconds[part] += dt - inner
+                self.calls[part] += 1
+                if self._stack:
+                    self._stack[-1][1] += dt
+        return timed
+
+    def wrap_generator(self, part: str, gen_fn):
+        """A generator function whose every resumption is timed as ``part``."""
+        def timed(*args, **kwargs):
+            gen = gen_fn(*args, **kwargs)
+            step = self.wrap(part, lambda: next(gen))
+            while True:
+                try:
+                    yield step()
+                except StopIteration:
+                    return
+        return timed
+
+
+def instrument(world, clock: Clock) -> None:
+    body, per = world.body, world.perception
+    body.senses = clock.wrap("render", body.senses)
+    body._motion_events = clock.wrap_generator("physics", body._motion_events)
+    for name in ("_hold_arm", "_come_to_rest", "reset_arm", "place_blocks"):
+        setattr(body, name, clock.wrap("physics", getattr(body, name)))
+    for name in ("ground_truth", "approach_truth"):
+        setattr(body, name, clock.wrap("ground truth", getattr(body, name)))
+    per.objects = clock.wrap("perception", per.objects)
+    per.hand = clock.wrap("perception", per.hand)
+
+
+def instrument_graph(graph, clock: Clock) -> None:
+    for name in GRAPH_QUERIES:
+        setattr(graph, name, clock.wrap(f"graph: {name}", getattr(graph, name)))
+
+
+def floors(world) -> dict:
+    """A frame's render alone; a babble-sized move's physics alone (no frame taken)."""
+    body = world.body
+    body.reset_arm()
+    body.senses()
+    ts = []
+    for _ in range(30):
+        t = time.perf_counter()
+        body.senses()
+        ts.append(time.perf_counter() - t)
+    frame = float(np.median(ts))
+    rng = np.random.default_rng(1)
+    moves, q0 = [], body.info.rest_q
+    for _ in range(200):
+        q = q0 + rng.normal(0, 0.1 * body.info.ranges)
+        if body.is_safe(q):
+            body.reset_arm(q0)
+            t = time.perf_counter()
+            body.move_through([q], 1.0)
+            moves.append(time.perf_counter() - t)
+        if len(moves) >= 20:
+            break
+    return {"frame": frame, "move": float(np.median(moves))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("stage", nargs="?", default="grasp_test")
+    ap.add_argument("--trials", type=int, default=10)
+    args = ap.parse_args()
+
+    from omegaconf import OmegaConf
+
+    from plugins.stages import trials as trials_module
+    from ppsframework.curriculum import run_curriculum
+    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.world import build_world
+
+    started = json.loads((args.run_dir / "run.json").read_text())
+    cfg = OmegaConf.create(started["config"])
+    names = list(cfg.curriculum.get("order") or cfg.curriculum.stages)
+    if args.stage not in names:
+        raise SystemExit(f"bench_trial: no stage {args.stage!r} in {args.run_dir}; it has: {', '.join(names)}")
+    order = names[:names.index(args.stage) + 1]
+    cfg.curriculum.order = order
+    cfg.curriculum.stages[args.stage].params.trials = args.trials
+    cfg.parallel = {"workers": 1, "backend": "processes", "address": ""}
+
+    clock = Clock()
+    per_trial: list[float] = []
+    real_one_trial = trials_module.one_trial
+
+    def one_trial(ctx, *a, **kw):
+        if not getattr(ctx.artifacts, "_timed", False):
+            instrument_graph(ctx.artifacts.graph, clock)
+            ctx.artifacts._timed = True
+        t = time.perf_counter()
+        out = real_one_trial(ctx, *a, **kw)
+        per_trial.append(time.perf_counter() - t)
+        return out
+
+    holder = {}
+
+    def make_world():
+        holder["world"] = build_world(cfg, plugins)
+        return holder["world"]
+
+    plugins = build_plugin_manager()
+    with tempfile.TemporaryDirectory() as tmp:
+        scratch = Path(tmp) / "run"
+        shutil.copytree(args.run_dir, scratch, ignore=shutil.ignore_patterns("frames", "figures"))
+        for sub in ("records", "checkpoints"):
+            for later in names[names.index(args.stage):]:
+                (scratch / sub / f"{later}{'.jsonl' if sub == 'records' else '.json'}").unlink(missing_ok=True)
+        (scratch / "summary.json").unlink(missing_ok=True)
+        trials_module.one_trial = one_trial
+        world = make_world()
+        floor = floors(world)
+        instrument(world, clock)
+        try:
+            run_curriculum(cfg, scratch, plugins, lambda: world, show_progress=False, log=lambda m: None)
+        finally:
+            trials_module.one_trial = real_one_trial
+            world.body.close()
+    n = len(per_trial)
+    total = sum(per_trial)
+    measured = sum(clock.seconds.values())
+    print(f"[{args.stage}] {n} trials from {args.run_dir}: {1e3 * total / n:.0f} ms per trial "
+          f"(median {1e3 * np.median(per_trial):.0f} ms)")
+    print(f"{'part':<24}{'ms/trial':>10}{'share':>8}{'calls/trial':>13}{'ms/call':>9}   floor")
+    rows = list(clock.seconds.items()) + [("rest (tree, records)", total - measured)]
+    for part, secs in sorted(rows, key=lambda kv: -kv[1]):
+        calls = clock.calls.get(part, 0)
+        per_call = f"{1e3 * secs / calls:9.2f}" if calls else " " * 9
+        note = {"render": f"{1e3 * floor['frame']:.1f} ms per frame, still scene",
+                "physics": f"{1e3 * floor['move']:.1f} ms per babble-sized move, no frame"}.get(part, "")
+        print(f"{part:<24}{1e3 * secs / n:10.1f}{100 * secs / total:7.0f}%{calls / n:13.1f}{per_call}   {note}")
+    frames = clock.calls["render"] / n
+    print(f"render at its floor would cost {1e3 * frames * floor['frame']:.0f} ms per trial "
+          f"({frames:.1f} frames); the physics calls include set-up (reset, placing blocks, coming to rest)")
+
+
+if __name__ == "__main__":
+    main()
