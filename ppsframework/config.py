@@ -247,7 +247,8 @@ def bounded(default: Any = MISSING, *, ge: float | None = None, gt: float | None
 
 
 def stage_ref(default: Any = "", *, default_factory: Any = None):
-    """A dataclass field naming another stage of the curriculum (or a list of them); "" is none."""
+    """A dataclass field naming another stage of the curriculum (or a list of them, or a mapping
+    whose values name them); "" is none."""
     if default_factory is not None:
         return field(default_factory=default_factory, metadata={"stage_ref": True})
     return field(default=default, metadata={"stage_ref": True})
@@ -293,5 +294,8 @@ def stage_references(obj: Any) -> list[tuple[str, str]]:
                 at = f"{f.name}.{k}" if nested is value else f.name
                 out += [(f"{at}.{name}", v) for name, v in stage_references(item)]
         if f.metadata.get("stage_ref"):
-            out += [(f.name, v) for v in (value if isinstance(value, (list, tuple)) else [value]) if v]
+            if isinstance(value, dict):  # {what: stage}, e.g. the tree stage's learned_from
+                out += [(f"{f.name}.{k}", v) for k, v in value.items() if v]
+            else:
+                out += [(f.name, v) for v in (value if isinstance(value, (list, tuple)) else [value]) if v]
     return out

@@ -101,3 +101,16 @@ def test_the_tree_stage_refuses_a_bad_file_before_the_run(tmp_path):
         TreeStage(TreeParams(tree=str(_write(tmp_path, MINIMAL.format(extra="<Fly/>")))))
     with pytest.raises(ValueError, match="params.tree is required"):
         TreeParams()
+
+
+def test_the_tree_stage_checks_the_stages_it_learns_from(tmp_path):
+    from ppsframework.config import ConfigError
+    from ppsframework.curriculum import plan_run
+    from ppsframework.plugins import build_plugin_manager
+    from tests.test_curriculum import _cfg
+
+    path = _write(tmp_path, tree_to_xml(create_reach_tree("random")))
+    cfg = _cfg([{"name": "mine", "type": "tree",
+                 "params": {"tree": str(path), "learned_from": {"bump_detector": "observe_bump"}}}])
+    with pytest.raises(ConfigError, match=r"params.learned_from.bump_detector = 'observe_bump' names no earlier stage"):
+        plan_run(cfg, build_plugin_manager())

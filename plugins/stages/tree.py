@@ -15,7 +15,7 @@ from typing import Optional
 from actions.services import WatchParams
 from actions.tree_xml import load_tree
 from actions.trees import write_tree
-from ppsframework.config import bounded
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from plugins.stages.common import PLACEMENT_STREAMS
@@ -37,7 +37,7 @@ class TreeParams:
     """What a RetryIfOccluded-style Repeat may read as ``Services.max_retries``."""
     stop_on_reflex: Optional[bool] = None
     """Whether StopArmOnReflex(policy=learned) stops the arm (None: not learned, it carries on)."""
-    learned_from: dict = field(default_factory=lambda: {"bump_detector": "observe_bumps"})
+    learned_from: dict = stage_ref(default_factory=lambda: {"bump_detector": "observe_bumps"})
     """The learned choices the leaves use, each from the finished stage that learned it
     (bump_detector, intersection, selection, approach, push, wrist_examples, target_offset,
     final_motion_limit)."""
