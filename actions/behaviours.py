@@ -287,14 +287,15 @@ class PlanPath(Leaf):
 
 
 def with_wrist(leaf: Leaf, waypoints: list) -> list:
-    """Replace the last joint (the distal wrist roll) of every waypoint by the trial's chosen
-    value, when one was chosen (the paper's wrist orientation from past successes)."""
+    """Replace the distal wrist roll (the body's ``wrist_joint``) of every waypoint by the trial's
+    chosen value, when one was chosen (the paper's wrist orientation from past successes)."""
     if not leaf.has("wrist"):
         return waypoints
+    w = leaf.services.agent.info.wrist_joint
     out = []
     for q in waypoints:
         q = np.array(q, dtype=float)
-        q[-1] = leaf.get("wrist")
+        q[w] = leaf.get("wrist")
         out.append(q)
     return out
 
@@ -733,7 +734,7 @@ class Preshape(Leaf):
 
 
 class WristFromExamples(Leaf):
-    """The last joint's value for the whole trajectory: copied from the nearest past success
+    """The wrist roll's value for the whole trajectory: copied from the nearest past success
     (distance over the other joints of q*_f)."""
 
     reads = ("q_final", "plan")
@@ -746,7 +747,8 @@ class WristFromExamples(Leaf):
             return Status.SUCCESS
         q = np.asarray(self.get("q_final"), float)
         qs = np.array([e.q for e in examples], float)
-        k = int(np.argmin(np.linalg.norm(qs[:, :-1] - q[:-1], axis=1)))
+        info = self.services.agent.info
+        k = int(np.argmin(np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)))
         plan = dict(self.get("plan"))
         plan.update({"wrist": examples[k].wrist, "wrist_example": k})
         self.set("wrist", float(examples[k].wrist))

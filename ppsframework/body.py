@@ -140,6 +140,8 @@ class BodyInfo:
     limits: (n_joints, 2) lower and upper limits (rad).
     rest_q: the rest pose, from which babbling starts (hand in view).
     image_size: (width, height) of the camera images.
+    wrist_joint: the index in ``Senses.q`` of the distal wrist-roll joint, the one a grasp turns
+        to set the fingers' line across the object (the paper's last joint).
     """
 
     name: str
@@ -147,10 +149,20 @@ class BodyInfo:
     limits: np.ndarray
     rest_q: np.ndarray
     image_size: tuple[int, int]
+    wrist_joint: int = -1
+
+    def __post_init__(self):
+        if not -len(self.joint_names) <= self.wrist_joint < len(self.joint_names):
+            raise ValueError(f"{self.name}: wrist_joint = {self.wrist_joint}; allowed: an index of "
+                             f"joint_names ({len(self.joint_names)} joints)")
 
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    def without_wrist(self, q: np.ndarray) -> np.ndarray:
+        """``q`` (one pose, or poses along the last axis) without the wrist-roll joint."""
+        return np.delete(np.asarray(q), self.wrist_joint, axis=-1)
 
     @property
     def ranges(self) -> np.ndarray:

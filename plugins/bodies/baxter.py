@@ -153,7 +153,8 @@ class BaxterBody(Body):
         if not 0 < params.speed_scale <= 1:
             raise ValueError(f"body.params.speed_scale = {params.speed_scale}; allowed: (0, 1]")
         rest = np.asarray(params.rest_q, dtype=float)
-        self.info = BodyInfo("baxter", _ARM, limits, rest, (params.width, params.height))
+        self.info = BodyInfo("baxter", _ARM, limits, rest, (params.width, params.height),
+                             wrist_joint=_ARM.index("left_w2"))
         check_joint_targets(rest, self.info)
         self._q_full = np.zeros(len(names))
         for k, n in enumerate(_RIGHT):

@@ -297,14 +297,15 @@ class GraspStage(Stage):
         examples = list(learned.get("wrist_examples", []))
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
-                examples += _new_example(r)
+                examples += _new_example(r, ctx.agent.info.wrist_joint)
         learned["wrist_examples"] = examples
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
-                   after=(lambda rec: examples.extend(_new_example(TrialRecord.from_json(rec)))) if learn else None)
+                   after=(lambda rec: examples.extend(_new_example(TrialRecord.from_json(rec),
+                                                                   ctx.agent.info.wrist_joint))) if learn else None)
         return grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
 
     def report(self, run_dir, name, summary, records):
@@ -325,14 +326,14 @@ def grasp_params(p, **changes) -> GraspParams:
     return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
 
 
-def _new_example(rec: TrialRecord) -> list[dict]:
+def _new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
     """A grasp as a new wrist example (the paper: new successes are new example grasps)."""
     if not rec.observed.grasp:
         return []
     q = rec.plan.get("q_corrected")
     if q is None:
         return []
-    wrist = rec.plan.get("wrist", q[-1])
+    wrist = rec.plan.get("wrist", q[wrist_joint])
     return [{"q": q, "wrist": float(wrist)}]
 
 
@@ -515,7 +516,7 @@ class WristSearchStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         learned = _learned(ctx, p)
-        lim = ctx.agent.info.limits[-1]
+        lim = ctx.agent.info.limits[ctx.agent.info.wrist_joint]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
         sources = [r for r in common.trials_of(ctx, p.from_stage)
@@ -538,7 +539,7 @@ class WristSearchStage(Stage):
         examples, any_roll = [], 0
         for j, rec in enumerate(sources):
             ok = [bool(r.observed.grasp) for r in trial_records(ctx.records.records) if r.extra["example"] == j]
-            example = wrist_example(rec, ok, values)
+            example = wrist_example(rec, ok, values, ctx.agent.info.wrist_joint)
             any_roll += bool(ok) and all(ok)
             if example is not None:
                 examples.append(example)
@@ -547,7 +548,7 @@ class WristSearchStage(Stage):
                 "learned": {"wrist_examples": examples}}
 
 
-def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray) -> dict | None:
+def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1) -> dict | None:
     """The wrist example a swept trial teaches: the centre of the longest run of rolls that
     grasped.  None when it teaches nothing about the roll: no roll grasped (and the trial itself
     was not a grasp), or every roll did (the roll does not matter at that pose, and the sweep's
@@ -555,7 +556,7 @@ def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray) -> dict 
     run = _longest_run(ok)
     if (run is None and not rec.observed.grasp) or (ok and all(ok)):
         return None
-    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][-1])
+    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][wrist_joint])
     return {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
             "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
 

@@ -111,7 +111,7 @@ def _approach_truth(ctx: StageContext, plan: dict, target) -> dict | None:
         return None
     q = np.array(q, dtype=float)
     if plan.get("wrist") is not None:
-        q[-1] = plan["wrist"]
+        q[ctx.agent.info.wrist_joint] = plan["wrist"]
     return ctx.world.approach_truth(q, target.label)
 
 
