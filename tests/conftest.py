@@ -66,3 +66,17 @@ def body(world):
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """The tiny curriculum run once for the session (default config), for the tests that compare
+    other runs' records with it."""
+    import subprocess
+    import sys
+
+    d = tmp_path_factory.mktemp("tiny") / "a"
+    out = subprocess.run([str(Path(sys.executable).parent / "pps-run"), f"hydra.run.dir={d}", "curriculum=tiny"],
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr
+    return d

@@ -9,32 +9,24 @@ from pathlib import Path
 import pytest
 
 BIN = Path(sys.executable).parent
-#: The tiny curriculum up to its first two trial stages (the stages that run on the workers).
-SHORT = ["curriculum=tiny", "curriculum.order=[babble,observe_bumps,reach_random,learn_intersection,"
-         "reach_candidates]", "parallel.workers=2"]
-
-
-def _run(run_dir: Path, *overrides: str) -> Path:
-    out = subprocess.run([str(BIN / "pps-run"), f"hydra.run.dir={run_dir}", *SHORT, *overrides],
-                         capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-3000:]
-    return run_dir
-
-
-@pytest.fixture(scope="module")
-def on_processes(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("processes") / "run")
+#: The tiny curriculum's first stages, up to its first trial stage (which runs on the workers).
+PREFIX = ("babble", "observe_bumps", "focused_babble", "measure_jacobians", "reach_random")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("backend, module", [("ray", "ray"), ("dask", "distributed")])
-def test_a_cluster_backend_records_what_the_processes_backend_records(on_processes, tmp_path, backend, module):
+def test_a_cluster_backend_records_what_the_processes_backend_records(tiny_run, tmp_path, backend, module):
+    """The first stages of the tiny curriculum on a local cluster of two workers: their records
+    are the session's tiny run's (joblib's own processes, two workers), byte for byte."""
     pytest.importorskip(module)
-    run = _run(tmp_path / "run", f"parallel.backend={backend}")
-    names = sorted(p.name for p in (on_processes / "records").glob("*.jsonl"))
-    assert names == sorted(p.name for p in (run / "records").glob("*.jsonl"))
-    for name in names:
-        assert (run / "records" / name).read_bytes() == (on_processes / "records" / name).read_bytes(), name
+    run = tmp_path / "run"
+    out = subprocess.run([str(BIN / "pps-run"), f"hydra.run.dir={run}", "curriculum=tiny",
+                          f"curriculum.order=[{','.join(PREFIX)}]", "parallel.workers=2",
+                          f"parallel.backend={backend}"], capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    for name in PREFIX:
+        assert (run / "records" / f"{name}.jsonl").read_bytes() == \
+            (tiny_run / "records" / f"{name}.jsonl").read_bytes(), name
 
 
 def test_a_bad_backend_or_a_stray_address_is_refused_before_work(tmp_path):

@@ -204,14 +204,6 @@ def _records(run_dir):
     return {p.name: p.read_bytes() for p in sorted((run_dir / "records").glob("*.jsonl"))}
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("tiny") / "a"
-    out = _pps_run(d)
-    assert out.returncode == 0, out.stderr
-    return d
-
-
 @pytest.mark.slow
 def test_babble_run_writes_graph_summary_and_report(tiny_run):
     from ppsframework.graph import PPSGraph
@@ -409,19 +401,24 @@ def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
                                          ("reach_candidates", 2), ("compare_tie_breaks", 2),
                                          ("fine_tune", 3)])
 def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
+    # the tiny curriculum up to the killed stage and the one after it: a stage's records depend
+    # only on the stages before it, so they are the whole tiny run's
+    upto = TINY_STAGES[:TINY_STAGES.index(stage) + 2]
+    order = f"curriculum.order=[{','.join(upto)}]"
     d = tmp_path / "k"
-    proc = _pps_run(d, wait=False)
+    proc = _pps_run(d, order, wait=False)
     _wait_for_lines(d / "records" / f"{stage}.jsonl", lines, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (d / "checkpoints" / f"{stage}.json").exists(), "killed before the stage finished"
-    out = _pps_run(d)
+    out = _pps_run(d, order)
     assert out.returncode == 0, out.stderr
     assert "resuming after" in out.stdout
-    assert _records(d) == _records(tiny_run)
+    whole = _records(tiny_run)
+    assert _records(d) == {k: v for k, v in whole.items() if k[:-len(".jsonl")] in upto}
     a = json.loads((d / "summary.json").read_text())["stages"]
     b = json.loads((tiny_run / "summary.json").read_text())["stages"]
-    for name in TINY_STAGES:
+    for name in upto:
         drop = {"seconds", "babble_seconds_this_session", "densify_seconds", "seconds_this_session"}
         assert {k: v for k, v in a[name].items() if k not in drop} == \
             {k: v for k, v in b[name].items() if k not in drop}, name
