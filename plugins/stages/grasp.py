@@ -32,8 +32,7 @@ from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
 from plugins.stages import common
-from plugins.stages.reach import outcome_counts
-from plugins.stages.trials import run_trials
+from plugins.stages.trials import outcome_counts, run_trials
 
 COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
 VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")

@@ -23,7 +23,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
 from ppsframework.records import decode_mask, encode_rep, trial_records
 from plugins.stages import common
-from plugins.stages.trials import run_trials
+from plugins.stages.trials import outcome_counts, run_trials
 
 
 # ---------------------------------------------------------------------------- observe_bumps
@@ -327,15 +327,6 @@ def reach_summary(records: list[dict], p: ReachParams) -> dict:
             "no_candidate": int(no_cand), "failed_trees": len(failed),
             **outcome_counts(raw),
             "selection": p.selection, "jacobian": p.jacobian, "placements": p.placements}
-
-
-def outcome_counts(records: list[dict]) -> dict:
-    """miss, bump, palmar_bump, grasp (the agent's classification) and true_grasp."""
-    out = {k: 0 for k in ("miss", "bump", "palmar_bump", "grasp")}
-    for r in trial_records(records):
-        out[r.observed.outcome] += 1
-    out["true_grasp"] = int(sum(r.truth.grasp for r in trial_records(records)))
-    return out
 
 
 # ---------------------------------------------------------------------------- learn_nearest

@@ -57,20 +57,31 @@ def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: fl
             bar.update(1)
 
 
+def outcome_counts(records: list[dict]) -> dict:
+    """miss, bump, palmar_bump, grasp (the agent's classification) and true_grasp."""
+    records = trial_records(records)
+    out = {k: 0 for k in OUTCOMES}
+    for r in records:
+        out[r.observed.outcome] += 1
+    out["true_grasp"] = int(sum(r.truth.grasp for r in records))
+    return out
+
+
+OUTCOMES = ("miss", "bump", "palmar_bump", "grasp")
+
+
 def summarise_trials(records: list[dict]) -> dict:
     """The figures every trial stage can give: trials, the agent's verdicts (a bump at the final
     node, anywhere; miss / bump / palmar_bump / grasp) beside ground truth (bump, grasp), and
     trees that failed before acting."""
-    records = trial_records(records)
-    n = len(records)
+    typed = trial_records(records)
+    n = len(typed)
     out = {"trials": n,
-           "observed_bump_final": int(sum(r.observed.bump_final for r in records)),
-           "observed_bump_any": int(sum(r.observed.bump_any for r in records)),
-           "true_bump": int(sum(r.truth.bump for r in records))}
-    for outcome in ("miss", "bump", "palmar_bump", "grasp"):
-        out[outcome] = int(sum(r.observed.outcome == outcome for r in records))
-    out["true_grasp"] = int(sum(r.truth.grasp for r in records))
-    out["failed_trees"] = int(sum(r.status != "SUCCESS" for r in records))
+           "observed_bump_final": int(sum(r.observed.bump_final for r in typed)),
+           "observed_bump_any": int(sum(r.observed.bump_any for r in typed)),
+           "true_bump": int(sum(r.truth.bump for r in typed)),
+           **outcome_counts(records),
+           "failed_trees": int(sum(r.status != "SUCCESS" for r in typed))}
     for key, count in (("reliability_final", out["observed_bump_final"]), ("reliability_true", out["true_bump"]),
                        ("grasp_rate", out["grasp"]), ("true_grasp_rate", out["true_grasp"])):
         out[key] = round(count / n, 3) if n else 0.0
