@@ -250,43 +250,18 @@ class PPSGraph:
         if need_depth:
             ok &= depth_overlaps(self.edge_d[idx], np.asarray(target_depth))
         if need_mask:
-            from ppsframework.masks import bbox
-
-            tb = bbox(target_mask)
-            boxes = self.hand.boxes
-            e = self.edges[idx]
-            b0, b1 = boxes[e[:, 0]], boxes[e[:, 1]]
-            u0 = np.minimum(b0[:, 0], b1[:, 0])
-            v0 = np.minimum(b0[:, 1], b1[:, 1])
-            u1 = np.maximum(b0[:, 2], b1[:, 2])
-            v1 = np.maximum(b0[:, 3], b1[:, 3])
-            ok &= (u0 < tb[2]) & (tb[0] < u1) & (v0 < tb[3]) & (tb[1] < v1)
-            # each swept mask drawn on one reused image (as swept_mask draws it) and compared
-            # with the target only over the target's box; the hulls are kept for later calls
-            import cv2
-
-            canvas = np.zeros(self.image_shape, np.uint8)
-            crop = (slice(int(tb[1]), int(tb[3])), slice(int(tb[0]), int(tb[2])))
-            target_crop = target_mask[crop]
-            for k in np.nonzero(ok)[0]:
-                canvas[:] = 0
-                cv2.fillConvexPoly(canvas, self._edge_hull(int(idx[k])), 1)
-                ok[k] = bool(np.any(canvas[crop].view(bool) & target_crop))
+            ok &= self._swept_tiles().meets(target_mask)[idx]
         return ok
 
-    def _edge_hull(self, k: int) -> np.ndarray:
-        """The convex hull of edge ``k``'s two endpoint hand hulls (for :meth:`swept_mask`'s
-        drawing), computed once per graph."""
-        cache = self.__dict__.setdefault("_edge_hulls", {})
-        hull = cache.get(k)
-        if hull is None:
-            import cv2
-
-            i, j = self.edges[k]
-            pts = np.concatenate([self._hull(int(i)), self._hull(int(j))])
-            hull = cv2.convexHull(np.asarray(pts, np.int32).reshape(-1, 1, 2))
-            cache[k] = hull
-        return hull
+    def _swept_tiles(self) -> "SweptTiles":
+        """Every edge's swept mask as :class:`SweptTiles` (built on first use, again when the
+        edges or the hand hulls are replaced)."""
+        key = (id(self.edges), id(self.hull_points), len(self.edges))
+        cached = self.__dict__.get("_swept_tiles_cache")
+        if cached is None or cached[0] != key:
+            cached = (key, SweptTiles.of(self))
+            self.__dict__["_swept_tiles_cache"] = cached
+        return cached[1]
 
     def shortest_path(self, goal: int, source: int | None = None,
                       exclude_edges: np.ndarray | None = None) -> list[int] | None:
@@ -505,3 +480,69 @@ class PPSGraph:
                 f"{int(self.edge_chain.sum())} chain, home={self.home})")
 
 
+
+
+class SweptTiles:
+    """Every edge's swept mask s_ij, drawn once as :meth:`PPSGraph.swept_mask` draws it, cut into
+    8 x 8 pixel tiles, each a 64-bit word, and indexed by tile: whether s_ij meets a target mask
+    is then whether some tile's words share a bit (exact, with no drawing at query time)."""
+
+    T = 8
+
+    def __init__(self, shape, n_edges: int, tiles: np.ndarray, edges: np.ndarray, words: np.ndarray):
+        self.shape, self.n_edges = shape, n_edges
+        order = np.argsort(tiles, kind="stable")
+        self.tiles, self.edges, self.words = tiles[order], edges[order], words[order]
+        self.n_tiles_u = -(-shape[1] // self.T)
+        n_tiles = -(-shape[0] // self.T) * self.n_tiles_u
+        self.start = np.searchsorted(self.tiles, np.arange(n_tiles + 1))
+
+    @classmethod
+    def of(cls, g: "PPSGraph") -> "SweptTiles":
+        import cv2
+
+        T = cls.T
+        h, w = g.image_shape
+        canvas = np.zeros((-(-h // T) * T, -(-w // T) * T), np.uint8)
+        n_u = canvas.shape[1] // T
+        tiles, edges, words = [], [], []
+        for k, (i, j) in enumerate(g.edges):
+            pts = np.concatenate([g._hull(int(i)), g._hull(int(j))])
+            if not len(pts):
+                continue
+            hull = cv2.convexHull(np.asarray(pts, np.int32).reshape(-1, 1, 2))
+            canvas[:] = 0
+            cv2.fillConvexPoly(canvas[:h, :w], hull, 1)
+            lo = hull.reshape(-1, 2).min(axis=0).clip(0) // T
+            hi = hull.reshape(-1, 2).max(axis=0).clip(0) // T + 1
+            t_words = cls._words(canvas[lo[1] * T:hi[1] * T, lo[0] * T:hi[0] * T])
+            nz = np.nonzero(t_words)
+            if not len(nz[0]):
+                continue
+            tiles.append((nz[0] + lo[1]) * n_u + nz[1] + lo[0])
+            edges.append(np.full(len(nz[0]), k, np.int32))
+            words.append(t_words[nz])
+        cat = (lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype))
+        return cls(g.image_shape, len(g.edges), cat(tiles, np.int64), cat(edges, np.int32), cat(words, np.uint64))
+
+    @classmethod
+    def _words(cls, block: np.ndarray) -> np.ndarray:
+        """(rows, cols) uint64 words of the 8 x 8 tiles of ``block`` (its sides multiples of 8)."""
+        T = cls.T
+        r, c = block.shape[0] // T, block.shape[1] // T
+        bits = block.reshape(r, T, c, T).transpose(0, 2, 1, 3).reshape(r, c, T * T)
+        return np.packbits(bits.astype(bool), axis=-1).view(">u8")[..., 0].astype(np.uint64)
+
+    def meets(self, target: np.ndarray) -> np.ndarray:
+        """Boolean per edge: s_ij shares a pixel with ``target``."""
+        T = self.T
+        h, w = self.shape
+        padded = np.zeros((-(-h // T) * T, -(-w // T) * T), np.uint8)
+        padded[:h, :w] = target
+        t_words = self._words(padded).ravel()
+        out = np.zeros(self.n_edges, bool)
+        for t in np.nonzero(t_words)[0]:
+            a, b = self.start[t], self.start[t + 1]
+            if a < b:
+                out[self.edges[a:b][(self.words[a:b] & t_words[t]) != 0]] = True
+        return out

@@ -292,3 +292,33 @@ def test_bad_node_shape_rejected():
     g = PPSGraph(7, SHAPE)
     with pytest.raises(ValueError, match=r"shape \(7,\)"):
         g.add_node(np.zeros(6), 1.0, None)
+
+
+def test_swept_masks_by_tile_answer_as_drawing_them_does_on_any_image_size():
+    """The tile index (8 x 8 pixel words) gives the drawn masks' answer exactly, also where the
+    image's sides are not multiples of 8 and masks touch its border."""
+    from ppsframework.representation import HandRep
+
+    shape = (37, 53)
+    rng = np.random.default_rng(4)
+    g = PPSGraph(7, shape)
+    q = np.zeros(7)
+    for _ in range(40):
+        q = q + rng.normal(0, 0.3, 7)
+        u, v = int(rng.integers(0, shape[1])), int(rng.integers(0, shape[0]))
+        hand = np.zeros(shape, bool)
+        hand[max(v - 4, 0):v + 3, max(u - 3, 0):u + 4] = True
+        palm = hand & np.roll(hand, 1, axis=0)
+        c = np.array([u, v, 1.0])
+        g.add_node(q.copy(), 1.0, HandRep(palm if palm.any() else hand, hand, np.array([0.9, 1.1]),
+                                          np.array([0.8, 1.2]), c, c, np.zeros(3)))
+    g.finish()
+    hits = misses = 0
+    for _ in range(8):
+        target = np.zeros(shape, bool)
+        v, u = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        target[v:v + rng.integers(1, 5), u:u + rng.integers(1, 5)] = True
+        brute = np.array([bool((g.swept_mask(int(a), int(b)) & target).any()) for a, b in g.edges])
+        np.testing.assert_array_equal(g.swept_intersects(target, np.array([-9.0, 9.0])), brute)
+        hits, misses = hits + int(brute.sum()), misses + int((~brute).sum())
+    assert hits and misses, "the targets meet some swept masks and miss others"
