@@ -80,6 +80,8 @@ def instrument(world, clock: Clock) -> None:
 def instrument_graph(graph, clock: Clock) -> None:
     for name in GRAPH_QUERIES:
         setattr(graph, name, clock.wrap(f"graph: {name}", getattr(graph, name)))
+    # the swept-mask index is built on the first query and kept: timed apart from the queries
+    graph._swept_tiles = clock.wrap("graph: swept index (once)", graph._swept_tiles)
 
 
 def floors(world) -> dict:
