@@ -475,3 +475,35 @@ def test_learn_nearest_names_a_tie_and_breaks_it_by_preference(tmp_path):
     _synthetic_reach_records(tmp_path, graph, np.zeros(graph.n_nodes, bool), rng)  # no bump: all tie
     out = LearnNearestStage(LearnNearestParams(prefer=["f_d"])).run(_ctx(tmp_path, build_plugin_manager(), graph))
     assert out["feature"] == "f_d" and set(out["tied"]) == {"f_c", "f_d", "f_u", "f_v"}
+
+
+def test_focused_babbling_with_no_node_to_start_from_leaves_the_graph_and_says_so(tmp_path):
+    """A run that never saw a block where the hand was (a smoke run with no bump) has nowhere to
+    babble from: the stage adds nothing, keeps the graph, and its summary says why."""
+    from types import SimpleNamespace
+
+    from plugins.stages.babble import FocusedBabbleParams, FocusedBabbleStage
+    from ppsframework.body import BodyInfo
+    from ppsframework.records import encode_mask, encode_rep
+    from ppsframework.representation import HandRep
+    from tests.test_graph import SHAPE
+
+    graph, _ = linear_graph(30, seed=1)
+    babble = RecordLog(tmp_path / "records" / "babble.jsonl")
+    for i in range(graph.n_nodes):
+        hand = HandRep(graph.palm.get(i), graph.hand.get(i), graph.d_palm[i], graph.d_hand[i],
+                       graph.c_palm[i], graph.c_hand[i], graph.g[i])
+        babble.append({"i": i, "q": graph.q[i], "a": 1.0, "hand": encode_rep(hand)})
+    babble.close()
+    far = np.zeros(SHAPE, bool)
+    far[0:3, 0:3] = True  # a block seen in a corner no palm ever reached
+    bumps = RecordLog(tmp_path / "records" / "observe_bumps.jsonl")
+    bumps.append({"i": 0, "objects": [{"label": "green", "mask": encode_mask(far), "d_range": [50.0, 51.0]}]})
+    bumps.close()
+    ctx = _ctx(tmp_path, build_plugin_manager(), graph, name="focused_babble")
+    ctx.agent = SimpleNamespace(info=BodyInfo("b", tuple(f"j{k}" for k in range(7)), np.tile([-9.0, 9.0], (7, 1)),
+                                              np.zeros(7), (SHAPE[1], SHAPE[0])))
+    before = (tmp_path / "graph.npz").read_bytes()
+    out = FocusedBabbleStage(FocusedBabbleParams(nodes=5, graph_from=["babble"])).run(ctx)
+    assert out["added"] == 0 and out["nodes"] == graph.n_nodes and "no node of the graph" in out["note"]
+    assert (tmp_path / "graph.npz").read_bytes() == before and len(ctx.records) == 0

@@ -243,9 +243,14 @@ class FocusedBabbleStage(BabbleStage):
                                f"the graph {old.n_nodes}; graph_from must name every stage that added nodes")
         is_seed = self._seed_rule(ctx, region, depth)
         seeds = [i for i in range(n0) if old.has_view[i] and is_seed(old.c_palm[i], old.g[i])]
-        if not seeds:
-            raise ValueError(f"{ctx.name}: no node of the graph is one to start from (nodes "
-                             f"{self._seed_text()})")
+        if not seeds:  # nothing to babble from: the graph stays as it is, and the summary says why
+            return {"nodes": old.n_nodes, "added": 0, "edges": old.n_edges, "nodes_in_region_before": 0,
+                    "nodes_in_region": 0, "region_px": int(region.sum()),
+                    "region_depth": [round(float(depth[0]), 2), round(float(depth[1]), 2)],
+                    "nodes_without_view": int((~old.has_view).sum()), "rejections": {}, "home": old.home,
+                    "babble_seconds_this_session": 0.0,
+                    "note": f"no node of the graph is one to start from (nodes {self._seed_text()}); "
+                            "nothing was added"}
         seeds_before = len(seeds)
         seen_at = [old.c_palm[i].astype(float) for i in seeds]  # each seed's palm (u, v, d)
         aims = self._aims(ctx)
@@ -337,7 +342,8 @@ class FocusedBabbleStage(BabbleStage):
                  f"from nodes {self._seed_text()} ({summary['region_px']} px, "
                  f"disparity {summary['region_depth'][0]}–{summary['region_depth'][1]}); such nodes: "
                  f"{summary['nodes_in_region_before']} before, {summary['nodes_in_region']} after. "
-                 f"The graph now has {summary['nodes']} nodes and {summary['edges']} edges.", ""]
+                 f"The graph now has {summary['nodes']} nodes and {summary['edges']} edges."
+                 + (f" **{summary['note']}.**" if summary.get("note") else ""), ""]
         for title, rel in graph_figures(run_dir, name, records, chain=False):
             lines += [f"**{title}** (the added nodes)", "", f"![{title}]({rel})", ""]
         return lines
