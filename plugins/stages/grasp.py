@@ -40,8 +40,8 @@ VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
 
 def grasp_summary(records: list[dict], **extra) -> dict:
     """A grasp stage's figures: outcomes by the agent's rule and the paper's, beside ground truth."""
-    counts = outcome_counts(records)
     records = trial_records(records)
+    counts = outcome_counts(records)
     n = len(records)
     return {"trials": n, **counts,
             "observed_bump_final": int(sum(r.observed.bump_final for r in records)),
@@ -427,7 +427,7 @@ class CompareApproachesStage(Stage):
         records = ctx.records.records
         typed = trial_records(records)
         for v in values:
-            recs = [raw for raw, r in zip(records, typed) if r.extra["g_f~o"] == v and "tie_break" not in r.extra]
+            recs = [r for r in typed if r.extra["g_f~o"] == v and "tie_break" not in r.extra]
             per[str(v)] = {"trials": len(recs), **outcome_counts(recs)}
         best = best_approach(per, rule["g_f~o"])
         kept = {**rule, "g_f~o": best}
@@ -444,7 +444,7 @@ class CompareApproachesStage(Stage):
         records = ctx.records.records
         typed = trial_records(records)
         for tie in p.tie_breaks:
-            recs = [raw for raw, r in zip(records, typed) if r.extra.get("tie_break") == tie]
+            recs = [r for r in typed if r.extra.get("tie_break") == tie]
             per_tie[tie] = {"trials": len(recs), **outcome_counts(recs)}
         tie = best_tie_break(per_tie)
         if tie != "cosine":

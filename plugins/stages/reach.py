@@ -312,7 +312,7 @@ class PushSweepStage(Stage):
 
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
     """A reach stage's figures: the agent's verdicts beside ground truth, and its method."""
-    raw, records = records, trial_records(records)
+    records = trial_records(records)
     n = len(records)
     fin = sum(r.observed.bump_final for r in records)
     anyb = sum(r.observed.bump_any for r in records)
@@ -325,7 +325,7 @@ def reach_summary(records: list[dict], p: ReachParams) -> dict:
             "false_negatives": int(sum(r.truth.bump and not r.observed.bump_any for r in records)),
             "false_positives": int(sum(r.observed.bump_any and not r.truth.bump for r in records)),
             "no_candidate": int(no_cand), "failed_trees": len(failed),
-            **outcome_counts(raw),
+            **outcome_counts(records),
             "selection": p.selection, "jacobian": p.jacobian, "placements": p.placements}
 
 

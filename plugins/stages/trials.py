@@ -57,9 +57,8 @@ def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: fl
             bar.update(1)
 
 
-def outcome_counts(records: list[dict]) -> dict:
+def outcome_counts(records: list[TrialRecord]) -> dict:
     """miss, bump, palmar_bump, grasp (the agent's classification) and true_grasp."""
-    records = trial_records(records)
     out = {k: 0 for k in OUTCOMES}
     for r in records:
         out[r.observed.outcome] += 1
@@ -80,7 +79,7 @@ def summarise_trials(records: list[dict]) -> dict:
            "observed_bump_final": int(sum(r.observed.bump_final for r in typed)),
            "observed_bump_any": int(sum(r.observed.bump_any for r in typed)),
            "true_bump": int(sum(r.truth.bump for r in typed)),
-           **outcome_counts(records),
+           **outcome_counts(typed),
            "failed_trees": int(sum(r.status != "SUCCESS" for r in typed))}
     for key, count in (("reliability_final", out["observed_bump_final"]), ("reliability_true", out["true_bump"]),
                        ("grasp_rate", out["grasp"]), ("true_grasp_rate", out["true_grasp"])):
