@@ -370,13 +370,6 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     assert placements == again[:len(placements)], "every stage reuses the training placements"
 
 
-@pytest.mark.slow
-def test_same_seed_gives_identical_records(tiny_run, tmp_path):
-    out = _pps_run(tmp_path / "b")
-    assert out.returncode == 0, out.stderr
-    assert _records(tmp_path / "b") == _records(tiny_run)
-
-
 def _outcomes(run_dir):
     out = {}
     for name, raw in _records(run_dir).items():
@@ -393,35 +386,6 @@ def test_two_worker_processes_give_records_identical_to_one(tiny_run, tmp_path):
     assert out.returncode == 0, out.stderr
     assert _outcomes(tmp_path / "p") == _outcomes(tiny_run)
     assert _records(tmp_path / "p") == _records(tiny_run)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("stage,lines", [("babble", NODES // 3), ("focused_babble", FOCUSED // 2),
-                                         ("measure_jacobians", 3), ("approach_babble", APPROACH // 2),
-                                         ("reach_candidates", 2), ("compare_tie_breaks", 2),
-                                         ("fine_tune", 3)])
-def test_sigkill_mid_stage_then_resume_gives_identical_records(tiny_run, tmp_path, stage, lines):
-    # the tiny curriculum up to the killed stage and the one after it: a stage's records depend
-    # only on the stages before it, so they are the whole tiny run's
-    upto = TINY_STAGES[:TINY_STAGES.index(stage) + 2]
-    order = f"curriculum.order=[{','.join(upto)}]"
-    d = tmp_path / "k"
-    proc = _pps_run(d, order, wait=False)
-    _wait_for_lines(d / "records" / f"{stage}.jsonl", lines, proc)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not (d / "checkpoints" / f"{stage}.json").exists(), "killed before the stage finished"
-    out = _pps_run(d, order)
-    assert out.returncode == 0, out.stderr
-    assert "resuming after" in out.stdout
-    whole = _records(tiny_run)
-    assert _records(d) == {k: v for k, v in whole.items() if k[:-len(".jsonl")] in upto}
-    a = json.loads((d / "summary.json").read_text())["stages"]
-    b = json.loads((tiny_run / "summary.json").read_text())["stages"]
-    for name in upto:
-        drop = {"seconds", "babble_seconds_this_session", "densify_seconds", "seconds_this_session"}
-        assert {k: v for k, v in a[name].items() if k not in drop} == \
-            {k: v for k, v in b[name].items() if k not in drop}, name
 
 
 @pytest.mark.slow
@@ -442,25 +406,54 @@ def _new_group():
     os.setsid()  # its own process group, as a terminal's foreground job is
 
 
+#: Where the interrupted run below is stopped, in curriculum order: (stage, records written,
+#: how).  ``kill``: SIGKILL to the run alone (its workers die with their pipe); ``ctrl-c``: SIGINT
+#: to the whole foreground process group, the run and its two worker processes.  Serial stages,
+#: trial stages with workers, babbling that grows the graph, learning stages' neighbours.
+INTERRUPTIONS = (("babble", NODES // 4, "kill"), ("babble", NODES // 2, "ctrl-c"),
+                 ("focused_babble", FOCUSED // 2, "kill"), ("measure_jacobians", 3, "kill"),
+                 ("reach_candidates", 1, "ctrl-c"), ("reach_candidates", 3, "kill"),
+                 ("grasp_cosine", 1, "ctrl-c"), ("approach_babble", APPROACH // 2, "kill"),
+                 ("compare_tie_breaks", 2, "kill"), ("fine_tune", 3, "kill"))
+
+
 @pytest.mark.slow
-def test_ctrl_c_to_the_process_group_in_every_kind_of_stage_exits_130_and_resumes(tiny_run, tmp_path):
-    """Ctrl-C reaches the whole foreground process group: the run and its worker processes.
-    Interrupted in babbling, in a reach stage and in a grasp stage (both with two workers), each
-    time it exits 130 without a crash; resumed to the end its records are the uninterrupted run's."""
-    d = tmp_path / "c"
+def test_a_run_stopped_by_sigkill_or_ctrl_c_in_every_kind_of_stage_resumes_to_identical_records(tiny_run, tmp_path):
+    """One run directory, stopped ten times (``INTERRUPTIONS``) and resumed each time by the same
+    command: every stop leaves the stage unfinished, Ctrl-C exits 130 without a traceback, and
+    the finished run's records and summaries (timings aside) are the uninterrupted run's, so the
+    same seed gives the same records however often the run stops."""
+    d = tmp_path / "k"
     args = [str(BIN / "pps-run"), f"hydra.run.dir={d}", "curriculum=tiny", "parallel.workers=2"]
-    for stage, n in (("babble", 30), ("reach_candidates", 1), ("grasp_cosine", 1)):
+    for k, (stage, n, how) in enumerate(INTERRUPTIONS):
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 preexec_fn=_new_group)
         _wait_for_lines(d / "records" / f"{stage}.jsonl", n, proc)
-        os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 130, (stage, proc.returncode, err[-2000:])
-        assert "resume with: pps-run hydra.run.dir=" in err and "Traceback" not in err
-        assert not (d / "checkpoints" / f"{stage}.json").exists(), f"{stage} ended before the signal"
+        if how == "kill":
+            proc.send_signal(signal.SIGKILL)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+        if k > 0:
+            assert "resuming after" in out, (stage, how, out[-2000:])
+        if how == "ctrl-c":
+            assert proc.returncode == 130, (stage, proc.returncode, err[-2000:])
+            assert "resume with: pps-run hydra.run.dir=" in err and "Traceback" not in err, err[-2000:]
+        else:
+            assert proc.returncode == -signal.SIGKILL
+        assert not (d / "checkpoints" / f"{stage}.json").exists(), f"{stage} ended before the {how}"
     out = subprocess.run(args, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr
-    assert _records(d) == _records(tiny_run)
+    assert "resuming after" in out.stdout
+    whole, got = _records(tiny_run), _records(d)
+    assert sorted(got) == sorted(whole)
+    assert [k for k in whole if got[k] != whole[k]] == [], "records that differ from the uninterrupted run's"
+    a = json.loads((d / "summary.json").read_text())["stages"]
+    b = json.loads((tiny_run / "summary.json").read_text())["stages"]
+    drop = {"seconds", "babble_seconds_this_session", "densify_seconds", "seconds_this_session"}
+    for name in TINY_STAGES:
+        assert {k: v for k, v in a[name].items() if k not in drop} == \
+            {k: v for k, v in b[name].items() if k not in drop}, name
 
 
 @pytest.mark.slow

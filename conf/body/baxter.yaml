@@ -5,3 +5,4 @@ params:
   stiffness: 1000.0
   damping: 100.0
   reflex_stops_arm: true
+  free_motion: true  # segments that can touch nothing are driven kinematically; false: all simulated

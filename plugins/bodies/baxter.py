@@ -86,6 +86,15 @@ class BaxterParams:
     displaced_mm: float = 5.0
     displaced_deg: float = 5.0
     block_friction: float = 0.8
+    free_motion: bool = True
+    """Drive a motion's segment kinematically (the arm set at its goal, no physics steps) when
+    the arm's swept volume stays ``free_motion_margin`` clear of every block and of the table,
+    so that nothing could touch it; every other segment is simulated with contact as before.
+    The agent's percepts at the nodes are taken the same way either way.  False simulates every
+    segment (the records of ppsframework before 0.4)."""
+    free_motion_margin: float = 0.03
+    """Clearance (m) between the arm's links (their collision shapes' boxes) and every block's
+    box, and above the table top, for a segment to count as free."""
 
 
 _ARM = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2")
@@ -175,6 +184,7 @@ class BaxterBody(Body):
         self._cam_matrix = cam_pose.to_transformation_matrix()
         self._K = sw.camera_intrinsics(params.width, params.height, params.fovy_deg)
         self._disparity_gain = float(self._K[1, 1]) * params.disparity_baseline
+        self._cull_unseen_parts()
 
         # --- the collision-checking world for is_safe (self-collision on) ----------------------
         self.check_scene = sapien.Scene()
@@ -191,9 +201,40 @@ class BaxterBody(Body):
         for name, link in self._check_links.items():
             if name not in self._arm_link_names:
                 sw.set_collision_id(link, 1, 2)
+        ref = self._q_full.copy()
+        ref[self._arm_idx] = rest
+        ref[self._finger_idx] = [_FINGER_OPEN, -_FINGER_OPEN]
+        self._kin = sw.ChainKinematics(self.check_robot, _ARM,
+                                       _link_boxes(self._check_links, self._arm_link_names), ref)
+        if not params.free_motion_margin > 0:
+            raise ValueError(f"body.params.free_motion_margin = {params.free_motion_margin}; allowed: > 0")
 
         self.reset_arm(rest, aperture=1.0)
         self.sim.step()
+
+    def _cull_unseen_parts(self) -> None:
+        """Stop drawing the robot's parts that the fixed camera can never see: with the moving
+        arm hidden, a part of the still rest of the body (right arm, head, torso) that shows in
+        no pixel is outside the view or behind the table and pedestal, whatever the arm does.
+        Every picture stays the same, pixel for pixel, and costs about a sixth less."""
+        import sapien
+
+        def body_of(link):
+            return link.entity.find_component_by_type(sapien.render.RenderBodyComponent)
+
+        moving = [l for l in self._view_robot.get_links()
+                  if (l.name.startswith("left_") or l.name.startswith("l_gripper")) and body_of(l) is not None]
+        for link in moving:
+            body_of(link).visibility = 0.0
+        self.scene.update_render()
+        self.camera.take_picture()
+        seen = set(np.unique(self._segmentation()).tolist())
+        for link in moving:
+            body_of(link).visibility = 1.0
+        for link in self._view_robot.get_links():
+            body = body_of(link)
+            if body is not None and link not in moving and link.entity.per_scene_id not in seen:
+                link.entity.remove_component(body)
 
     def _new_physics(self, qpos: np.ndarray) -> None:
         """A new physical world (robot, table, floor; no blocks) with the robot at ``qpos``,
@@ -434,28 +475,103 @@ class BaxterBody(Body):
         max_step = p.speed_scale * self._velocity * p.timestep
         start = self._arm_q()
         for i, goal in enumerate(wps):
-            n = max(1, int(math.ceil(np.max(np.abs(goal - start) / max_step))))
-            # velocity feed-forward: the drive's damping term tracks the segment's constant
-            # velocity instead of lagging behind the moving position target
-            self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
-            for s in range(1, n + 1):
-                self._set_arm_targets(start + (goal - start) * (s / n))
-                self.sim.step()
-                if reflex_armed and self.beam_broken():
+            # the parts of the segment that can touch nothing are not simulated (free_motion)
+            head, tail = self._free_parts(start, goal) if p.free_motion else (0.0, 1.0)
+            legs = []
+            if head >= 1.0:
+                self._place_arm(goal)
+            else:
+                if head > 0.0:
+                    start = start + (goal - start) * head
+                    self._place_arm(start)
+                end = goal if tail >= 1.0 else start + (goal - start) * ((tail - head) / (1.0 - head))
+                legs.append((start, end))
+            while legs:
+                a, b = legs.pop()
+                last = b is goal
+                for _ in self._drive(a, b, max_step, last, lambda: reflex_armed):
                     reflex_armed = False
                     self._close_fingers()
                     yield "reflex", i
-            self._set_arm_velocity_targets(np.zeros(len(_ARM)))
-            for _ in range(p.max_settle_steps):
-                if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
-                    break
-                self.sim.step()
-                if reflex_armed and self.beam_broken():
-                    reflex_armed = False
-                    self._close_fingers()
-                    yield "reflex", i
+                if not last:
+                    # the rest can touch nothing, unless the simulated part set a block moving
+                    if self._free_parts(self._arm_q(), goal)[0] >= 1.0:
+                        self._place_arm(goal)
+                    else:
+                        legs.append((b, goal))
             start = goal
             yield "waypoint", i
+
+    def _drive(self, start: np.ndarray, goal: np.ndarray, max_step: np.ndarray, settle: bool, armed):
+        """Simulate the arm's drive from ``start`` to ``goal``: targets interpolated in steps no
+        longer than the joints' rated speed allows, then (``settle``) held at ``goal`` until the
+        arm is within ``settle_tol``.  Yields at each physics step where the beam is broken
+        while ``armed()``."""
+        p = self.p
+        n = max(1, int(math.ceil(np.max(np.abs(goal - start) / max_step))))
+        # velocity feed-forward: the drive's damping term tracks the segment's constant
+        # velocity instead of lagging behind the moving position target
+        self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
+        for s in range(1, n + 1):
+            self._set_arm_targets(start + (goal - start) * (s / n))
+            self.sim.step()
+            if armed() and self.beam_broken():
+                yield
+        self._set_arm_velocity_targets(np.zeros(len(_ARM)))
+        if not settle:
+            return
+        for _ in range(p.max_settle_steps):
+            if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
+                break
+            self.sim.step()
+            if armed() and self.beam_broken():
+                yield
+
+    def _free_parts(self, start: np.ndarray, goal: np.ndarray) -> tuple[float, float]:
+        """The free head and tail of the segment ``start`` -> ``goal``, as fractions (head, tail):
+        the motion over [0, head] and over [tail, 1] can touch nothing (``clear_samples``), that
+        over (head, tail) may.  (1, 1): all of it is free; (0, 1): none of it, or a block is
+        still moving.  Simulator state decides how the body simulates, never what the agent is
+        told."""
+        boxes = self._still_block_boxes()
+        if boxes is None:
+            return 0.0, 1.0
+        s, clear = self._kin.clear_samples(start, goal, boxes, self._table_top, self.p.free_motion_margin)
+        if clear.all():
+            return 1.0, 1.0
+        first_blocked = int(np.argmin(clear))
+        last_blocked = len(clear) - 1 - int(np.argmin(clear[::-1]))
+        head = float(s[first_blocked - 1]) if first_blocked > 0 else 0.0
+        tail = float(s[last_blocked + 1]) if last_blocked < len(clear) - 1 else 1.0
+        return head, tail
+
+    def _still_block_boxes(self) -> np.ndarray | None:
+        """The placed blocks' world boxes (k, 2, 3), or None while any of them moves."""
+        import sapien
+
+        boxes = []
+        for k, blk in enumerate(self._sim_blocks):
+            if blk is None:
+                continue
+            body = blk.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+            if np.linalg.norm(body.linear_velocity) > 1e-3 or np.linalg.norm(body.angular_velocity) > 1e-2:
+                return None
+            half = np.asarray(self.scene_cfg.blocks[k].size, float) / 2
+            mat = body.entity_pose.to_transformation_matrix()
+            ext = np.abs(mat[:3, :3]) @ half
+            boxes.append(np.stack([mat[:3, 3] - ext, mat[:3, 3] + ext]))
+        return np.array(boxes).reshape(-1, 2, 3)
+
+    def _place_arm(self, goal: np.ndarray) -> None:
+        """A free segment's end: the arm at ``goal`` and at rest, held there, the fingers at
+        their drive target."""
+        full = np.asarray(self.robot.get_qpos(), dtype=float).copy()
+        full[self._arm_idx] = goal
+        full[self._finger_idx] = [self._finger_target, -self._finger_target]
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
+        self._set_arm_velocity_targets(np.zeros(len(_ARM)))
+        self._set_arm_targets(goal)
 
     def _come_to_rest(self, aperture: float) -> None:
         """End a motion in a canonical state: velocities zero, the arm held where it is, the
@@ -737,6 +853,42 @@ class BaxterBody(Body):
         for name in scenes:
             setattr(self, name, None)
         gc.collect()
+
+
+def _link_boxes(links: dict, names) -> list:
+    """The swept-volume test's geometry: groups of (link, the corners of its collision shapes'
+    bounding boxes in the link's frame), one group per link named in ``names`` that has shapes,
+    except that the fingers and their tips form one group, whose box then holds the space
+    between them."""
+    import sapien
+
+    def corners(shape) -> np.ndarray:
+        if isinstance(shape, sapien.physx.PhysxCollisionShapeBox):
+            half = np.asarray(shape.half_size, float)
+        elif isinstance(shape, sapien.physx.PhysxCollisionShapeSphere):
+            half = np.full(3, shape.radius)
+        elif isinstance(shape, (sapien.physx.PhysxCollisionShapeCylinder,
+                                sapien.physx.PhysxCollisionShapeCapsule)):
+            extra = shape.radius if isinstance(shape, sapien.physx.PhysxCollisionShapeCapsule) else 0.0
+            half = np.array([shape.half_length + extra, shape.radius, shape.radius])
+        else:  # meshes: their vertices' box
+            v = np.asarray(shape.vertices, float) * np.asarray(shape.scale, float)
+            lo, hi = v.min(0), v.max(0)
+            half, centre = (hi - lo) / 2, (hi + lo) / 2
+            box = centre + np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+            m = shape.local_pose.to_transformation_matrix()
+            return box @ m[:3, :3].T + m[:3, 3]
+        box = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+        m = shape.local_pose.to_transformation_matrix()
+        return box @ m[:3, :3].T + m[:3, 3]
+
+    groups: dict[str, list] = {}
+    for name in sorted(names):
+        shapes = list(links[name].collision_shapes)
+        if shapes:
+            key = "hand" if name.startswith("l_gripper") else name
+            groups.setdefault(key, []).append((links[name], np.concatenate([corners(sh) for sh in shapes])))
+    return list(groups.values())
 
 
 def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
