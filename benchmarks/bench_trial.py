@@ -35,6 +35,7 @@ class Clock:
     def __init__(self):
         self.seconds = collections.Counter()
         self.calls = collections.Counter()
+        self.segments = collections.Counter()
         self._stack: list[list] = []
 
     def wrap(self, part: str, fn):
@@ -73,6 +74,15 @@ def instrument(world, clock: Clock) -> None:
         setattr(body, name, clock.wrap("physics", getattr(body, name)))
     for name in ("ground_truth", "approach_truth"):
         setattr(body, name, clock.wrap("ground truth", getattr(body, name)))
+    if hasattr(body, "_free_parts"):  # a body with free motion: how much of each segment was simulated
+        real = body._free_parts
+
+        def free_parts(start, goal):
+            head, tail = real(start, goal)
+            clock.segments["free" if head >= 1.0 else "simulated in part" if head > 0 or tail < 1 else
+                           "simulated"] += 1
+            return head, tail
+        body._free_parts = free_parts
     per.objects = clock.wrap("perception", per.objects)
     per.hand = clock.wrap("perception", per.hand)
 
@@ -91,12 +101,17 @@ def floors(world) -> dict:
     body.senses()
     ts = []
     for _ in range(30):
+        if hasattr(body, "_last_view"):
+            body._last_view = None  # a body that reuses an unchanged scene's picture: render
         t = time.perf_counter()
         body.senses()
         ts.append(time.perf_counter() - t)
     frame = float(np.median(ts))
     rng = np.random.default_rng(1)
     moves, q0 = [], body.info.rest_q
+    free = getattr(body.p, "free_motion", None)
+    if free is not None:
+        body.p.free_motion = False  # the floor of a simulated move
     for _ in range(200):
         q = q0 + rng.normal(0, 0.1 * body.info.ranges)
         if body.is_safe(q):
@@ -106,6 +121,8 @@ def floors(world) -> dict:
             moves.append(time.perf_counter() - t)
         if len(moves) >= 20:
             break
+    if free is not None:
+        body.p.free_motion = free
     return {"frame": frame, "move": float(np.median(moves))}
 
 
@@ -180,9 +197,12 @@ def main() -> None:
         calls = clock.calls.get(part, 0)
         per_call = f"{1e3 * secs / calls:9.2f}" if calls else " " * 9
         note = {"render": f"{1e3 * floor['frame']:.1f} ms per frame, still scene",
-                "physics": f"{1e3 * floor['move']:.1f} ms per babble-sized move, no frame"}.get(part, "")
+                "physics": f"{1e3 * floor['move']:.1f} ms per babble-sized move simulated, no frame"}.get(part, "")
         print(f"{part:<24}{1e3 * secs / n:10.1f}{100 * secs / total:7.0f}%{calls / n:13.1f}{per_call}   {note}")
     frames = clock.calls["render"] / n
+    if clock.segments:
+        print("segments of the arm's motions (per trial): " + ", ".join(
+            f"{k} {v / n:.1f}" for k, v in sorted(clock.segments.items())))
     print(f"render at its floor would cost {1e3 * frames * floor['frame']:.0f} ms per trial "
           f"({frames:.1f} frames); the physics calls include set-up (reset, placing blocks, coming to rest)")
 

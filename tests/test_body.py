@@ -290,3 +290,98 @@ def test_approach_truth_puts_the_pads_around_a_block_at_the_hand(tall_block_body
     assert abs(b["offset_mm"][0] + 50) < 1.5 and abs(np.hypot(b["along_mm"], b["across_mm"]) - 50) < 1.5
     assert not body.senses().beam_broken
     assert b["yaw_to_face_deg"] == pytest.approx(a["yaw_to_face_deg"], abs=0.05), "the hand did not move"
+
+
+# ------------------------------------------------------------------ free motion (issue 19)
+def test_the_swept_volume_kinematics_match_the_simulator_link_for_link(body):
+    """ChainKinematics' batched forward kinematics put every link box corner where SAPIEN puts
+    the link, and its reach bound holds for small moves anywhere in the joint ranges."""
+    from plugins.bodies.baxter import _link_boxes
+
+    kin, rng, lim = body._kin, np.random.default_rng(7), body.info.limits
+    groups = _link_boxes(body._check_links, body._arm_link_names)
+    qs = rng.uniform(lim[:, 0], lim[:, 1], size=(20, 7))
+    mine = kin.points(qs)
+    for q, pts in zip(qs, mine):
+        full = kin._q_full.copy()
+        full[body._arm_idx] = q
+        body.check_robot.set_qpos(full)
+        theirs = np.concatenate([c @ link.entity_pose.to_transformation_matrix()[:3, :3].T + link.entity_pose.p
+                                 for g in groups for link, c in g])
+        np.testing.assert_allclose(np.sort(pts, axis=0), np.sort(theirs, axis=0), atol=1e-5)
+    dq = rng.normal(0, 0.02, size=qs.shape)
+    moved = np.abs(kin.points(qs + dq) - mine).max(axis=(1, 2))
+    assert np.all(moved <= np.abs(dq) @ kin.reach), "no point moves farther than the bound"
+
+
+def test_a_free_move_ends_exactly_at_its_target_and_a_move_near_a_block_is_simulated(tall_block_body):
+    body = tall_block_body
+    body.reset_arm(aperture=1.0)
+    hand = body.ground_truth().hand_position
+    q = body.info.rest_q.copy()
+    far = q + np.array([0.0, -0.15, 0, 0, 0, 0, 0])
+    # a block far from the arm: the move needs no physics and ends exactly on target
+    body.place_blocks(Placement(((float(hand[0]) + 0.25, float(hand[1]) - 0.3),)))
+    for _ in range(600):  # let the tall block come to rest
+        if body._still_block_boxes() is not None:
+            break
+        body.sim.step()
+    assert body._free_parts(q, far) == (1.0, 1.0)
+    res = body.move_through([far], 1.0)
+    np.testing.assert_allclose(res.q_end, far, atol=1e-6)  # the simulator keeps float32
+    # the block between the fingers: the swing is simulated, the beam breaks and the fingers close
+    body.reset_arm(aperture=1.0)
+    body.place_blocks(Placement(((float(hand[0]), float(hand[1])),)))
+    head, tail = body._free_parts(q, q + np.array([0.3, 0, 0, 0, 0, 0, 0]))
+    assert head == 0.0, "the start is at the block"
+    res = body.move_through([q + np.array([0.3, 0, 0, 0, 0, 0, 0])], 1.0)
+    assert res.reflex_fired and res.stopped_by == "reflex"
+
+
+def test_free_motion_moves_the_same_blocks_as_simulating_every_step(tall_block_body):
+    """The block is displaced by a swing through it with free_motion on as with it off, and the
+    arm ends within the settling tolerance of where the fully simulated arm ends."""
+    body = tall_block_body
+    hand = None
+    ends, moved = [], []
+    for free in (False, True):
+        body.p.free_motion = free
+        try:
+            body.reset_arm(aperture=0.0)
+            hand = body.ground_truth().hand_position if hand is None else hand
+            body.place_blocks(Placement(((float(hand[0]) + 0.02, float(hand[1])),)))
+            q = body.info.rest_q.copy()
+            away = q + np.array([0.0, -0.25, 0, 0, 0, 0, 0])
+            body.move_through([away, q + np.array([0.25, 0, 0, 0, 0, 0, 0]), away], 0.0)
+            moved.append(body.ground_truth().blocks[0].displaced)
+            ends.append(body.senses().q)
+        finally:
+            body.p.free_motion = True
+    assert moved == [True, True]
+    assert np.max(np.abs(ends[0] - ends[1])) < 2 * body.p.settle_tol
+
+
+def test_a_picture_of_an_unchanged_scene_is_not_rendered_again(body):
+    """The second look at an unchanged scene gives the same images without rendering; any
+    change (the arm moved, the marker held) renders anew."""
+    body.reset_arm()
+    first = body.senses()
+    renders = []
+    real = body._sync_view  # posing the camera's world: the first step of every rendering
+    body._sync_view = lambda: (renders.append(1), real())[1]
+    try:
+        again = body.senses()
+        assert renders == []
+        np.testing.assert_array_equal(first.rgb, again.rgb)
+        np.testing.assert_array_equal(first.disparity, again.disparity)
+        again.rgb[:] = 0  # a percept's arrays are its own
+        assert body.senses().rgb.any()
+        body.hold_marker(True)
+        held = body.senses()
+        assert len(renders) == 1 and not np.array_equal(held.rgb, first.rgb)
+        body.hold_marker(False)
+        body.move_through([body.info.rest_q + 0.05], 1.0)
+        body.senses()
+        assert len(renders) == 2
+    finally:
+        del body._sync_view

@@ -423,17 +423,33 @@ class BaxterBody(Body):
 
     # ------------------------------------------------------------------ agent side
     def senses(self) -> Senses:
-        self._sync_view()
-        self.scene.update_render()
-        self.camera.take_picture()
-        rgba = self.camera.get_picture("Color")
-        rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
-        depth = self._depth()
-        with np.errstate(divide="ignore"):
-            lo, hi = self.p.depth_range
-            valid = (depth >= lo) & (depth <= hi)
-            disparity = np.where(valid, self._disparity_gain / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
+        # the picture is a function of the robot's joints, the marker and the blocks' poses: when
+        # none has changed since the last one (the arm at rest at home, looked at twice), the
+        # last picture is the picture, bit for bit, and is not rendered again
+        key = self._view_key()
+        last = getattr(self, "_last_view", None)
+        if last is not None and last[0] == key:
+            rgb, disparity = last[1].copy(), last[2].copy()
+        else:
+            self._sync_view()
+            self.scene.update_render()
+            self.camera.take_picture()
+            rgba = self.camera.get_picture("Color")
+            rgb = (np.clip(rgba[..., :3], 0, 1) * 255 + 0.5).astype(np.uint8)
+            depth = self._depth()
+            with np.errstate(divide="ignore"):
+                lo, hi = self.p.depth_range
+                valid = (depth >= lo) & (depth <= hi)
+                disparity = np.where(valid, self._disparity_gain / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
+            self._last_view = (key, rgb.copy(), disparity.copy())
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
+
+    def _view_key(self) -> bytes:
+        """Everything a picture depends on, as bytes."""
+        parts = [np.asarray(self.robot.get_qpos()).tobytes(), bytes([self._marker_held])]
+        for blk in self._sim_blocks:
+            parts.append(b"-" if blk is None else np.concatenate([blk.pose.p, blk.pose.q]).tobytes())
+        return b"".join(parts)
 
     def _depth(self) -> np.ndarray:
         """Depth along the optical axis (m) of the last picture; 0 where nothing was hit."""
