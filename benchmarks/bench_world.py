@@ -1,6 +1,8 @@
-"""World benchmark: render ms per frame, physics ms per move, is_safe ms, start-up s.
+"""World benchmark: render ms per frame, physics ms per move, is_safe ms, start-up s, and each
+registered perception backend's ms per frame.
 
-Goals (issue 2): <= 25 ms per 160x120 frame with all four images, <= 3 ms per is_safe.
+Goals (issue 2): <= 25 ms per 160x120 frame with all four images, <= 3 ms per is_safe; (issue
+20) <= 5 ms per frame for perception=pointcloud.
 Run: ``.venv/bin/python benchmarks/bench_world.py``.  Prints figures; asserts nothing.
 """
 from __future__ import annotations
@@ -37,6 +39,8 @@ def main() -> None:
     body.senses()
     ts = []
     for _ in range(100):
+        if hasattr(body, "_last_view"):
+            body._last_view = None  # render every time (an unchanged scene's picture is reused)
         t = time.perf_counter()
         s = body.senses()
         ts.append(time.perf_counter() - t)
@@ -54,24 +58,50 @@ def main() -> None:
     dt = (time.perf_counter() - t) / len(qs)
     print(f"is_safe: {1e3 * dt:.2f} ms/check ({sum(map(bool, verdicts))}/{len(qs)} safe)")
     safe = [q for q, v in zip(qs, verdicts) if v][:40]
-    ts, steps = [], []
-    q_prev = body.info.rest_q
-    for q in safe:
-        t = time.perf_counter()
-        body.move_through([q], 1.0)
-        ts.append(time.perf_counter() - t)
-        steps.append(np.max(np.abs(q - q_prev)))
-        q_prev = q
-    print(f"physics: median {1e3 * np.median(ts):.1f} ms per babble-sized move "
-          f"(median largest joint change {np.median(steps):.2f} rad; {len(ts)} moves)")
-    per = w.perception
-    ts = []
-    for _ in range(50):
-        t = time.perf_counter()
-        per.hand(s)
+    free = getattr(body.p, "free_motion", None)
+    for label, mode in (("simulated", False), ("free motion", True)):
+        if free is None and mode:
+            break
+        if free is not None:
+            body.p.free_motion = mode
+        body.reset_arm()
+        ts, steps = [], []
+        q_prev = body.info.rest_q
+        for q in safe:
+            t = time.perf_counter()
+            body.move_through([q], 1.0)
+            ts.append(time.perf_counter() - t)
+            steps.append(np.max(np.abs(q - q_prev)))
+            q_prev = q
+        print(f"physics ({label}): median {1e3 * np.median(ts):.1f} ms per babble-sized move "
+              f"(median largest joint change {np.median(steps):.2f} rad; {len(ts)} moves)")
+    if free is not None:
+        body.p.free_motion = free
+    body.hold_marker(False)
+    body.reset_arm()
+    s = body.senses()
+    for name in w.plugins.registry("perception").names():
+        try:
+            per = w.plugins.create("perception", name, {}, body.info)
+        except ValueError as exc:
+            print(f"perception {name}: not for this body ({exc})")
+            continue
         per.objects(s)
-        ts.append(time.perf_counter() - t)
-    print(f"colour perception (hand + objects): median {1e3 * np.median(ts):.2f} ms")
+        ts = []
+        for _ in range(50):
+            t = time.perf_counter()
+            per.objects(s)
+            ts.append(time.perf_counter() - t)
+        th = []
+        body.hold_marker(True)
+        sh = body.senses()
+        body.hold_marker(False)
+        for _ in range(50):
+            t = time.perf_counter()
+            per.hand(sh)
+            th.append(time.perf_counter() - t)
+        print(f"perception {name}: objects median {1e3 * np.median(ts):.2f} ms/frame "
+              f"({len(per.objects(s))} found), hand {1e3 * np.median(th):.2f} ms/frame")
     w.body.close()
 
 

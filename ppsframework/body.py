@@ -142,6 +142,10 @@ class BodyInfo:
     image_size: (width, height) of the camera images.
     wrist_joint: the index in ``Senses.q`` of the distal wrist-roll joint, the one a grasp turns
         to set the fingers' line across the object (the paper's last joint).
+    intrinsics: the camera's 3x3 pinhole matrix K (pixels), as its datasheet gives it; None
+        when the body does not say.
+    disparity_baseline: the depth sensor's baseline b (m): ``Senses.disparity`` is
+        d = K[1, 1] * b / z for a depth z (m) along the optical axis; None when not so.
     """
 
     name: str
@@ -150,6 +154,16 @@ class BodyInfo:
     rest_q: np.ndarray
     image_size: tuple[int, int]
     wrist_joint: int = -1
+    intrinsics: np.ndarray | None = None
+    disparity_baseline: float | None = None
+
+    def depth(self, disparity: np.ndarray) -> np.ndarray:
+        """Depth z (m) along the optical axis from a disparity image (NaN where none)."""
+        if self.intrinsics is None or not self.disparity_baseline:
+            raise ValueError(f"{self.name}: the body gives no camera intrinsics and disparity "
+                             "baseline, so depth cannot be recovered from disparity")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return float(self.intrinsics[1, 1]) * self.disparity_baseline / np.asarray(disparity, float)
 
     def __post_init__(self):
         if not -len(self.joint_names) <= self.wrist_joint < len(self.joint_names):

@@ -36,8 +36,23 @@ class ObjectRep:
     o: np.ndarray
 
 
+@dataclass
+class SolidObjectRep(ObjectRep):
+    """An object seen in depth, with a size and shape estimate: its oriented bounding box in the
+    camera's frame (centre in m; extents in m, longest first; ``box_axes`` columns the box's
+    axes in the same order)."""
+
+    box_centre: np.ndarray
+    box_extent: np.ndarray
+    box_axes: np.ndarray
+
+
 class Perception(abc.ABC):
     """Percept -> representations.  Implementations see only :class:`Senses`."""
+
+    #: Whether objects' labels are the scene's own names for them (``color``: the colour class,
+    #: which names the block); evaluation then finds a target's block by its label.
+    labels_are_names: bool = True
 
     @abc.abstractmethod
     def hand(self, senses: Senses) -> HandRep | None:

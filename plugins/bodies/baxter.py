@@ -91,7 +91,7 @@ class BaxterParams:
     the arm's swept volume stays ``free_motion_margin`` clear of every block and of the table,
     so that nothing could touch it; every other segment is simulated with contact as before.
     The agent's percepts at the nodes are taken the same way either way.  False simulates every
-    segment (the records of ppsframework before 0.4)."""
+    segment (the records of the code before it, commit e19f0d5, byte for byte)."""
     free_motion_margin: float = 0.03
     """Clearance (m) between the arm's links (their collision shapes' boxes) and every block's
     box, and above the table top, for a segment to count as free."""
@@ -163,7 +163,9 @@ class BaxterBody(Body):
             raise ValueError(f"body.params.speed_scale = {params.speed_scale}; allowed: (0, 1]")
         rest = np.asarray(params.rest_q, dtype=float)
         self.info = BodyInfo("baxter", _ARM, limits, rest, (params.width, params.height),
-                             wrist_joint=_ARM.index("left_w2"))
+                             wrist_joint=_ARM.index("left_w2"),
+                             intrinsics=sw.camera_intrinsics(params.width, params.height, params.fovy_deg),
+                             disparity_baseline=float(params.disparity_baseline))
         check_joint_targets(rest, self.info)
         self._q_full = np.zeros(len(names))
         for k, n in enumerate(_RIGHT):

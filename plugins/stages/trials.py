@@ -97,13 +97,14 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
     blocks = common.truth_of_blocks(ctx.world.ground_truth())
     target = out.get("target")
     result = dict(out.get("result") or {})
-    block = blocks.get(target.label) if target is not None else next(iter(blocks.values()), None)
+    name = _block_name(ctx, target, blocks)
+    block = blocks.get(name) if name is not None else next(iter(blocks.values()), None)
     plan = out.get("plan", {})
     observed = Observed(**{k: result.pop(k) for k in ("bump_any", "bump_final", "iou", "palmar_bump", "grasp",
                                                       "outcome") if k in result},
                         ious=(out.get("outcome") or {}).get("ious", {}), other=result)
     truth = Truth(bool(block["displaced"]) if block else False, bool(block["held"]) if block else False, blocks,
-                  _approach_truth(ctx, plan, target))
+                  _approach_truth(ctx, plan, name))
     rec = TrialRecord(i, place.xy, aperture, out["status"], out["failed_at"], plan, out.get("candidate_group"),
                       encode_rep(target), dict(out.get("forward") or {}), out.get("grasp_check"), observed, truth)
     frames = None
@@ -113,16 +114,27 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
     return jsonable(rec.to_json()), frames
 
 
-def _approach_truth(ctx: StageContext, plan: dict, target) -> dict | None:
+def _block_name(ctx: StageContext, target, blocks: dict) -> str | None:
+    """The placed block the agent's target is (experimenter's side): the block of the target's
+    label, for a perception that names objects as the scene does (``labels_are_names``, e.g.
+    by colour); for one that does not (``pointcloud``: by position), the trial's only block."""
+    if target is None:
+        return None
+    if getattr(ctx.perception, "labels_are_names", True) or len(blocks) != 1:
+        return target.label
+    return next(iter(blocks))
+
+
+def _approach_truth(ctx: StageContext, plan: dict, block: str | None) -> dict | None:
     """Ground truth of the pose the trial aimed for (q*_f as pushed, the chosen wrist roll)
     against the target block as placed; None without a corrected final pose."""
     q = plan.get("q_pushed", plan.get("q_corrected"))
-    if q is None or target is None:
+    if q is None or block is None:
         return None
     q = np.array(q, dtype=float)
     if plan.get("wrist") is not None:
         q[ctx.agent.info.wrist_joint] = plan["wrist"]
-    return ctx.world.approach_truth(q, target.label)
+    return ctx.world.approach_truth(q, block)
 
 
 def _keep_frames(ctx: StageContext, i: int, frames: dict) -> None:

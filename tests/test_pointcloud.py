@@ -1,0 +1,87 @@
+"""perception=pointcloud: objects from depth without colour, the table a plane, sizes from
+oriented bounding boxes; the palm by its marker."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ppsframework.body import BodyInfo
+
+
+@pytest.fixture(scope="module")
+def camouflaged():
+    """A world whose blocks are the table's red-brown, the robot's red and its dark grey."""
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    w = build_world(compose(["scene=camouflaged_blocks", "perception=pointcloud"]))
+    yield w
+    w.body.close()
+
+
+def test_blocks_the_colour_of_the_table_and_the_robot_are_found_with_their_size(camouflaged):
+    from plugins.perception.color import ColorParams, ColorPerception
+
+    body, per = camouflaged.body, camouflaged.perception
+    colour = ColorPerception(ColorParams(), body.info)
+    sizes = sorted(b.size for b in camouflaged.scene.blocks)[0]
+    for placement in body.random_placements(np.random.default_rng(5), 3):
+        body.reset_arm()
+        body.place_blocks(placement)
+        s = body.senses()
+        objs = per.objects(s)
+        assert len(objs) == 3, [o.label for o in objs]
+        assert colour.objects(s) == [], "colour alone does not see them"
+        gt = body.ground_truth(with_masks=True)
+        for o in objs:
+            # each found object is one block's pixels (evaluation's segmentation)
+            best = max((np.logical_and(o.mask, m).sum() / o.mask.sum(), k)
+                       for k, m in gt.masks.items() if k.startswith("block_"))
+            assert best[0] > 0.9, (o.label, best)
+            assert abs(o.box_extent[0] - max(sizes)) < 0.03, o.box_extent  # the 10 cm height
+            assert np.all(o.box_extent[1:] < 0.07) and np.all(o.box_extent > 0.02), o.box_extent
+        assert [o.label for o in objs] == ["object_0", "object_1", "object_2"]
+        cols = [o.centre[0] for o in objs]
+        assert cols == sorted(cols), "named left to right"
+    body.place_blocks(None)
+
+
+def test_the_same_percept_gives_the_same_objects_in_a_fresh_backend(camouflaged):
+    from plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
+
+    body = camouflaged.body
+    body.reset_arm()
+    body.place_blocks(body.random_placements(np.random.default_rng(9), 1)[0])
+    s = body.senses()
+    a = camouflaged.perception.objects(s)
+    b = PointCloudPerception(PointCloudParams(), body.info).objects(s)
+    assert [o.label for o in a] == [o.label for o in b]
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.mask, y.mask)
+        np.testing.assert_array_equal(x.box_extent, y.box_extent)
+    body.place_blocks(None)
+
+
+def test_the_hand_comes_from_the_marker_and_the_depth_around_it(camouflaged):
+    body, per = camouflaged.body, camouflaged.perception
+    body.reset_arm()
+    body.hold_marker(True)
+    try:
+        s = body.senses()
+        hand = per.hand(s)
+        assert hand is not None and hand.palm.any() and hand.hand.sum() > 2 * hand.palm.sum()
+        assert per.objects(s) == [], "the hand in the air is not an object on the table"
+    finally:
+        body.hold_marker(False)
+
+
+def test_a_body_without_camera_intrinsics_is_refused_by_name():
+    from plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
+
+    info = BodyInfo("eyeless", ("j",), np.array([[-1.0, 1.0]]), np.zeros(1), (160, 120))
+    with pytest.raises(ValueError, match="intrinsics"):
+        PointCloudPerception(PointCloudParams(), info)
+    with pytest.raises(ValueError, match="depth_jump"):
+        PointCloudPerception(PointCloudParams(depth_jump=0.0), info.__class__(
+            "eyed", ("j",), np.array([[-1.0, 1.0]]), np.zeros(1), (160, 120),
+            intrinsics=np.eye(3), disparity_baseline=1.0))
