@@ -74,15 +74,14 @@ def instrument(world, clock: Clock) -> None:
         setattr(body, name, clock.wrap("physics", getattr(body, name)))
     for name in ("ground_truth", "approach_truth"):
         setattr(body, name, clock.wrap("ground truth", getattr(body, name)))
-    if hasattr(body, "_free_parts"):  # a body with free motion: how much of each segment was simulated
-        real = body._free_parts
+    if hasattr(body, "_segment_is_free"):  # a body with free motion: how many segments were simulated
+        real = body._segment_is_free
 
-        def free_parts(start, goal):
-            head, tail = real(start, goal)
-            clock.segments["free" if head >= 1.0 else "simulated in part" if head > 0 or tail < 1 else
-                           "simulated"] += 1
-            return head, tail
-        body._free_parts = free_parts
+        def segment_is_free(start, goal):
+            free = real(start, goal)
+            clock.segments["free" if free else "simulated"] += 1
+            return free
+        body._segment_is_free = segment_is_free
     per.objects = clock.wrap("perception", per.objects)
     per.hand = clock.wrap("perception", per.hand)
 

@@ -326,14 +326,13 @@ def test_a_free_move_ends_exactly_at_its_target_and_a_move_near_a_block_is_simul
         if body._still_block_boxes() is not None:
             break
         body.sim.step()
-    assert body._free_parts(q, far) == (1.0, 1.0)
+    assert body._segment_is_free(q, far)
     res = body.move_through([far], 1.0)
     np.testing.assert_allclose(res.q_end, far, atol=1e-6)  # the simulator keeps float32
     # the block between the fingers: the swing is simulated, the beam breaks and the fingers close
     body.reset_arm(aperture=1.0)
     body.place_blocks(Placement(((float(hand[0]), float(hand[1])),)))
-    head, tail = body._free_parts(q, q + np.array([0.3, 0, 0, 0, 0, 0, 0]))
-    assert head == 0.0, "the start is at the block"
+    assert not body._segment_is_free(q, q + np.array([0.3, 0, 0, 0, 0, 0, 0])), "it starts at the block"
     res = body.move_through([q + np.array([0.3, 0, 0, 0, 0, 0, 0])], 1.0)
     assert res.reflex_fired and res.stopped_by == "reflex"
 

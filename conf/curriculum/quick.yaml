@@ -1,4 +1,4 @@
-# The same stages as default.yaml, small enough for tests and smoke runs.
+# The same stages as default.yaml, small enough for a smoke run (about a minute on two cores).
 stages:
   babble:
     type: babble
@@ -8,28 +8,28 @@ stages:
     params: {min_rare: 5, max_trials: 8, n_blocks: 3}
   reach_random:
     type: reach
-    params: {selection: random, trials: 8}
+    params: {selection: random, trials: 6}
   learn_intersection:
     type: learn_intersection
     params: {from_stage: observe_bumps}
   reach_candidates:
     type: reach
-    params: {selection: candidates, trials: 8, intersection_from: learn_intersection}
+    params: {selection: candidates, trials: 6, intersection_from: learn_intersection}
   learn_nearest:
     type: learn_nearest
     params: {from_stage: reach_candidates}
   reach_nearest:
     type: reach
-    params: {selection: nearest, trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
   reach_jacobian:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
   push_sweep:
     type: push_sweep
-    params: {trials: 8, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
   reach_test:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 8, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
+    params: {selection: nearest, jacobian: true, trials: 6, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
   reach_methods:
     type: compare
     params:
@@ -45,34 +45,34 @@ stages:
     params: {from_stage: reach_jacobian}
   aperture_sweep:
     type: aperture_sweep
-    params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 8}
+    params: {apertures: [0.0, 0.5, 1.0], trials: 6}
   learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
   grasp_cosine:
     type: grasp
-    params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: learn_cosine}
   compare_approaches:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
+    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
   approach_babble:
     type: approach_babble
     params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
   compare_tie_breaks:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
+    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
   wrist_search:
     type: wrist_search
     params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
   grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
   fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
   grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 8, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
   grasp_methods:
     type: compare
     params:

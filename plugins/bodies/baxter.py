@@ -493,37 +493,20 @@ class BaxterBody(Body):
         max_step = p.speed_scale * self._velocity * p.timestep
         start = self._arm_q()
         for i, goal in enumerate(wps):
-            # the parts of the segment that can touch nothing are not simulated (free_motion)
-            head, tail = self._free_parts(start, goal) if p.free_motion else (0.0, 1.0)
-            legs = []
-            if head >= 1.0:
-                self._place_arm(goal)
+            if p.free_motion and self._segment_is_free(start, goal):
+                self._place_arm(goal)  # it can touch nothing: not simulated (free_motion)
             else:
-                if head > 0.0:
-                    start = start + (goal - start) * head
-                    self._place_arm(start)
-                end = goal if tail >= 1.0 else start + (goal - start) * ((tail - head) / (1.0 - head))
-                legs.append((start, end))
-            while legs:
-                a, b = legs.pop()
-                last = b is goal
-                for _ in self._drive(a, b, max_step, last, lambda: reflex_armed):
+                for _ in self._drive(start, goal, max_step, lambda: reflex_armed):
                     reflex_armed = False
                     self._close_fingers()
                     yield "reflex", i
-                if not last:
-                    # the rest can touch nothing, unless the simulated part set a block moving
-                    if self._free_parts(self._arm_q(), goal)[0] >= 1.0:
-                        self._place_arm(goal)
-                    else:
-                        legs.append((b, goal))
             start = goal
             yield "waypoint", i
 
-    def _drive(self, start: np.ndarray, goal: np.ndarray, max_step: np.ndarray, settle: bool, armed):
+    def _drive(self, start: np.ndarray, goal: np.ndarray, max_step: np.ndarray, armed):
         """Simulate the arm's drive from ``start`` to ``goal``: targets interpolated in steps no
-        longer than the joints' rated speed allows, then (``settle``) held at ``goal`` until the
-        arm is within ``settle_tol``.  Yields at each physics step where the beam is broken
+        longer than the joints' rated speed allows, then held at ``goal`` until the arm is within
+        ``settle_tol``.  Yields at each physics step where the beam is broken
         while ``armed()``."""
         p = self.p
         n = max(1, int(math.ceil(np.max(np.abs(goal - start) / max_step))))
@@ -536,8 +519,6 @@ class BaxterBody(Body):
             if armed() and self.beam_broken():
                 yield
         self._set_arm_velocity_targets(np.zeros(len(_ARM)))
-        if not settle:
-            return
         for _ in range(p.max_settle_steps):
             if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
                 break
@@ -545,23 +526,19 @@ class BaxterBody(Body):
             if armed() and self.beam_broken():
                 yield
 
-    def _free_parts(self, start: np.ndarray, goal: np.ndarray) -> tuple[float, float]:
-        """The free head and tail of the segment ``start`` -> ``goal``, as fractions (head, tail):
-        the motion over [0, head] and over [tail, 1] can touch nothing (``clear_samples``), that
-        over (head, tail) may.  (1, 1): all of it is free; (0, 1): none of it, or a block is
-        still moving.  Simulator state decides how the body simulates, never what the agent is
-        told."""
+    def _segment_is_free(self, start: np.ndarray, goal: np.ndarray) -> bool:
+        """Can the whole segment ``start`` -> ``goal`` touch nothing?  Yes when the blocks are at
+        rest and every sampled pose of it keeps the arm's link boxes ``free_motion_margin``
+        clear of every block's box and above the table top (``ChainKinematics.clear_samples``).
+        A segment that comes near is simulated whole, from its start: simulating only its near
+        part, entered at speed or from rest, changed how the fingers met the block (fewer wrist
+        sweep grasps on the same plans).  Simulator state decides how the body simulates, never
+        what the agent is told."""
         boxes = self._still_block_boxes()
         if boxes is None:
-            return 0.0, 1.0
-        s, clear = self._kin.clear_samples(start, goal, boxes, self._table_top, self.p.free_motion_margin)
-        if clear.all():
-            return 1.0, 1.0
-        first_blocked = int(np.argmin(clear))
-        last_blocked = len(clear) - 1 - int(np.argmin(clear[::-1]))
-        head = float(s[first_blocked - 1]) if first_blocked > 0 else 0.0
-        tail = float(s[last_blocked + 1]) if last_blocked < len(clear) - 1 else 1.0
-        return head, tail
+            return False
+        _, clear = self._kin.clear_samples(start, goal, boxes, self._table_top, self.p.free_motion_margin)
+        return bool(clear.all())
 
     def _still_block_boxes(self) -> np.ndarray | None:
         """The placed blocks' world boxes (k, 2, 3), or None while any of them moves."""
