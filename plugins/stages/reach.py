@@ -21,9 +21,9 @@ from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
-from ppsframework.records import decode_mask, encode_rep, trial_records
+from ppsframework.records import decode_mask, encode_rep, jsonable, trial_records
 from plugins.stages import common
-from plugins.stages.trials import outcome_counts, run_trials
+from plugins.stages.trials import outcome_counts, parallel_calls, run_trials
 
 
 # ---------------------------------------------------------------------------- observe_bumps
@@ -48,6 +48,21 @@ class ObserveBumpsParams:
                              f"{', '.join(CLUSTERINGS)}")
 
 
+def explore_trajectory(ctx: StageContext, i: int, n_blocks: int, watch) -> dict:
+    """Trajectory ``i`` of ``observe_bumps``: ``n_blocks`` blocks placed at random, a random
+    trajectory from home watching them, and its record."""
+    graph = ctx.artifacts.graph
+    placement = ctx.world.random_placements(ctx.rng(i, 1), 1, n_blocks)[0]
+    ctx.world.reset_arm(graph.q[graph.home], 1.0)
+    ctx.world.place_blocks(placement)
+    out = run_tree(create_explore_tree(), common.services(ctx, i, {}, watch))
+    truth = common.truth_of_blocks(ctx.world.ground_truth())
+    return jsonable({"i": i, "placement": placement.xy, "plan": out.get("plan", {}),
+                     "forward": out.get("forward"),
+                     "objects": [encode_rep(o) for o in out.get("objects", {}).values()],
+                     "observed": {"ious": out["outcome"]["ious"]}, "truth": truth})
+
+
 class ObserveBumpsStage(Stage):
     """Random trajectories among three blocks; the IOU boundary becomes the bump detector."""
 
@@ -67,23 +82,30 @@ class ObserveBumpsStage(Stage):
         def clusters_now():
             return two_clusters(ious, p.clustering, resolution())
 
+        def enough(i: int) -> bool:
+            """The stopping rule, asked before trajectory ``i``."""
+            return len(ious) >= 2 and i >= p.min_trials and clusters_now().rare_count >= p.min_rare
+
+        # A trajectory depends only on its index, so with workers a batch of them runs at once;
+        # the rule is still asked before each in order, and the batch's trajectories after the
+        # stop are left out: the records are the sequential run's.
+        batch = 2 * ctx.workers if ctx.workers > 1 else 1
+        i, stopped = len(ctx.records), False
         with ctx.progress(p.max_trials, initial=len(ctx.records)) as bar:
-            for i in range(len(ctx.records), p.max_trials):
-                if len(ious) >= 2 and i >= p.min_trials and clusters_now().rare_count >= p.min_rare:
-                    break
-                placement = ctx.world.random_placements(ctx.rng(i, 1), 1, p.n_blocks)[0]
-                ctx.world.reset_arm(graph.q[graph.home], 1.0)
-                ctx.world.place_blocks(placement)
-                out = run_tree(create_explore_tree(), common.services(ctx, i, {}, p.watch))
-                truth = common.truth_of_blocks(ctx.world.ground_truth())
-                rec = {"i": i, "placement": placement.xy, "plan": out.get("plan", {}),
-                       "forward": out.get("forward"),
-                       "objects": [encode_rep(o) for o in out.get("objects", {}).values()],
-                       "observed": {"ious": out["outcome"]["ious"]}, "truth": truth}
-                ctx.records.append(rec)
-                ious += list(out["outcome"]["ious"].values())
-                areas += [int(o.mask.sum()) for o in out.get("objects", {}).values()]
-                bar.update(1)
+            while i < p.max_trials and not stopped and not enough(i):
+                todo = list(range(i, min(i + batch, p.max_trials)))
+                jobs = [(j, p.n_blocks, p.watch) for j in todo]
+                results = (parallel_calls(ctx, explore_trajectory, jobs) if len(todo) > 1
+                           else (explore_trajectory(ctx, *job) for job in jobs))
+                for j, rec in zip(todo, results):
+                    if enough(j):
+                        stopped = True
+                        break
+                    ctx.records.append(rec)
+                    ious += list(rec["observed"]["ious"].values())
+                    areas += [int(decode_mask(o["mask"], graph.image_shape).sum()) for o in rec["objects"]]
+                    bar.update(1)
+                i = todo[-1] + 1
         clusters = clusters_now()
         truth_moves = sum(t["displaced"] for r in ctx.records.records for t in r["truth"].values())
         rare_ok = clusters.rare_count >= p.min_rare

@@ -186,6 +186,25 @@ def _run(run_dir, name, index, seed, i, place, make_tree, learned, p, aperture):
     return one_trial(_context(run_dir, name, index, seed), i, place, make_tree, learned, p, aperture)
 
 
+def _call(run_dir, name, index, seed, fn, args):
+    return fn(_context(run_dir, name, index, seed), *args)
+
+
+def parallel_calls(ctx: StageContext, fn, arg_lists):
+    """``fn(worker_ctx, *args)`` for each of ``arg_lists``, in order, in the run's worker
+    processes (each with its own world and this stage's context), on the run's
+    ``parallel.backend``.  ``fn`` must be a module-level function whose result depends only on
+    its arguments (a trial's index, ...), as ``one_trial``'s does."""
+    args = (str(ctx.run_dir), ctx.name, ctx.index, ctx.seed)
+    par = ctx.parallel or {}
+    backend, address = par.get("backend", "processes"), par.get("address", "")
+    calls = [delayed(_call)(*args, fn, tuple(a)) for a in arg_lists]
+    with parallel_config(backend=cluster_backend(backend, address, ctx.workers)):
+        if backend != "ray":
+            return Parallel(n_jobs=ctx.workers, return_as="generator")(calls)
+    return _in_batches(calls, ctx.workers, backend)
+
+
 def parallel_trials(ctx, jobs, make_tree, p, aperture):
     """Results of ``one_trial`` for each (index, placement, learned choices), in order, as
     they finish, on the run's ``parallel.backend``."""
