@@ -47,6 +47,10 @@ class BabbleParams:
     smoke-test graphs use more, so that their paths stay short."""
 
 
+class NoSafeProposal(RuntimeError):
+    """No safe pose among a babble step's proposals."""
+
+
 def _rejection_counts(records: list[dict]) -> dict[str, int]:
     """Rejected proposals by reason over a stage's records."""
     counts: collections.Counter = collections.Counter()
@@ -90,8 +94,8 @@ class BabbleStage(Stage):
             if verdict:
                 return cand, rejections
             rejections[verdict.reason] += 1
-        raise RuntimeError(f"babble step {step}: no safe proposal in {self.params.max_tries} tries "
-                           f"from q = {np.round(q, 3).tolist()} (rejections: {dict(rejections)})")
+        raise NoSafeProposal(f"babble step {step}: no safe proposal in {self.params.max_tries} tries "
+                             f"from q = {np.round(q, 3).tolist()} (rejections: {dict(rejections)})")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -289,7 +293,16 @@ class FocusedBabbleStage(BabbleStage):
                 step = n0 + k
                 parent, mean, aim = start(step)
                 ctx.world.reset_arm(qs[parent], p.aperture)
-                target, rej = self._propose(ctx, qs[parent], step, sigma, mean)
+                try:
+                    target, rej = self._propose(ctx, qs[parent], step, sigma, mean)
+                    unreachable = False
+                except NoSafeProposal:
+                    if mean is None:
+                        raise
+                    # the steered mean lies where no pose is safe (past a joint limit, in the
+                    # table): this step babbles around its start node instead
+                    target, rej = self._propose(ctx, qs[parent], step, sigma, None)
+                    unreachable = True
                 ctx.agent.move_through([target], p.aperture)
                 senses = ctx.agent.senses()
                 hand = ctx.perception.hand(senses)
@@ -301,6 +314,8 @@ class FocusedBabbleStage(BabbleStage):
                        "truth": {"hand_position": truth.hand_position}}
                 if aim is not None:
                     rec["aim"] = aim.tolist()
+                if unreachable:
+                    rec["aim_unreachable"] = True
                 ctx.records.append(rec)
                 bar.update(1)
         seconds = time.perf_counter() - t0
@@ -319,7 +334,9 @@ class FocusedBabbleStage(BabbleStage):
                 "region_depth": [round(float(depth[0]), 2), round(float(depth[1]), 2)],
                 "nodes_without_view": int((~graph.has_view).sum()),
                 "rejections": _rejection_counts(ctx.records.records),
-                "home": graph.home, "babble_seconds_this_session": round(seconds, 2)}
+                "home": graph.home, "babble_seconds_this_session": round(seconds, 2),
+                **({"aims_unreachable": n_far} if (n_far := sum(bool(r.get("aim_unreachable"))
+                                                                  for r in ctx.records.records)) else {})}
 
     heading = "babbling where blocks appear"
 
