@@ -189,13 +189,14 @@ def _pps_run(run_dir, *extra, wait=True):
     return subprocess.run(args, capture_output=True, text=True, timeout=900)
 
 
-def _wait_for_lines(path, n, proc, timeout=600):
+def _wait_for_lines(path, n, proc, err_path=None, timeout=600):
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         if path.exists() and len(path.read_bytes().splitlines()) >= n:
             return
         if proc.poll() is not None:
-            raise AssertionError(f"run ended early: {proc.stderr.read()}")
+            err = err_path.read_text() if err_path is not None else proc.stderr.read()
+            raise AssertionError(f"run ended early: {err}")
         time.sleep(0.05)
     raise AssertionError("the run made no progress")
 
@@ -425,15 +426,20 @@ def test_a_run_stopped_by_sigkill_or_ctrl_c_in_every_kind_of_stage_resumes_to_id
     same seed gives the same records however often the run stops."""
     d = tmp_path / "k"
     args = [str(BIN / "pps-run"), f"hydra.run.dir={d}", "curriculum=tiny", "parallel.workers=2"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     for k, (stage, n, how) in enumerate(INTERRUPTIONS):
-        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                preexec_fn=_new_group)
-        _wait_for_lines(d / "records" / f"{stage}.jsonl", n, proc)
-        if how == "kill":
-            proc.send_signal(signal.SIGKILL)
-        else:
-            os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
+        # output to files, not pipes: after a SIGKILL the run's orphaned workers would hold a
+        # pipe open until they notice, and reading it to the end would wait for them
+        out_path, err_path = tmp_path / f"out{k}.txt", tmp_path / f"err{k}.txt"
+        with open(out_path, "w") as fo, open(err_path, "w") as fe:
+            proc = subprocess.Popen(args, stdout=fo, stderr=fe, text=True, env=env, preexec_fn=_new_group)
+            _wait_for_lines(d / "records" / f"{stage}.jsonl", n, proc, err_path)
+            if how == "kill":
+                proc.send_signal(signal.SIGKILL)
+            else:
+                os.killpg(proc.pid, signal.SIGINT)
+            proc.wait(timeout=120)
+        out, err = out_path.read_text(), err_path.read_text()
         if k > 0:
             assert "resuming after" in out, (stage, how, out[-2000:])
         if how == "ctrl-c":
