@@ -537,8 +537,7 @@ class BaxterBody(Body):
         boxes = self._still_block_boxes()
         if boxes is None:
             return False
-        _, clear = self._kin.clear_samples(start, goal, boxes, self._table_top, self.p.free_motion_margin)
-        return bool(clear.all())
+        return self._kin.swept_clear(start, goal, boxes, self._table_top, self.p.free_motion_margin)
 
     def _still_block_boxes(self) -> np.ndarray | None:
         """The placed blocks' world boxes (k, 2, 3), or None while any of them moves."""
@@ -858,6 +857,7 @@ def _link_boxes(links: dict, names) -> list:
     import sapien
 
     def corners(shape) -> np.ndarray:
+        centre = np.zeros(3)
         if isinstance(shape, sapien.physx.PhysxCollisionShapeBox):
             half = np.asarray(shape.half_size, float)
         elif isinstance(shape, sapien.physx.PhysxCollisionShapeSphere):
@@ -868,12 +868,8 @@ def _link_boxes(links: dict, names) -> list:
             half = np.array([shape.half_length + extra, shape.radius, shape.radius])
         else:  # meshes: their vertices' box
             v = np.asarray(shape.vertices, float) * np.asarray(shape.scale, float)
-            lo, hi = v.min(0), v.max(0)
-            half, centre = (hi - lo) / 2, (hi + lo) / 2
-            box = centre + np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
-            m = shape.local_pose.to_transformation_matrix()
-            return box @ m[:3, :3].T + m[:3, 3]
-        box = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+            half, centre = (v.max(0) - v.min(0)) / 2, (v.max(0) + v.min(0)) / 2
+        box = centre + np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
         m = shape.local_pose.to_transformation_matrix()
         return box @ m[:3, :3].T + m[:3, 3]
 
