@@ -70,18 +70,7 @@ class ColorPerception(Perception):
         palm = self.palm_mask(hsv)
         if palm.sum() < self.p.min_palm_px:
             return None
-        diam = 2.0 * np.sqrt(palm.sum() / np.pi)
-        r = max(2, int(round(self.p.hand_radius_factor * diam)))
-        near = cv2.dilate(palm.astype(np.uint8), cv2.getStructuringElement(
-            cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) > 0
-        candidates = (self.robot_mask(hsv) & near) | palm
-        n, labels = cv2.connectedComponents(candidates.astype(np.uint8), connectivity=8)
-        keep = np.unique(labels[palm])
-        hand = np.isin(labels, keep[keep > 0])
-        disp = senses.disparity
-        c_p, c_h = centre(palm, disp), centre(hand, disp)
-        return HandRep(palm, hand, depth_range(disp, palm), depth_range(disp, hand), c_p, c_h,
-                       c_p - c_h)
+        return hand_around_palm(palm, self.robot_mask(hsv), senses.disparity, self.p.hand_radius_factor)
 
     def objects(self, senses: Senses) -> list[ObjectRep]:
         hsv = self._hsv(senses.rgb)
@@ -100,6 +89,24 @@ class ColorPerception(Perception):
                                      centre(mask, senses.disparity),
                                      major_axis_vector(mask, senses.disparity)))
         return out
+
+
+def hand_around_palm(palm: np.ndarray, pixels: np.ndarray, disparity: np.ndarray,
+                     radius_factor: float) -> HandRep:
+    """The hand: the palm and the ``pixels`` (the robot's, by whatever rule) connected to it
+    within ``radius_factor`` palm diameters of it; with the representation's ranges, centres and
+    gripper vector."""
+    diam = 2.0 * np.sqrt(palm.sum() / np.pi)
+    r = max(2, int(round(radius_factor * diam)))
+    near = cv2.dilate(palm.astype(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) > 0
+    candidates = (pixels & near) | palm
+    n, labels = cv2.connectedComponents(candidates.astype(np.uint8), connectivity=8)
+    keep = np.unique(labels[palm])
+    hand = np.isin(labels, keep[keep > 0])
+    c_p, c_h = centre(palm, disparity), centre(hand, disparity)
+    return HandRep(palm, hand, depth_range(disparity, palm), depth_range(disparity, hand), c_p, c_h,
+                   c_p - c_h)
 
 
 def _largest_component(mask: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.representation import (HandRep, ObjectRep, Perception, SolidObjectRep, centre,
                                          depth_range, major_axis_vector)
 from ppsframework.senses import Senses
-from plugins.perception.color import ColorParams, ColorPerception
+from plugins.perception.color import ColorParams, ColorPerception, hand_around_palm
 
 
 @dataclass
@@ -124,15 +124,16 @@ class PointCloudPerception(Perception):
         return pts @ plane[:3] + plane[3]
 
     def standing(self, disparity: np.ndarray):
-        """The points, the plane and the mask of pixels standing above the table."""
+        """The points, the plane, each pixel's height above it and the mask of pixels standing
+        above the table (plane and heights None when no table is found)."""
         pts = self.points(disparity)
         plane = self.table_plane(pts)
         if plane is None:
-            return pts, None, np.zeros(disparity.shape, bool)
+            return pts, None, None, np.zeros(disparity.shape, bool)
         h = self.heights(pts, plane)
         with np.errstate(invalid="ignore"):
             above = (h > self.p.min_height) & (h < self.p.max_height)
-        return pts, plane, above
+        return pts, plane, h, above
 
     def pieces(self, pts: np.ndarray, above: np.ndarray) -> tuple[int, np.ndarray]:
         """Connected pieces of ``above`` (labels 1..n, 0 elsewhere): pixels where the depth jumps
@@ -163,11 +164,10 @@ class PointCloudPerception(Perception):
     def objects(self, senses: Senses) -> list[ObjectRep]:
         import open3d as o3d
 
-        pts, plane, above = self.standing(senses.disparity)
+        pts, plane, h, above = self.standing(senses.disparity)
         if plane is None:
             return []
         n, labels = self.pieces(pts, above)
-        h = self.heights(pts, plane)
         H, W = above.shape
         b = self.p.border_px
         found = []
@@ -202,22 +202,11 @@ class PointCloudPerception(Perception):
         return out
 
     def hand(self, senses: Senses) -> HandRep | None:
-        hsv = self._marker._hsv(senses.rgb)
-        palm = self._marker.palm_mask(hsv)
+        palm = self._marker.palm_mask(self._marker._hsv(senses.rgb))
         if palm.sum() < self._marker.p.min_palm_px:
             return None
-        pts, plane, above = self.standing(senses.disparity)
-        diam = 2.0 * np.sqrt(palm.sum() / np.pi)
-        r = max(2, int(round(self.p.hand_radius_factor * diam)))
-        near = cv2.dilate(palm.astype(np.uint8), cv2.getStructuringElement(
-            cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) > 0
-        candidates = (above & near) | palm
-        n, labels = cv2.connectedComponents(candidates.astype(np.uint8), connectivity=8)
-        keep = np.unique(labels[palm])
-        hand = np.isin(labels, keep[keep > 0])
-        disp = senses.disparity
-        c_p, c_h = centre(palm, disp), centre(hand, disp)
-        return HandRep(palm, hand, depth_range(disp, palm), depth_range(disp, hand), c_p, c_h, c_p - c_h)
+        _, _, _, above = self.standing(senses.disparity)
+        return hand_around_palm(palm, above, senses.disparity, self.p.hand_radius_factor)
 
 
 def make_pointcloud(params: PointCloudParams, body_info=None) -> PointCloudPerception:
