@@ -182,10 +182,6 @@ def _graph_stamp(run_dir: Path):
     return path.stat().st_mtime_ns if path.exists() else None
 
 
-def _run(run_dir, name, index, seed, i, place, make_tree, learned, p, aperture):
-    return one_trial(_context(run_dir, name, index, seed), i, place, make_tree, learned, p, aperture)
-
-
 def _call(run_dir, name, index, seed, fn, args):
     return fn(_context(run_dir, name, index, seed), *args)
 
@@ -208,14 +204,8 @@ def parallel_calls(ctx: StageContext, fn, arg_lists):
 def parallel_trials(ctx, jobs, make_tree, p, aperture):
     """Results of ``one_trial`` for each (index, placement, learned choices), in order, as
     they finish, on the run's ``parallel.backend``."""
-    args = (str(ctx.run_dir), ctx.name, ctx.index, ctx.seed)
-    par = ctx.parallel or {}
-    backend, address = par.get("backend", "processes"), par.get("address", "")
-    calls = [delayed(_run)(*args, i, place, make_tree, learned, p, aperture) for i, place, learned in jobs]
-    with parallel_config(backend=cluster_backend(backend, address, ctx.workers)):
-        if backend != "ray":
-            return Parallel(n_jobs=ctx.workers, return_as="generator")(calls)
-    return _in_batches(calls, ctx.workers, backend)
+    return parallel_calls(ctx, one_trial, [(i, place, make_tree, learned, p, aperture)
+                                           for i, place, learned in jobs])
 
 
 def _in_batches(calls, workers: int, backend: str):
