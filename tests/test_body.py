@@ -296,10 +296,10 @@ def test_approach_truth_puts_the_pads_around_a_block_at_the_hand(tall_block_body
 def test_the_swept_volume_kinematics_match_the_simulator_link_for_link(body):
     """ChainKinematics' batched forward kinematics put every link box corner where SAPIEN puts
     the link, and its reach bound holds for small moves anywhere in the joint ranges."""
-    from plugins.bodies.baxter import _link_boxes
+    from plugins.bodies.sapien_arm import _link_boxes
 
     kin, rng, lim = body._kin, np.random.default_rng(7), body.info.limits
-    groups = _link_boxes(body._check_links, body._arm_link_names)
+    groups = _link_boxes(body._check_links, body._arm_link_names, body.layout)
     qs = rng.uniform(lim[:, 0], lim[:, 1], size=(20, 7))
     mine = kin.points(qs)
     for q, pts in zip(qs, mine):
