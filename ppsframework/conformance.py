@@ -174,7 +174,9 @@ def test_bad_motor_commands_are_refused_naming_the_joint_or_the_aperture(at_rest
 @pytest.mark.parametrize("name", BODIES)
 def test_the_reflex_closes_the_fingers_and_stops_the_arm(name):
     """A block tall enough to stand between the open fingers at rest, placed there: the beam is
-    broken, and any motion fires the reflex, closes the fingers and stops the arm."""
+    broken, and any motion fires the reflex, closes the fingers and stops the arm.  The block is
+    2 cm square, so that fingers closed on it at any angle to its faces are less than half open
+    (a gripper opening at least 6 cm)."""
     probe = _body(name, SceneConfig())
     try:
         probe.reset_arm(aperture=1.0)
@@ -184,7 +186,7 @@ def test_the_reflex_closes_the_fingers_and_stops_the_arm(name):
         height = float(gt.hand_position[2] - gt.table_corners[:, 2].mean()) + 0.03
     finally:
         probe.close()
-    body = _body(name, SceneConfig(blocks=[BlockSpec("green", [0.03, 0.03, height], [0.1, 0.7, 0.2])]))
+    body = _body(name, SceneConfig(blocks=[BlockSpec("green", [0.02, 0.02, height], [0.1, 0.7, 0.2])]))
     try:
         body.reset_arm(aperture=1.0)
         hand = body.ground_truth().hand_position
