@@ -146,6 +146,11 @@ class BodyInfo:
         when the body does not say.
     disparity_baseline: the depth sensor's baseline b (m): ``Senses.disparity`` is
         d = K[1, 1] * b / z for a depth z (m) along the optical axis; None when not so.
+    self_colors: the colours of the robot's own surfaces in its camera's RGB images, as boxes
+        ``((h_lo, h_hi), (s_lo, s_hi), (v_lo, v_hi))`` in OpenCV's HSV (H 0..179, S and V
+        0..255), bounds included: what the robot's paint is, as a datasheet says (Baxter: red,
+        black and grey; the Panda: white and dark grey), for a perception that finds the hand
+        by colour.  None when the body does not say.
     """
 
     name: str
@@ -156,6 +161,7 @@ class BodyInfo:
     wrist_joint: int = -1
     intrinsics: np.ndarray | None = None
     disparity_baseline: float | None = None
+    self_colors: tuple[tuple[tuple[int, int], tuple[int, int], tuple[int, int]], ...] | None = None
 
     def depth(self, disparity: np.ndarray) -> np.ndarray:
         """Depth z (m) along the optical axis from a disparity image (NaN where none)."""

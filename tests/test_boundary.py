@@ -38,12 +38,36 @@ def test_core_never_imports_plugins_or_actions():
     assert offenders == []
 
 
-def test_nothing_outside_bodies_names_baxter_joints():
-    names = ("left_s0", "left_w2", "l_gripper")
+def test_nothing_outside_bodies_names_a_robots_joints():
+    names = ("left_s0", "left_w2", "l_gripper", "panda_joint", "panda_finger", "panda_hand")
     offenders = [str(f.relative_to(ROOT)) for pkg in ("ppsframework", "actions", "plugins")
                  for f in _files(pkg) if "bodies" not in f.relative_to(ROOT).parts
                  and any(n in f.read_text() for n in names)]
     assert offenders == []
+
+
+def _code_strings(f) -> set[str]:
+    """The string constants of a module's code (docstrings left out)."""
+    tree = ast.parse(f.read_text())
+    docs = {id(n.body[0].value) for n in ast.walk(tree)
+            if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    return {n.value for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs}
+
+
+def test_no_stage_tree_feature_or_core_names_a_body_or_a_perception():
+    """Stages, trees, features and the core work with whatever body and perception the config
+    names: none of them names one of the registered ones in its code."""
+    from ppsframework.plugins import build_plugin_manager
+
+    pm = build_plugin_manager()
+    names = set(pm.registry("body").names()) | set(pm.registry("perception").names())
+    assert {"baxter", "panda", "color", "pointcloud"} <= names
+    offenders = [(str(f.relative_to(ROOT)), sorted(_code_strings(f) & names))
+                 for pkg in ("ppsframework", "actions", "plugins") for f in _files(pkg)
+                 if not {"bodies", "perception"} & set(f.relative_to(ROOT).parts)]
+    assert [o for o in offenders if o[1]] == []
 
 
 def _module_graph():

@@ -13,3 +13,4 @@ params:
   table_center: [0.50, 0.0]
   table_size: [0.50, 0.80]
   table_top_z: 0.0
+  floor_rgb: [0.30, 0.34, 0.42]  # the robot is white and grey: nothing around it is neutral

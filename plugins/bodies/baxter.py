@@ -64,7 +64,10 @@ def baxter_layout() -> ArmLayout:
                     "l_gripper_r_finger", *_TIPS, "left_hand_link", "left_hand_range_link",
                     "left_hand_camera_link", "left_hand_accelerometer_link"),
         gripper_base="left_gripper_base_link", arm_prefixes=("left_", "l_gripper"),
-        mounts=("left_arm_mount",), hand_box_prefixes=("l_gripper",))
+        mounts=("left_arm_mount",), hand_box_prefixes=("l_gripper",),
+        # red (hue within 10 of 0, saturated), and the black and grey parts (dark, unsaturated)
+        self_colors=(((0, 10), (90, 255), (0, 255)), ((170, 179), (90, 255), (0, 255)),
+                     ((0, 179), (0, 109), (0, 110))))
 
 
 class BaxterBody(SapienArmBody):

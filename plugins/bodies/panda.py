@@ -45,6 +45,8 @@ class PandaParams(ArmParams):
     table_center: list[float] = field(default_factory=lambda: [0.50, 0.0])
     table_size: list[float] = field(default_factory=lambda: [0.50, 0.80])
     table_top_z: float = 0.0
+    floor_rgb: list[float] = field(default_factory=lambda: [0.30, 0.34, 0.42])
+    """A blue-grey floor: the robot is white and grey, so nothing around it is neutral."""
 
 
 def panda_layout() -> ArmLayout:
@@ -61,7 +63,9 @@ def panda_layout() -> ArmLayout:
         pad_box_half=np.array([0.00875, 0.0076, 0.00925]), pad_gap=(0.0, 0.08),
         finger_links=((fingers[0],), (fingers[1],)),
         hand_links=("panda_hand", *fingers), gripper_base="panda_hand",
-        arm_prefixes=("panda_",), mounts=("panda_link0",), hand_box_prefixes=fingers)
+        arm_prefixes=("panda_",), mounts=("panda_link0",), hand_box_prefixes=fingers,
+        # white and dark grey: every neutral colour (the world around it is not neutral)
+        self_colors=(((0, 179), (0, 12), (0, 255)),))
 
 
 class PandaBody(SapienArmBody):

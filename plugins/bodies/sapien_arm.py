@@ -88,6 +88,8 @@ class ArmLayout:
     hand_box_prefixes: tuple[str, ...] = ()
     """Links of the gripper whose boxes the swept-volume test merges into one (which then holds
     the space between the fingers)."""
+    self_colors: tuple = ()
+    """The robot's paint as HSV boxes in its camera's images (``BodyInfo.self_colors``)."""
 
     def on_arm(self, link: str) -> bool:
         return link.startswith(self.arm_prefixes)
@@ -139,6 +141,7 @@ class ArmParams:
     table_size: list[float] = field(default_factory=lambda: [0.6, 1.0])
     table_top_z: float = 0.0
     table_rgb: list[float] = field(default_factory=lambda: [0.62, 0.55, 0.45])
+    floor_rgb: list[float] = field(default_factory=lambda: [0.72, 0.72, 0.74])
     marker_rgb: list[float] = field(default_factory=lambda: [1.0, 0.85, 0.0])
     reflex_stops_arm: bool = True
     finger_close_steps: int = 90
@@ -218,7 +221,8 @@ class SapienArmBody(Body):
         self.info = BodyInfo(lay.name, lay.arm, limits, rest, (params.width, params.height),
                              wrist_joint=lay.arm.index(lay.wrist),
                              intrinsics=sw.camera_intrinsics(params.width, params.height, params.fovy_deg),
-                             disparity_baseline=float(params.disparity_baseline))
+                             disparity_baseline=float(params.disparity_baseline),
+                             self_colors=tuple(lay.self_colors) or None)
         check_joint_targets(rest, self.info)
         self._q_full = np.zeros(len(names))
         for n, v in self._still_joint_targets().items():
@@ -356,7 +360,7 @@ class SapienArmBody(Body):
         b.add_box_collision(half_size=[10, 10, 0.05])
         if visual:
             b.add_box_visual(half_size=[10, 10, 0.05], material=sapien.render.RenderMaterial(
-                base_color=[0.72, 0.72, 0.74, 1.0]))
+                base_color=[*self.p.floor_rgb, 1.0]))
         floor = b.build_static(name="floor")
         floor.set_pose(sapien.Pose([0, 0, -0.98]))
 

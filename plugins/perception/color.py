@@ -1,8 +1,8 @@
 """The ``color`` perception backend: masks by colour, as the paper's agent does.
 
 palm mask p   the bright marker colour (the yellow block held between the fingers)
-hand mask h   the robot's colours (red body, black fingers, dark grey wrist) connected to the palm
-              and within a radius of it, plus the palm
+hand mask h   the robot's colours (the body's ``self_colors``: Baxter's red body, black fingers and
+              dark grey wrist) connected to the palm and within a radius of it, plus the palm
 objects       connected components of saturated colours that are neither the robot's nor the
               marker's, each labelled by its hue class
 """
@@ -27,7 +27,8 @@ class ColorParams:
     marker_min_sat: int = 150
     marker_min_val: int = 120
     robot_red_hue: int = 10
-    """Hues within this of 0/180 with enough saturation are the robot's red."""
+    """Hues within this of 0/180 with enough saturation are the robot's red (these ``robot_*``
+    thresholds serve a body that gives no ``BodyInfo.self_colors``)."""
     robot_min_sat: int = 90
     robot_max_val_dark: int = 110
     """Unsaturated pixels darker than this are the robot's black and grey parts."""
@@ -45,6 +46,7 @@ class ColorParams:
 class ColorPerception(Perception):
     def __init__(self, params: ColorParams, body_info=None):
         self.p = params
+        self._self_colors = getattr(body_info, "self_colors", None)
         for name, (lo, hi) in params.hue_classes.items():
             if not 0 <= lo <= hi <= 179:
                 raise ValueError(f"perception.params.hue_classes.{name} = [{lo}, {hi}]; "
@@ -60,7 +62,14 @@ class ColorPerception(Perception):
         return _largest_component(m)
 
     def robot_mask(self, hsv: np.ndarray) -> np.ndarray:
+        """The robot's own colours: the body's ``self_colors`` when it gives them, else the
+        ``robot_*`` thresholds."""
         h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+        if self._self_colors:
+            out = np.zeros(h.shape, bool)
+            for (h0, h1), (s0, s1), (v0, v1) in self._self_colors:
+                out |= (h >= h0) & (h <= h1) & (s >= s0) & (s <= s1) & (v >= v0) & (v <= v1)
+            return out
         red = ((h <= self.p.robot_red_hue) | (h >= 180 - self.p.robot_red_hue)) & (s >= self.p.robot_min_sat)
         dark = (v <= self.p.robot_max_val_dark) & (s < self.p.object_min_sat)
         return red | dark
