@@ -47,6 +47,52 @@ def test_perception_iou_against_segmentation(body, world, rng):
     assert np.mean(objs) >= OBJECT_MIN
 
 
+def test_baxters_own_colours_are_the_colour_perceptions_thresholds():
+    """Baxter's ``self_colors`` select exactly the pixels the colour perception's own robot
+    thresholds select (so that moving them to the body changed no mask), on every hue,
+    saturation and value."""
+    from types import SimpleNamespace
+
+    from plugins.bodies.baxter import baxter_layout
+    from plugins.perception.color import ColorParams, ColorPerception
+
+    h, s, v = np.meshgrid(np.arange(180), np.arange(0, 256, 3), np.arange(0, 256, 5), indexing="ij")
+    hsv = np.stack([h, s, v], -1).astype(np.uint8)
+    own = ColorPerception(ColorParams(), SimpleNamespace(self_colors=baxter_layout().self_colors))
+    theirs = ColorPerception(ColorParams())
+    assert np.array_equal(own.robot_mask(hsv), theirs.robot_mask(hsv))
+    assert 0.05 < own.robot_mask(hsv).mean() < 0.6
+
+
+def test_the_pandas_hand_is_found_by_its_own_colours():
+    """The Panda is white and grey: by its ``self_colors`` the hand mask takes its fingers and
+    hand housing around the palm, against the segmentation, and the gripper vector points from
+    the housing to the palm, down towards the table at rest."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    GlobalHydra.instance().clear()
+    cfg = compose(["body=panda"])
+    GlobalHydra.instance().clear()
+    w = build_world(cfg)
+    try:
+        body, rng = w.body, np.random.default_rng(2)
+        body.hold_marker(True)
+        rest = w.perception.hand(body.senses())
+        assert rest is not None and rest.hand.sum() > 3 * rest.palm.sum()
+        assert rest.g[1] > 0, "at rest the fingers point down, which is down the image"
+        hands = []
+        for senses, gt in _scenes(body, rng, 4):
+            hand = w.perception.hand(senses)
+            if gt.masks["marker"].sum() >= 3 and hand is not None:
+                hands.append(iou(hand.hand, gt.masks["hand"]))
+        assert len(hands) >= 3 and np.mean(hands) >= HAND_MIN
+    finally:
+        w.body.close()
+
+
 def test_no_hand_without_marker(body, world):
     assert world.perception.hand(body.senses()) is None
 
