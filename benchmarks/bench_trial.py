@@ -100,8 +100,8 @@ def floors(world) -> dict:
     body.senses()
     ts = []
     for _ in range(30):
-        if hasattr(body, "_last_view"):
-            body._last_view = None  # a body that reuses an unchanged scene's picture: render
+        if hasattr(body, "forget_pictures"):
+            body.forget_pictures()  # a body that reuses an unchanged scene's picture: render
         t = time.perf_counter()
         body.senses()
         ts.append(time.perf_counter() - t)

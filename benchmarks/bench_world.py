@@ -39,8 +39,8 @@ def main() -> None:
     body.senses()
     ts = []
     for _ in range(100):
-        if hasattr(body, "_last_view"):
-            body._last_view = None  # render every time (an unchanged scene's picture is reused)
+        if hasattr(body, "forget_pictures"):
+            body.forget_pictures()  # render every time (an unchanged scene's picture is reused)
         t = time.perf_counter()
         s = body.senses()
         ts.append(time.perf_counter() - t)

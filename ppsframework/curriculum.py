@@ -9,6 +9,8 @@ Run directory layout::
     checkpoints/<stage>.json a finished stage's summary, what it learned, and what its files
                              were (record count and bytes, the graph's digest), checked on resume
     graph.npz                the PPS graph (written by the stage that builds it)
+    cache/                   what processes share to save work (the swept-mask index of the
+                             graph); made again when missing, safe to delete
     summary.json, report.md  the figures; ``pps-report RUN_DIR`` rebuilds the report
 """
 from __future__ import annotations
@@ -77,6 +79,7 @@ class Artifacts:
     def graph(self) -> PPSGraph:
         if self._graph is None:
             self._graph = PPSGraph.load(self.graph_path)
+            self._graph.swept_cache = self.run_dir / "cache" / "swept_tiles.npz"
         return self._graph
 
     def save_graph(self, graph: PPSGraph) -> None:

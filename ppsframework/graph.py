@@ -6,6 +6,7 @@ vectorised pass; shortest paths use SciPy's Dijkstra.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -253,15 +254,38 @@ class PPSGraph:
             ok &= self._swept_tiles().meets(target_mask)[idx]
         return ok
 
+    #: Where this graph's :class:`SweptTiles` may be kept between processes (a run's worker
+    #: processes and its main process use the same graph file); None: in memory only.
+    swept_cache: Path | None = None
+
     def _swept_tiles(self) -> "SweptTiles":
         """Every edge's swept mask as :class:`SweptTiles` (built on first use, again when the
-        edges or the hand hulls are replaced)."""
+        edges or the hand hulls are replaced).  With ``swept_cache`` set, a file there made
+        for the same edges and hulls is read instead of building (about 0.1 s against 3-4 s at
+        100k edges), and a build is written there for the next process."""
         key = (id(self.edges), id(self.hull_points), len(self.edges))
         cached = self.__dict__.get("_swept_tiles_cache")
         if cached is None or cached[0] != key:
-            cached = (key, SweptTiles.of(self))
+            tiles = None
+            digest = self._swept_digest() if self.swept_cache is not None else None
+            if digest is not None:
+                tiles = SweptTiles.read(self.swept_cache, digest)
+            if tiles is None:
+                tiles = SweptTiles.of(self)
+                if digest is not None:
+                    tiles.write(self.swept_cache, digest)
+            cached = (key, tiles)
             self.__dict__["_swept_tiles_cache"] = cached
         return cached[1]
+
+    def _swept_digest(self) -> str:
+        """What the swept masks are drawn from: the edges, the hand hulls, the image size."""
+        h = hashlib.sha256(json.dumps(list(self.image_shape)).encode())
+        for a in (self.edges, self.hull_points, self.hull_offsets):
+            a = np.ascontiguousarray(a)
+            h.update(str((a.dtype.str, a.shape)).encode())
+            h.update(a.tobytes())
+        return h.hexdigest()
 
     def shortest_path(self, goal: int, source: int | None = None,
                       exclude_edges: np.ndarray | None = None) -> list[int] | None:
@@ -524,6 +548,36 @@ class SweptTiles:
             words.append(t_words[nz])
         cat = (lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype))
         return cls(g.image_shape, len(g.edges), cat(tiles, np.int64), cat(edges, np.int32), cat(words, np.uint64))
+
+    def write(self, path: Path, digest: str) -> None:
+        """Keep this index in ``path`` for the graph whose ``_swept_digest`` is ``digest``
+        (written atomically; a process that cannot write it just goes without)."""
+        path = Path(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, digest=np.frombuffer(digest.encode(), np.uint8), shape=np.array(self.shape),
+                         n_edges=np.array(self.n_edges), tiles=self.tiles.astype(np.uint16)
+                         if self.tiles.size and self.tiles.max() < 2 ** 16 else self.tiles,
+                         edges=self.edges, words=self.words)
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
+        except OSError:
+            if "tmp" in locals() and os.path.exists(tmp):
+                os.unlink(tmp)
+
+    @classmethod
+    def read(cls, path: Path, digest: str) -> "SweptTiles | None":
+        """The index kept in ``path`` if it was made for ``digest``, else None."""
+        try:
+            with np.load(path) as z:
+                if bytes(z["digest"]).decode() != digest:
+                    return None
+                return cls(tuple(int(x) for x in z["shape"]), int(z["n_edges"]),
+                           z["tiles"].astype(np.int64), z["edges"], z["words"])
+        except (OSError, KeyError, ValueError):
+            return None
 
     @classmethod
     def _words(cls, block: np.ndarray) -> np.ndarray:

@@ -384,3 +384,23 @@ def test_a_picture_of_an_unchanged_scene_is_not_rendered_again(body):
         assert len(renders) == 2
     finally:
         del body._sync_view
+
+
+def test_a_picture_of_an_earlier_scene_is_given_again_bit_for_bit(body):
+    """Back in a scene exactly as it was a few pictures ago (the rest pose, after the marker
+    came and went), the percept comes from the picture cache, and it is the picture a fresh
+    rendering gives, bit for bit."""
+    body.reset_arm()
+    body.senses()
+    body.hold_marker(True)
+    body.senses()
+    body.hold_marker(False)
+    n = body.renders
+    body.reset_arm()
+    again = body.senses()
+    assert body.renders == n, "the rest pose's picture was rendered again"
+    body.forget_pictures()
+    fresh = body.senses()
+    assert body.renders == n + 1
+    np.testing.assert_array_equal(again.rgb, fresh.rgb)
+    np.testing.assert_array_equal(again.disparity, fresh.disparity)

@@ -322,3 +322,30 @@ def test_swept_masks_by_tile_answer_as_drawing_them_does_on_any_image_size():
         np.testing.assert_array_equal(g.swept_intersects(target, np.array([-9.0, 9.0])), brute)
         hits, misses = hits + int(brute.sum()), misses + int((~brute).sum())
     assert hits and misses, "the targets meet some swept masks and miss others"
+
+
+def test_the_swept_mask_index_is_shared_through_a_file_made_for_the_same_graph(tmp_path, monkeypatch):
+    """A process that finds the index kept for the same edges and hulls reads it instead of
+    building it, and answers exactly as a build does; a graph with other edges builds anew."""
+    from ppsframework.graph import SweptTiles
+
+    g, _ = linear_graph(80, seed=5)
+    g.swept_cache = tmp_path / "cache" / "swept_tiles.npz"
+    rng = np.random.default_rng(4)
+    targets = [rng.random(SHAPE) < 0.01 for _ in range(5)]
+    first = [g.swept_intersects(t, np.array([-100, 100.0])) for t in targets]
+    assert g.swept_cache.exists()
+    other, _ = linear_graph(80, seed=5)  # another process: the same graph, loaded again
+    other.swept_cache = g.swept_cache
+    builds = []
+    real = SweptTiles.of
+    monkeypatch.setattr(SweptTiles, "of", classmethod(lambda cls, graph: (builds.append(1), real(graph))[1]))
+    again = [other.swept_intersects(t, np.array([-100, 100.0])) for t in targets]
+    assert builds == [], "the kept index was built again"
+    for a, b in zip(first, again):
+        np.testing.assert_array_equal(a, b)
+    changed, _ = linear_graph(60, seed=6)
+    changed.swept_cache = g.swept_cache
+    brute = np.array([bool((changed.swept_mask(int(a), int(b)) & targets[0]).any()) for a, b in changed.edges])
+    np.testing.assert_array_equal(changed.swept_intersects(targets[0], np.array([-100, 100.0])), brute)
+    assert builds == [1], "a graph with other edges reads no index made for another"

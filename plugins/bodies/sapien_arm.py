@@ -18,6 +18,7 @@ Ground truth (evaluation only)
 """
 from __future__ import annotations
 
+import collections
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -156,6 +157,11 @@ class ArmParams:
     so that nothing could touch it; every other segment is simulated with contact.  The agent's
     percepts at the nodes are taken the same way either way.  False simulates every segment
     (for Baxter the records of the code before it, commit e19f0d5, byte for byte)."""
+    picture_cache: int = 2048
+    """How many of the last pictures (RGB and disparity, compressed: about 12 kB each) are kept,
+    by the exact state of everything they show, to be given again for a scene exactly as it
+    was (the nodes reached by free motion that trials on one placement share); 0 renders every
+    percept.  The senses are the same either way, bit for bit."""
     free_motion_margin: float = 0.03
     """Clearance (m) between the arm's links (their collision shapes' boxes) and every block's
     box, and above the table top, for a segment to count as free."""
@@ -265,6 +271,8 @@ class SapienArmBody(Body):
         ref[self._finger_idx] = self._finger_q(1.0)
         self._kin = sw.ChainKinematics(self.check_robot, lay.arm,
                                        _link_boxes(self._check_links, self._arm_link_names, lay), ref)
+        if not params.picture_cache >= 0:
+            raise ValueError(f"body.params.picture_cache = {params.picture_cache}; allowed: >= 0")
         if not params.free_motion_margin > 0:
             raise ValueError(f"body.params.free_motion_margin = {params.free_motion_margin}; allowed: > 0")
 
@@ -500,13 +508,17 @@ class SapienArmBody(Body):
     # ------------------------------------------------------------------ agent side
     def senses(self) -> Senses:
         # the picture is a function of the robot's joints, the marker and the blocks' poses: when
-        # none has changed since the last one (the arm at rest at home, looked at twice), the
-        # last picture is the picture, bit for bit, and is not rendered again
+        # all are as they were at one of the last ``picture_cache`` pictures (the arm at rest at
+        # home looked at twice; the nodes a wrist sweep's trials of one placement share before
+        # they part, each reached exactly by free motion), that picture is the picture, bit for
+        # bit, and is not rendered again
         key = self._view_key()
-        last = getattr(self, "_last_view", None)
-        if last is not None and last[0] == key:
-            rgb, disparity = last[1].copy(), last[2].copy()
+        views = self.__dict__.setdefault("_views", collections.OrderedDict())
+        if key in views:
+            views.move_to_end(key)
+            rgb, disparity = _unpack_picture(views[key], self.p.height, self.p.width)
         else:
+            self.renders += 1
             self._sync_view()
             self.scene.update_render()
             self.camera.take_picture()
@@ -517,8 +529,18 @@ class SapienArmBody(Body):
                 lo, hi = self.p.depth_range
                 valid = (depth >= lo) & (depth <= hi)
                 disparity = np.where(valid, self._disparity_gain / np.maximum(depth, 1e-9), np.nan).astype(np.float32)
-            self._last_view = (key, rgb.copy(), disparity.copy())
+            if self.p.picture_cache > 0:
+                views[key] = _pack_picture(rgb, disparity)
+                while len(views) > self.p.picture_cache:
+                    views.popitem(last=False)
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
+
+    #: Pictures rendered (not given again from the picture cache) by this body so far.
+    renders = 0
+
+    def forget_pictures(self) -> None:
+        """Empty the picture cache: the next percept is rendered (for timing a render)."""
+        self.__dict__.pop("_views", None)
 
     def _view_key(self) -> bytes:
         """Everything a picture depends on, as bytes."""
@@ -921,6 +943,22 @@ class SapienArmBody(Body):
         for name in scenes:
             setattr(self, name, None)
         gc.collect()
+
+
+def _pack_picture(rgb: np.ndarray, disparity: np.ndarray) -> tuple[bytes, bytes]:
+    """A picture as the cache keeps it: both images losslessly compressed (flat-shaded
+    160x120 pictures shrink about elevenfold, in half a millisecond)."""
+    import zlib
+
+    return zlib.compress(rgb.tobytes(), 1), zlib.compress(disparity.tobytes(), 1)
+
+
+def _unpack_picture(packed: tuple[bytes, bytes], height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    import zlib
+
+    rgb = np.frombuffer(zlib.decompress(packed[0]), np.uint8).reshape(height, width, 3).copy()
+    disparity = np.frombuffer(zlib.decompress(packed[1]), np.float32).reshape(height, width).copy()
+    return rgb, disparity
 
 
 def _link_boxes(links: dict, names, layout: ArmLayout) -> list:
