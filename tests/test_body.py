@@ -363,6 +363,7 @@ def test_free_motion_moves_the_same_blocks_as_simulating_every_step(tall_block_b
 def test_a_picture_of_an_unchanged_scene_is_not_rendered_again(body):
     """The second look at an unchanged scene gives the same images without rendering; any
     change (the arm moved, the marker held) renders anew."""
+    body.forget_pictures()  # scenes that earlier tests looked at are in the cache
     body.reset_arm()
     first = body.senses()
     renders = []
