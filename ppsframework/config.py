@@ -227,6 +227,8 @@ def validate_params(schema: type | None, values: Any, where: str) -> Any:
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", "") or ""
         raise ConfigError(f"{where}.params.{key}: {exc.msg if hasattr(exc, 'msg') else exc}") from None
+    except ValueError as exc:  # the dataclass's own checks (__post_init__), which name the field
+        raise ConfigError(f"{where}.params.{exc}") from None
     check_bounds(obj, f"{where}.params")
     return obj
 

@@ -66,3 +66,22 @@ def test_body_params_validated_by_plugin_schema():
         plugins.params_for("body", "baxter", {"stifness": 3})
     with pytest.raises(ConfigError, match=r"body\.baxter\.params\.stiffness"):
         plugins.params_for("body", "baxter", {"stiffness": "hard"})
+
+
+@pytest.mark.parametrize("body", ["baxter", "panda"])
+@pytest.mark.parametrize("values, message", [
+    ({"speed_scale": 1.5}, r"speed_scale = 1.5; allowed: > 0.0 and <= 1.0"),
+    ({"picture_cache": -1}, r"picture_cache = -1; allowed: >= 0"),
+    ({"shader": "fancy"}, r"shader = 'fancy'; allowed: minimal, default"),
+    ({"rest_q": [0.0, 0.0]}, r"rest_q has 2 values; allowed: one per arm joint \(7\)"),
+    ({"camera_eye": [0.0, 1.0]}, r"camera_eye = \[0.0, 1.0\]; allowed: 3 values"),
+    ({"depth_range": [2.0, 1.0]}, r"depth_range = \[2.0, 1.0\]; allowed: \[near, far\] with near < far"),
+])
+def test_an_arm_bodys_bad_params_are_refused_naming_the_field(body, values, message):
+    """Every arm body's parameters are checked when the config is (before any work): the error
+    names the body, the field and what is allowed."""
+    from ppsframework.config import ConfigError
+    from ppsframework.plugins import build_plugin_manager
+
+    with pytest.raises(ConfigError, match=rf"body\.{body}\.params\.{message}"):
+        build_plugin_manager().params_for("body", body, values)

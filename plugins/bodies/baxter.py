@@ -28,6 +28,9 @@ def baxter_description_dir() -> Path:
     return description_dir("baxter_description", "urdf/baxter.urdf")
 
 
+_RIGHT = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
+
+
 @dataclass
 class BaxterParams(ArmParams):
     """Parameters of the Baxter world (``conf/body/baxter.yaml``); the rest are
@@ -42,9 +45,15 @@ class BaxterParams(ArmParams):
     table_center: list[float] = field(default_factory=lambda: [0.80, 0.25])
     table_size: list[float] = field(default_factory=lambda: [0.60, 1.10])
     table_top_z: float = -0.18
+    n_joints = 7
+
+    def __post_init__(self):
+        super().__post_init__()
+        if len(self.right_arm_tuck) != len(_RIGHT):
+            raise ValueError(f"right_arm_tuck has {len(self.right_arm_tuck)} values; allowed: one per "
+                             f"joint of {', '.join(_RIGHT)}")
 
 
-_RIGHT = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
 _TIPS = ("l_gripper_l_finger_tip", "l_gripper_r_finger_tip")
 
 
@@ -74,9 +83,6 @@ class BaxterBody(SapienArmBody):
     """Baxter's left arm, gripper, reflex and head-mounted-style camera over a table."""
 
     def __init__(self, params: BaxterParams, scene_cfg: SceneConfig | None = None):
-        if len(params.right_arm_tuck) != len(_RIGHT):
-            raise ValueError(f"body.params.right_arm_tuck has {len(params.right_arm_tuck)} values; "
-                             f"allowed: one per joint of {', '.join(_RIGHT)}")
         super().__init__(params, baxter_layout(), scene_cfg)
 
     def _still_joint_targets(self) -> dict[str, float]:

@@ -47,6 +47,7 @@ class PandaParams(ArmParams):
     table_top_z: float = 0.0
     floor_rgb: list[float] = field(default_factory=lambda: [0.30, 0.34, 0.42])
     """A blue-grey floor: the robot is white and grey, so nothing around it is neutral."""
+    n_joints = 7
 
 
 def panda_layout() -> ArmLayout:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Motion, Placement,
                                check_aperture, check_joint_targets)
-from ppsframework.config import SceneConfig
+from ppsframework.config import SceneConfig, bounded
 from ppsframework.senses import SafetyVerdict, Senses
 from plugins.bodies import sapien_world as sw
 from plugins.bodies.meshes import decimated_urdf
@@ -108,19 +108,19 @@ class ArmParams:
     """Parameters every arm body takes (``conf/body/<name>.yaml``); a body's own subclass sets
     the defaults of its robot (rest pose, camera, table)."""
 
-    mesh_ratio: float = 0.1
+    mesh_ratio: float = bounded(0.1, gt=0.0, le=1.0)
     """Fraction of the visual meshes' triangles kept by quadric decimation."""
-    timestep: float = 1 / 240
-    stiffness: float = 1000.0
-    damping: float = 100.0
-    speed_scale: float = 1.0
+    timestep: float = bounded(1 / 240, gt=0.0)
+    stiffness: float = bounded(1000.0, gt=0.0)
+    damping: float = bounded(100.0, ge=0.0)
+    speed_scale: float = bounded(1.0, gt=0.0, le=1.0)
     """Interpolation speed as a fraction of each joint's rated velocity (the URDF's); the
     slowest joint relative to its rating sets the pace."""
-    solver_position_iterations: int = 4
+    solver_position_iterations: int = bounded(4, ge=1)
     """PhysX articulation solver iterations (gravity is off on the robot)."""
-    settle_tol: float = 2e-3
+    settle_tol: float = bounded(2e-3, gt=0.0)
     """A waypoint is reached when every joint is within this of it (rad)."""
-    max_settle_steps: int = 240
+    max_settle_steps: int = bounded(240, ge=0)
     rest_q: list[float] = field(default_factory=list)
     """The rest pose (the arm's joints): hand in view, blocks not hidden."""
     camera_eye: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
@@ -128,43 +128,60 @@ class ArmParams:
     shader: str = "minimal"
     """SAPIEN camera shader: "minimal" (fast; depth in whole millimetres, like a real sensor)
     or "default" (lit, float depth)."""
-    depth_range: list[float] = field(default_factory=lambda: [0.1, 3.0])
+    depth_range: list[float] = bounded(default_factory=lambda: [0.1, 3.0], ge=0.0)
     """The depth sensor's valid range (m); readings outside it are invalid (NaN disparity)."""
-    disparity_baseline: float = 1.0
+    disparity_baseline: float = bounded(1.0, gt=0.0)
     """The depth sensor reports disparity d = f·b/z in pixels (f the focal length in pixels, z
     the depth), as a stereo or structured-light sensor with baseline b (m) would.  With b = 1 m
     a step of 1 cm along the optical axis and 1 cm sideways at 1 m change (u, v, d) by about the
     same amount, so distances and Jacobians over (u, v, d) weigh depth like the image axes."""
-    fovy_deg: float = 50.0
-    width: int = 160
-    height: int = 120
+    fovy_deg: float = bounded(50.0, gt=0.0, lt=180.0)
+    width: int = bounded(160, ge=8)
+    height: int = bounded(120, ge=8)
     table_center: list[float] = field(default_factory=lambda: [0.5, 0.0])
-    table_size: list[float] = field(default_factory=lambda: [0.6, 1.0])
+    table_size: list[float] = bounded(default_factory=lambda: [0.6, 1.0], gt=0.0)
     table_top_z: float = 0.0
-    table_rgb: list[float] = field(default_factory=lambda: [0.62, 0.55, 0.45])
-    floor_rgb: list[float] = field(default_factory=lambda: [0.72, 0.72, 0.74])
-    marker_rgb: list[float] = field(default_factory=lambda: [1.0, 0.85, 0.0])
+    table_rgb: list[float] = bounded(default_factory=lambda: [0.62, 0.55, 0.45], ge=0.0, le=1.0)
+    floor_rgb: list[float] = bounded(default_factory=lambda: [0.72, 0.72, 0.74], ge=0.0, le=1.0)
+    marker_rgb: list[float] = bounded(default_factory=lambda: [1.0, 0.85, 0.0], ge=0.0, le=1.0)
     reflex_stops_arm: bool = True
-    finger_close_steps: int = 90
-    view_margin_px: float = 3.0
-    table_clearance: float = 0.005
-    displaced_mm: float = 5.0
-    displaced_deg: float = 5.0
-    block_friction: float = 0.8
+    finger_close_steps: int = bounded(90, ge=0)
+    view_margin_px: float = bounded(3.0, ge=0.0)
+    table_clearance: float = bounded(0.005, ge=0.0)
+    displaced_mm: float = bounded(5.0, gt=0.0)
+    displaced_deg: float = bounded(5.0, gt=0.0)
+    block_friction: float = bounded(0.8, ge=0.0)
     free_motion: bool = True
     """Drive a motion's segment kinematically (the arm set at its goal, no physics steps) when
     the arm's swept volume stays ``free_motion_margin`` clear of every block and of the table,
     so that nothing could touch it; every other segment is simulated with contact.  The agent's
     percepts at the nodes are taken the same way either way.  False simulates every segment
     (for Baxter the records of the code before it, commit e19f0d5, byte for byte)."""
-    picture_cache: int = 2048
+    picture_cache: int = bounded(2048, ge=0)
     """How many of the last pictures (RGB and disparity, compressed: about 12 kB each) are kept,
     by the exact state of everything they show, to be given again for a scene exactly as it
     was (the nodes reached by free motion that trials on one placement share); 0 renders every
     percept.  The senses are the same either way, bit for bit."""
-    free_motion_margin: float = 0.03
+    free_motion_margin: float = bounded(0.03, gt=0.0)
     """Clearance (m) between the arm's links (their collision shapes' boxes) and every block's
     box, and above the table top, for a segment to count as free."""
+
+    #: The arm's joint count (a body's subclass sets it): ``rest_q`` has one value per joint.
+    n_joints = 0
+
+    def __post_init__(self):
+        """The checks a field's own range cannot make; errors name the field and what is allowed
+        (``validate_params`` makes them configuration errors, before any work)."""
+        if self.shader not in ("minimal", "default"):
+            raise ValueError(f"shader = {self.shader!r}; allowed: minimal, default")
+        for name, n in (("camera_eye", 3), ("camera_target", 3), ("table_center", 2), ("table_size", 2),
+                        ("table_rgb", 3), ("floor_rgb", 3), ("marker_rgb", 3), ("depth_range", 2)):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name} = {list(getattr(self, name))}; allowed: {n} values")
+        if not self.depth_range[0] < self.depth_range[1]:
+            raise ValueError(f"depth_range = {list(self.depth_range)}; allowed: [near, far] with near < far")
+        if self.n_joints and len(self.rest_q) != self.n_joints:
+            raise ValueError(f"rest_q has {len(self.rest_q)} values; allowed: one per arm joint ({self.n_joints})")
 
 
 def _rated_velocities(urdf: Path, joints: Sequence[str]) -> np.ndarray:
