@@ -273,6 +273,12 @@ class Body(abc.ABC):
     def place_blocks(self, placement: Placement | None) -> None:
         """Put the scene's blocks upright at ``placement`` exactly (None removes them)."""
 
+    def set_scene(self, scene) -> None:
+        """Put other objects on the table (a ``SceneConfig``), none of them placed yet
+        (experimenter's side: evaluating the learned skills on other objects).  A body that
+        cannot raises NotImplementedError (the default)."""
+        raise NotImplementedError(f"{self.info.name} cannot change the objects of its scene")
+
     @abc.abstractmethod
     def reset_arm(self, q: np.ndarray | None = None, aperture: float = 1.0) -> None:
         """Teleport the arm to ``q`` (default: the rest pose), at rest.  Set-up only."""

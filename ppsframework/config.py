@@ -29,11 +29,27 @@ class PluginChoice:
 
 @dataclass
 class BlockSpec:
-    """An upright block: colour name, size (x, y, z) in metres, RGB colour in [0, 1]."""
+    """An object standing on the table: colour name, size (x, y, z) in metres, RGB colour in
+    [0, 1]; a ``box`` (the default) or an upright ``cylinder`` (size: diameter, diameter,
+    height), turned ``yaw_deg`` about the vertical where it is placed."""
 
     name: str = MISSING
     size: list[float] = field(default_factory=lambda: [0.04, 0.04, 0.10])
     rgb: list[float] = MISSING
+    shape: str = "box"
+    yaw_deg: float = 0.0
+
+    def __post_init__(self):
+        if self.shape not in BLOCK_SHAPES:
+            raise ValueError(f"block {self.name!r} shape = {self.shape!r}; allowed: {', '.join(BLOCK_SHAPES)}")
+        if len(self.size) != 3 or min(self.size) <= 0:
+            raise ValueError(f"block {self.name!r} size = {list(self.size)}; allowed: three lengths > 0 (m)")
+        if self.shape == "cylinder" and self.size[0] != self.size[1]:
+            raise ValueError(f"block {self.name!r} is a cylinder of size {list(self.size)}; allowed: "
+                             "[diameter, diameter, height]")
+
+
+BLOCK_SHAPES = ("box", "cylinder")
 
 
 @dataclass

@@ -184,6 +184,13 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             plugins.params_for(kind, choice.name, choice.get("params"))
         except (UnknownPluginError, ConfigError) as exc:
             raise ConfigError(f"{kind}: {exc}") from None
+    if cfg.get("scene") is not None:
+        from ppsframework.world import scene_from_cfg
+
+        try:
+            scene_from_cfg(cfg.scene)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"scene: {exc}") from None
     if cfg.get("parallel") is not None:
         from ppsframework.config import ParallelConfig, validate_params
 

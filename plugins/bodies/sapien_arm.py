@@ -409,22 +409,44 @@ class SapienArmBody(Body):
 
     _HIDDEN = (0.0, 0.0, -5.0)  # below the floor: where an unplaced block's picture goes
 
+    #: An upright cylinder: SAPIEN's cylinders lie along their x axis; turned to stand on z.
+    _UPRIGHT = (0.7071067811865476, 0.0, -0.7071067811865476, 0.0)
+
     def _build_view_block(self, spec):
         import sapien
 
         b = self.scene.create_actor_builder()
-        b.add_box_visual(half_size=[s / 2 for s in spec.size], material=sapien.render.RenderMaterial(
-            base_color=[*spec.rgb, 1.0]))
+        material = sapien.render.RenderMaterial(base_color=[*spec.rgb, 1.0])
+        if spec.shape == "cylinder":
+            b.add_cylinder_visual(sapien.Pose(q=list(self._UPRIGHT)), radius=spec.size[0] / 2,
+                                  half_length=spec.size[2] / 2, material=material)
+        else:
+            b.add_box_visual(half_size=[s / 2 for s in spec.size], material=material)
         blk = b.build_kinematic(name=f"block_{spec.name}")
         blk.set_pose(sapien.Pose(list(self._HIDDEN)))
         return blk
 
     def _build_sim_block(self, spec):
-        half = [s / 2 for s in spec.size]
+        import sapien
+
         mat = self.sim.create_physical_material(self.p.block_friction, self.p.block_friction, 0.0)
         b = self.sim.create_actor_builder()
-        b.add_box_collision(half_size=half, material=mat, density=400)
+        if spec.shape == "cylinder":
+            b.add_cylinder_collision(sapien.Pose(q=list(self._UPRIGHT)), radius=spec.size[0] / 2,
+                                     half_length=spec.size[2] / 2, material=mat, density=400)
+        else:
+            b.add_box_collision(half_size=[s / 2 for s in spec.size], material=mat, density=400)
         return b.build(name=f"block_{spec.name}")
+
+    def set_scene(self, scene_cfg: SceneConfig) -> None:
+        """Other objects for the table (experimenter's side): the blocks of ``scene_cfg`` replace
+        the scene's, none of them placed yet."""
+        for blk in self.blocks:
+            self.scene.remove_entity(blk)
+        self.scene_cfg = scene_cfg
+        self.blocks = [self._build_view_block(b) for b in scene_cfg.blocks]
+        self.forget_pictures()  # a cached picture shows the old objects
+        self.place_blocks(None)
 
     def _sync_view(self) -> None:
         """Pose the camera's world as the physical one is."""
@@ -776,9 +798,16 @@ class SapienArmBody(Body):
         self._fingers_closed_by_reflex = False
         self._sync_marker()
 
+    def _footprint_half(self, k: int) -> float:
+        """Half the widest horizontal extent of block ``k`` as it is placed (turned by its yaw)."""
+        spec = self.scene_cfg.blocks[k]
+        if spec.yaw_deg % 90.0 == 0.0 or spec.shape == "cylinder":
+            return max(spec.size[:2]) / 2
+        return math.hypot(*spec.size[:2]) / 2
+
     def _check_xy(self, k: int, xy) -> None:
         c, s = self.p.table_center, self.p.table_size
-        half = max(self.scene_cfg.blocks[k].size[:2]) / 2
+        half = self._footprint_half(k)
         lo = (c[0] - s[0] / 2 + half, c[1] - s[1] / 2 + half)
         hi = (c[0] + s[0] / 2 - half, c[1] + s[1] / 2 - half)
         x, y = float(xy[0]), float(xy[1])
@@ -801,17 +830,27 @@ class SapienArmBody(Body):
         self._new_physics(np.asarray(self.robot.get_qpos(), dtype=float))
         for k, (x, y) in enumerate(xy):
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
-            blk = self._sim_blocks[k] = self._build_sim_block(self.scene_cfg.blocks[k])
-            blk.set_pose(sapien.Pose([x, y, z]))
+            spec = self.scene_cfg.blocks[k]
+            blk = self._sim_blocks[k] = self._build_sim_block(spec)
+            if spec.yaw_deg:
+                half = math.radians(spec.yaw_deg) / 2
+                blk.set_pose(sapien.Pose([x, y, z], [math.cos(half), 0.0, 0.0, math.sin(half)]))
+            else:
+                blk.set_pose(sapien.Pose([x, y, z]))
         for _ in range(10):
             self.sim.step()
         self._placed_pose = {k: (self._sim_blocks[k].pose.p.copy(), self._sim_blocks[k].pose.q.copy())
                              for k in range(len(xy))}
 
     def _block_corners(self, k: int, xy) -> np.ndarray:
-        sx, sy, sz = self.scene_cfg.blocks[k].size
+        spec = self.scene_cfg.blocks[k]
+        sx, sy, sz = spec.size
         x, y = xy
         z0 = self._table_top
+        if spec.yaw_deg:
+            c, s = math.cos(math.radians(spec.yaw_deg)), math.sin(math.radians(spec.yaw_deg))
+            return np.array([[x + c * dx * sx / 2 - s * dy * sy / 2, y + s * dx * sx / 2 + c * dy * sy / 2,
+                              z0 + dz * sz] for dx in (-1, 1) for dy in (-1, 1) for dz in (0, 1)])
         return np.array([[x + dx * sx / 2, y + dy * sy / 2, z0 + dz * sz]
                          for dx in (-1, 1) for dy in (-1, 1) for dz in (0, 1)])
 
@@ -841,7 +880,7 @@ class SapienArmBody(Body):
             for k in range(n_blocks):
                 for _ in range(200):
                     attempts += 1
-                    half = max(self.scene_cfg.blocks[k].size[:2]) / 2 + 0.01
+                    half = self._footprint_half(k) + 0.01
                     cand = (float(rng.uniform(c[0] - s[0] / 2 + half, c[0] + s[0] / 2 - half)),
                             float(rng.uniform(c[1] - s[1] / 2 + half, c[1] + s[1] / 2 - half)))
                     if any(math.dist(cand, o) < self.scene_cfg.min_separation for o in xy):
