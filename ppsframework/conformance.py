@@ -42,16 +42,12 @@ PERCEPTIONS = _chosen("perception", "PPS_PERCEPTIONS")
 
 
 def _scene(name: str) -> SceneConfig:
-    from omegaconf import OmegaConf
+    from ppsframework.world import load_scene
 
-    from ppsframework.config import conf_dir
-    from ppsframework.world import scene_from_cfg
-
-    path = conf_dir() / "scene" / f"{name}.yaml"
-    if not path.exists():
-        known = sorted(p.stem for p in (conf_dir() / "scene").glob("*.yaml"))
-        raise ValueError(f"PPS_SCENE = {name!r}: no such scene; allowed: {', '.join(known)}")
-    return scene_from_cfg(OmegaConf.load(path))
+    try:
+        return load_scene(name)
+    except ValueError as exc:
+        raise ValueError(f"PPS_SCENE: {exc}") from None
 
 
 SCENE = _scene(os.environ.get("PPS_SCENE", "three_blocks"))

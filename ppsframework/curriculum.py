@@ -42,8 +42,9 @@ from ppsframework.representation import Perception
 class Experimenter:
     """The experimenter's hands and eyes: scene set-up and ground truth (evaluation only)."""
 
-    def __init__(self, body: Body):
+    def __init__(self, body: Body, scene=None):
         self._body = body
+        self._scene = scene  # the run's own scene (use_scene(None) puts it back)
 
     def hold_marker(self, held: bool) -> None:
         self._body.hold_marker(held)
@@ -62,6 +63,13 @@ class Experimenter:
 
     def approach_truth(self, q, block: str):
         return self._body.approach_truth(q, block)
+
+    def use_scene(self, scene=None) -> None:
+        """Put ``scene``'s objects on the table (None: the run's own scene) if they are not
+        there already (``Body.set_scene``)."""
+        want = self._scene if scene is None else scene
+        if want is not None and getattr(self._body, "scene_cfg", None) != want:
+            self._body.set_scene(want)
 
 
 class Artifacts:
@@ -280,7 +288,7 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
         ctx = StageContext(name, step.index, int(cfg.seed), run_dir,
                            AgentView(body) if body else None, body.is_safe if body else None,
                            world.perception if body else None, plugins,
-                           Experimenter(body) if body else None, records, artifacts, show,
+                           Experimenter(body, getattr(world, "scene", None)) if body else None, records, artifacts, show,
                            workers=int(cfg.get("parallel", {}).get("workers", 1)),
                            parallel=cfg.get("parallel"))
         t0 = time.perf_counter()

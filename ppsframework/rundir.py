@@ -64,6 +64,21 @@ def fingerprint(cfg: DictConfig) -> dict:
     return c
 
 
+#: Fields added to the configuration since runs were first recorded, with the value that means
+#: what their absence meant: a run directory recorded before them resumes (``check_resume``).
+ADDED_BLOCK_DEFAULTS = {"shape": "box", "yaw_deg": 0.0}
+
+
+def _comparable(config: dict) -> dict:
+    """A fingerprint without the fields added since at their defaults (``ADDED_BLOCK_DEFAULTS``)."""
+    c = json.loads(json.dumps(config))
+    for block in ((c.get("scene") or {}).get("blocks") or []):
+        for key, default in ADDED_BLOCK_DEFAULTS.items():
+            if key in block and block[key] == default:
+                del block[key]
+    return c
+
+
 def _recorded_stages(config: dict) -> list[dict]:
     """The stages of a fingerprint in order, as what decides their records: name, type, params
     (the same for the list an older run.json holds and for stages by name)."""
@@ -116,7 +131,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         return
     started = json.loads(path.read_text())
     old = started["config"]
-    diff = sorted(k for k in set(old) | set(fp) if k != "curriculum" and old.get(k) != fp.get(k))
+    a, b = _comparable(old), _comparable(fp)
+    diff = sorted(k for k in set(a) | set(b) if k != "curriculum" and a.get(k) != b.get(k))
     if diff:
         raise ResumeMismatchError(
             f"{run_dir} was started with another configuration (differs in: {', '.join(diff)}); "

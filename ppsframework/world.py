@@ -29,6 +29,23 @@ def scene_from_cfg(cfg: Any) -> SceneConfig:
     return SceneConfig(blocks=blocks, **{k: v for k, v in cfg.items() if k != "blocks"})
 
 
+def scene_names() -> list[str]:
+    """The scenes of ``conf/scene/``, by name."""
+    from ppsframework.config import conf_dir
+
+    return sorted(p.stem for p in (conf_dir() / "scene").glob("*.yaml"))
+
+
+def load_scene(name: str) -> SceneConfig:
+    """The scene ``conf/scene/<name>.yaml``; an unknown name raises ValueError with the known ones."""
+    from ppsframework.config import conf_dir
+
+    path = conf_dir() / "scene" / f"{name}.yaml"
+    if not path.exists():
+        raise ValueError(f"scene {name!r}: no such scene; allowed: {', '.join(scene_names())}")
+    return scene_from_cfg(OmegaConf.load(path))
+
+
 def build_world(cfg: DictConfig, plugins: Plugins | None = None) -> World:
     """The body ``cfg.body.name`` and perception ``cfg.perception.name``, with their params."""
     plugins = plugins or build_plugin_manager()

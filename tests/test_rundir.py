@@ -95,6 +95,24 @@ def test_stages_not_begun_may_change_and_be_appended(tmp_path):
     assert started["edits"][0]["stages"] == ["c", "d"]
 
 
+def test_a_run_recorded_before_the_object_fields_resumes_and_a_changed_object_is_refused(tmp_path):
+    """run.json of a run made before blocks had ``shape`` and ``yaw_deg``: it resumes (their
+    defaults mean what their absence meant); a block of another shape is another configuration."""
+    _run([_count("a"), _count("b")], tmp_path)
+    path = tmp_path / "run.json"
+    started = json.loads(path.read_text())
+    for block in started["config"]["scene"]["blocks"]:
+        assert block.pop("shape") == "box" and block.pop("yaw_deg") == 0.0
+    path.write_text(json.dumps(started))
+    _run([_count("a"), _count("b"), _count("c")], tmp_path)  # resumes, and runs the new stage
+    assert (tmp_path / "checkpoints" / "c.json").exists()
+    cfg = _cfg([_count("a"), _count("b"), _count("c")])
+    cfg.scene.blocks[0].shape = "cylinder"
+    cfg.scene.blocks[0].size = [0.04, 0.04, 0.10]
+    with pytest.raises(ResumeMismatchError, match=r"differs in: scene"):
+        run_curriculum(cfg, tmp_path, _plugins(), FakeWorld, **QUIET)
+
+
 @pytest.mark.parametrize("change, what", [
     ([_count("a", trials=4), _count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 has other params"),
     ([_count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 is now 'b'"),

@@ -27,7 +27,7 @@ from plugins.stages.common import learned_choices, placements  # noqa: F401  (th
 
 
 def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,
-               first: int = 0, extra=None, after=None) -> None:
+               first: int = 0, extra=None, after=None, scene=None) -> None:
     """Run (and record, in order) one trial per placement with a fresh tree each, from where the
     records end.  ``learned`` is the learned choices, or a function of the trial index giving
     them (a sweep that varies one choice).  ``extra(i)`` adds fields to a record;
@@ -42,9 +42,10 @@ def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: fl
     todo = list(range(len(ctx.records), n))
     if ctx.workers > 1 and after is None and len(todo) > 1:
         results = parallel_trials(ctx, [(i, places[i - first], choices(i)) for i in todo], make_tree, p,
-                                  aperture)
+                                  aperture, scene)
     else:
-        results = (one_trial(ctx, i, places[i - first], make_tree, choices(i), p, aperture) for i in todo)
+        results = (one_trial(ctx, i, places[i - first], make_tree, choices(i), p, aperture, scene)
+                   for i in todo)
     with ctx.progress(n, initial=len(ctx.records)) as bar:
         for i, (rec, frames) in zip(todo, results):
             if extra is not None:
@@ -87,8 +88,11 @@ def summarise_trials(records: list[dict]) -> dict:
     return out
 
 
-def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float):
-    """One trial from a reset world: the record, and the frames when it was a grasp."""
+def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float,
+              scene=None):
+    """One trial from a reset world: the record, and the frames when it was a grasp.  ``scene``
+    (a ``SceneConfig``) puts other objects on the table for it; None, the run's own."""
+    ctx.world.use_scene(scene)
     graph = ctx.artifacts.graph
     ctx.world.reset_arm(graph.q[graph.home], aperture)
     ctx.world.place_blocks(place)
@@ -173,7 +177,7 @@ def _context(run_dir: str, name: str, index: int, seed: int):
     world = _WORKER["world"]
     body = world.body
     return StageContext(name, index, seed, Path(run_dir), AgentView(body), body.is_safe,
-                        world.perception, world.plugins, Experimenter(body), None,
+                        world.perception, world.plugins, Experimenter(body, world.scene), None,
                         _WORKER["artifacts"])
 
 
@@ -201,10 +205,10 @@ def parallel_calls(ctx: StageContext, fn, arg_lists):
     return _in_batches(calls, ctx.workers, backend)
 
 
-def parallel_trials(ctx, jobs, make_tree, p, aperture):
+def parallel_trials(ctx, jobs, make_tree, p, aperture, scene=None):
     """Results of ``one_trial`` for each (index, placement, learned choices), in order, as
     they finish, on the run's ``parallel.backend``."""
-    return parallel_calls(ctx, one_trial, [(i, place, make_tree, learned, p, aperture)
+    return parallel_calls(ctx, one_trial, [(i, place, make_tree, learned, p, aperture, scene)
                                            for i, place, learned in jobs])
 
 
