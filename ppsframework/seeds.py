@@ -109,6 +109,50 @@ def table(runs: list[dict], rows: list[dict]) -> list[str]:
 
 RATES = ("reliability_final", "reliability_true", "grasp_rate", "true_grasp_rate")
 
+UNSEEN = ("test", "eval")
+
+
+def unseen_grasps(run: dict) -> dict:
+    """A run's grasp trials on unseen placements, pooled over its grasp stages on the test and
+    eval placements (``grasp_test``, ``grasp_eval``): trials, the agent's grasps, ground truth's,
+    and which stages they came from.  Evaluations on other objects are not among them."""
+    out = {"trials": 0, "grasp": 0, "true_grasp": 0, "stages": []}
+    for name, summary in run["stages"].items():
+        if (isinstance(summary, dict) and summary.get("placements") in UNSEEN and "grasp_rate" in summary
+                and "generalisation" not in summary):
+            for key in ("trials", "grasp", "true_grasp"):
+                out[key] += int(summary.get(key, 0))
+            out["stages"].append(name)
+    return out
+
+
+def unseen_table(runs: list[dict]) -> list[str]:
+    """Grasping on unseen placements (test + eval), per run and pooled over the runs, each rate
+    with its 95% Wilson interval: the one number for "how well does it grasp a block it has
+    never seen there"."""
+    from ppsframework.learning import wilson_interval
+
+    per = [unseen_grasps(r) for r in runs]
+    if not any(u["trials"] for u in per):
+        return []
+
+    def cell(k: int, n: int) -> str:
+        if not n:
+            return "–"
+        lo, hi = wilson_interval(k, n)
+        return f"{k / n:.1%} ({lo:.0%}–{hi:.0%}) of {n}"
+
+    stages = sorted({s for u in per for s in u["stages"]})
+    head = " | ".join(f"seed {r['seed']}" for r in runs)
+    lines = [f"## Grasping on unseen placements ({' + '.join(stages)})", "",
+             "Pooled over the stages that grasp on the test and eval placements; 95% Wilson intervals.", "",
+             f"| verdict | {head} | pooled |", "|---|" + "---|" * len(runs) + "---|"]
+    total = sum(u["trials"] for u in per)
+    for key, label in (("grasp", "grasp (agent)"), ("true_grasp", "held (ground truth)")):
+        cells = " | ".join(cell(u[key], u["trials"]) for u in per)
+        lines.append(f"| {label} | {cells} | {cell(sum(u[key] for u in per), total)} |")
+    return lines + [""]
+
 
 def plot(runs: list[dict], rows: list[dict], path: Path) -> Path | None:
     """Each reach and grasp stage's rate per run (dots), their mean (bar) and the paper's (red)."""
@@ -152,7 +196,7 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
     lines = ["# ppsframework: runs side by side", "",
              *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']}"
                + (f"; overrides: {' '.join(r['overrides'])}" if r.get("overrides") else "") + ")" for r in runs], "",
-             *table(runs, rows), ""]
+             *table(runs, rows), "", *unseen_table(runs)]
     if fig is not None:
         lines += ["![rates per seed](figures/seeds.png)", ""]
     out = out_dir / "seeds.md"

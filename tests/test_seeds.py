@@ -141,3 +141,23 @@ def test_a_sweep_runs_on_the_submitit_launcher(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     runs = [p.parent for p in sweep.rglob("summary.json")]
     assert len(runs) == 1 and json.loads((runs[0] / "run.json").read_text())["config"]["seed"] == 3
+
+
+def test_unseen_grasping_pools_test_and_eval_placements_with_intervals(tmp_path):
+    """grasp_test (40) and grasp_eval (120) are one unseen figure per seed and pooled over the
+    seeds, with 95% intervals; an evaluation on other objects and training stages are not."""
+    def unseen(test, eval_, true_eval):
+        return {"grasp_test": {"placements": "test", "grasp_rate": test / 40, "trials": 40, "grasp": test,
+                               "true_grasp": test},
+                "grasp_eval": {"placements": "eval", "grasp_rate": eval_ / 120, "trials": 120, "grasp": eval_,
+                               "true_grasp": true_eval},
+                "fine_tune": {"placements": "train", "grasp_rate": 1.0, "trials": 40, "grasp": 40, "true_grasp": 40},
+                "grasp_objects": {"placements": "eval", "grasp_rate": 0.5, "trials": 80, "grasp": 40,
+                                  "true_grasp": 40, "generalisation": {}}}
+    a = _fake_run(tmp_path / "seed=0", 0, unseen(30, 90, 91))
+    b = _fake_run(tmp_path / "seed=1", 1, unseen(20, 60, 60))
+    text = write_seeds_report([a, b], tmp_path).read_text()
+    assert "## Grasping on unseen placements (grasp_eval + grasp_test)" in text
+    # seed 0: 120 of 160 = 75% (68%-81%); pooled: 200 of 320 = 62.5%
+    assert "| grasp (agent) | 75.0% (68%–81%) of 160 | 50.0% (42%–58%) of 160 | 62.5% (57%–68%) of 320 |" in text
+    assert "| held (ground truth) | 75.6% " in text

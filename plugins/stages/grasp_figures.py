@@ -151,3 +151,29 @@ def approach_lines(run_dir: Path, name: str, records: list[dict]) -> list[str]:
     table += ["| " + " | ".join(r) + " |" for r in rows[1:]]
     return ["Ground truth of the pose each trial aimed for (grasps / trials):", "", *table, "",
             f"![aimed pose]({rel})", ""]
+
+
+def generalisation_chart(run_dir: Path, name: str, table: dict) -> str:
+    """Per object: bumped and grasped, the agent's verdict beside ground truth, each rate with
+    its 95% interval (Wilson) over the object's trials."""
+    from ppsframework.learning import wilson_interval
+
+    plt = _plt()
+    objects = list(table)
+    bars = (("bump", "bumped (agent)", "tab:orange"), ("true_bump", "bumped (truth)", "gold"),
+            ("grasp", "grasped (agent)", "tab:green"), ("true_grasp", "held (truth)", "yellowgreen"))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(objects) + 2), 3.8))
+    width = 0.8 / len(bars)
+    for b, (key, label, colour) in enumerate(bars):
+        x = np.arange(len(objects)) + (b - (len(bars) - 1) / 2) * width
+        n = np.array([max(table[o]["trials"], 1) for o in objects])
+        k = np.array([table[o][key] for o in objects])
+        lo, hi = np.array([wilson_interval(int(a), int(m)) for a, m in zip(k, n)]).T
+        ax.bar(x, k / n, width, color=colour, label=label,
+               yerr=[k / n - lo, hi - k / n], capsize=2, error_kw={"lw": 0.8})
+    ax.set_xticks(range(len(objects)), objects, rotation=20, fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("fraction of trials")
+    ax.set_title(f"{name}: the learned grasp on other objects (unseen placements)")
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, run_dir, f"{name}_objects")

@@ -1,0 +1,11 @@
+# @package _global_
+# The default protocol, then the learned grasp, unchanged, on the seed's 120 eval placements
+# (unseen, never used for learning; issue 21): grasp_eval.  With grasp_test's 40 they are the
+# "unseen" figure pps-seeds pools with its 95% interval.  On a finished default run only the
+# new stage runs:
+#   pps-run experiment=eval hydra.run.dir=<the run>
+curriculum:
+  stages:
+    grasp_eval:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}

@@ -1,0 +1,11 @@
+# @package _global_
+# The default protocol, then the learned grasp, unchanged, on other objects (issue 21): each scene
+# of grasp_objects' list (conf/scene/: 3, 4, 5 and 6 cm blocks, a cylinder, a block lying on its
+# side, a block turned 30 degrees) on 40 unseen (eval) placements.  On a finished default run
+# only the new stage runs:
+#   pps-run experiment=objects hydra.run.dir=<the run>
+curriculum:
+  stages:
+    grasp_objects:
+      type: grasp_objects
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}

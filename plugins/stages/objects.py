@@ -1,0 +1,121 @@
+"""The learned skills on objects they were not learned on (issue 21, beyond the paper).
+
+``grasp_objects`` puts each of a list of scenes' objects (``conf/scene/<name>.yaml``, one object
+each) on the table in turn and runs the learned grasp on unseen placements, unchanged (nothing is
+learned from these trials).  Its summary's ``generalisation`` table gives, per object, the trials,
+the agent's bumps and grasps and the ground truth's, and whether the agent ever grasped it; the
+report draws the table.  The paper leaves "testing for generalization to different objects or
+orientations" as future work.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from actions.trees import write_tree
+from ppsframework.config import bounded
+from ppsframework.curriculum import Stage, StageContext
+from ppsframework.hookspecs import hookimpl
+from ppsframework.records import trial_records
+from plugins.stages import common
+from plugins.stages.grasp import GraspParams, _aperture, _learned, _tree_factory, grasp_params
+from plugins.stages.trials import outcome_counts, run_trials
+
+OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
+
+
+@dataclass
+class GraspObjectsParams(GraspParams):
+    objects: list[str] = field(default_factory=lambda: list(OBJECTS))
+    """Scenes of ``conf/scene/``, one object each: the objects, in this order.  ``one_block`` is
+    the object the skills were learned on (4 x 4 x 10 cm, upright), as a reference row."""
+    placements: str = "eval"
+    """Unseen placements: the eval stream (never used for learning)."""
+    trials: int = bounded(40, ge=1)
+    """Trials per object."""
+    keep_learning: bool = False
+
+
+class GraspObjectsStage(Stage):
+    """The learned grasp, unchanged, on each object of ``objects`` on unseen placements."""
+
+    def __init__(self, params: GraspObjectsParams):
+        from ppsframework.world import load_scene
+
+        super().__init__(params)
+        _tree_factory(params)()
+        if params.keep_learning:
+            raise ValueError("grasp_objects keep_learning = True; allowed: False (an evaluation "
+                             "learns nothing from its trials)")
+        if not params.objects or len(set(params.objects)) != len(params.objects):
+            raise ValueError(f"grasp_objects objects = {params.objects}; allowed: distinct scene names")
+        self._scenes = {}
+        for name in params.objects:
+            scene = load_scene(name)  # an unknown name raises, naming the known ones
+            if len(scene.blocks) != 1:
+                raise ValueError(f"grasp_objects objects: scene {name!r} has {len(scene.blocks)} "
+                                 "objects; allowed: scenes of one object")
+            self._scenes[name] = scene
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _learned(ctx, p)
+        if "stop_on_reflex" in learned and p.stop_on_reflex is None:
+            p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
+        learned["wrist_examples"] = list(learned.get("wrist_examples", []))
+        make = _tree_factory(p)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        n = self.params.trials
+        try:
+            for k, name in enumerate(self.params.objects):
+                if len(ctx.records) >= (k + 1) * n:
+                    continue  # resumed: this object's trials are recorded
+                scene = self._scenes[name]
+                ctx.world.use_scene(scene)  # placements that keep this object in view and apart
+                places = common.placements(ctx, self.params.placements, n, 1)
+                run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned), first=k * n,
+                           extra=lambda _i, name=name: {"object": name}, scene=scene)
+        finally:
+            ctx.world.use_scene(None)
+        return self.summarise(ctx.records.records)
+
+    def summarise(self, records: list[dict]) -> dict:
+        typed = trial_records(records)
+        table = {}
+        for name in self.params.objects:
+            recs = [r for r, raw in zip(typed, records) if raw.get("object") == name]
+            counts = outcome_counts(recs)
+            table[name] = {"trials": len(recs), "bump": int(sum(r.observed.bump_any for r in recs)),
+                           "true_bump": int(sum(r.truth.bump for r in recs)), "grasp": counts["grasp"],
+                           "true_grasp": counts["true_grasp"], "palmar_bump": counts["palmar_bump"],
+                           "miss": counts["miss"], "graspable": counts["grasp"] > 0}
+        total = {k: sum(row[k] for row in table.values())
+                 for k in ("trials", "bump", "true_bump", "grasp", "true_grasp")}
+        return {**total, "objects": len(table), "placements": self.params.placements,
+                "never_grasped": [k for k, row in table.items() if not row["graspable"]],
+                "generalisation": table}
+
+    def report(self, run_dir, name, summary, records):
+        from plugins.stages import grasp_figures
+
+        rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"])
+        lines = [f"## {name}", "", f"The learned grasp, unchanged, on other objects ({summary['placements']} "
+                 "placements, never used for learning); the agent's verdict, ground truth in brackets.", "",
+                 "| object | trials | bump | grasp | Palmar bump without grasp |", "|---|---|---|---|---|"]
+        for obj, row in summary["generalisation"].items():
+            n = max(row["trials"], 1)
+            lines.append(f"| {obj} | {row['trials']} | {row['bump'] / n:.0%} ({row['true_bump'] / n:.0%}) | "
+                         f"{row['grasp'] / n:.0%} ({row['true_grasp'] / n:.0%}) | {row['palmar_bump']} |")
+        if summary["never_grasped"]:
+            lines += ["", "Never grasped by the agent's own verdict, so not graspable by this policy as far "
+                      f"as its outcomes tell: {', '.join(summary['never_grasped'])}."]
+        return lines + ["", f"![grasp and bump by object]({rel})", ""]
+
+
+def make_grasp_objects(params: GraspObjectsParams) -> GraspObjectsStage:
+    """The learned grasp on other objects (scenes of one object), unchanged -> a generalisation table."""
+    return GraspObjectsStage(params)
+
+
+@hookimpl
+def pps_register_stages(registry) -> None:
+    registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
