@@ -25,8 +25,9 @@ check-fresh:
 run: $(STAMP)
 	$(VENV)/bin/pps-run $(ARGS)
 
+# Two test processes (pytest-xdist); the tests that compare with the tiny run share one of them.
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q $(ARGS)
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadgroup $(ARGS)
 
 test-fast: $(STAMP)
 	$(VENV)/bin/python -m pytest -q -m "not slow" $(ARGS)

@@ -109,17 +109,18 @@ def table(runs: list[dict], rows: list[dict]) -> list[str]:
 
 RATES = ("reliability_final", "reliability_true", "grasp_rate", "true_grasp_rate")
 
-UNSEEN = ("test", "eval")
+UNSEEN = {"grasp_test": "test", "grasp_eval": "eval"}
+"""The stages whose grasps are the unseen figure, and the placements each must have grasped on."""
 
 
 def unseen_grasps(run: dict) -> dict:
-    """A run's grasp trials on unseen placements, pooled over its grasp stages on the test and
-    eval placements (``grasp_test``, ``grasp_eval``): trials, the agent's grasps, ground truth's,
-    and which stages they came from.  Evaluations on other objects are not among them."""
+    """A run's grasp trials on unseen placements, pooled over ``grasp_test`` (the test
+    placements) and ``grasp_eval`` (the eval placements, ``experiment=eval``): trials, the
+    agent's grasps, ground truth's, and which stages they came from."""
     out = {"trials": 0, "grasp": 0, "true_grasp": 0, "stages": []}
     for name, summary in run["stages"].items():
-        if (isinstance(summary, dict) and summary.get("placements") in UNSEEN and "grasp_rate" in summary
-                and "generalisation" not in summary):
+        if (name in UNSEEN and isinstance(summary, dict) and summary.get("placements") == UNSEEN[name]
+                and "grasp_rate" in summary):
             for key in ("trials", "grasp", "true_grasp"):
                 out[key] += int(summary.get(key, 0))
             out["stages"].append(name)

@@ -80,3 +80,11 @@ def tiny_run(tmp_path_factory):
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr
     return d
+
+
+def pytest_collection_modifyitems(config, items):
+    """With pytest-xdist (``make test`` runs two processes, ``--dist loadgroup``), every test
+    that compares with the session's tiny run goes to one process, so the run is made once."""
+    for item in items:
+        if "tiny_run" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("tiny"))

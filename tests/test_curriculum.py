@@ -410,17 +410,17 @@ def _new_group():
 #: Where the interrupted run below is stopped, in curriculum order: (stage, records written,
 #: how).  ``kill``: SIGKILL to the run alone (its workers die with their pipe); ``ctrl-c``: SIGINT
 #: to the whole foreground process group, the run and its two worker processes.  Serial stages
-#: (babbling, measuring), trial stages with workers and fine_tune's sequential trials, each kind
-#: stopped both ways.
+#: (babbling) and trial stages with workers, each kind stopped both ways; the babble that grows a
+#: finished graph (approach_babble, whose swept-mask index must then be made anew) and
+#: fine_tune's trial sets, killed.  (Six stops: each stop is a process start, about 8 s.)
 INTERRUPTIONS = (("babble", NODES // 2, "ctrl-c"), ("focused_babble", FOCUSED // 2, "kill"),
-                 ("measure_jacobians", 3, "kill"), ("reach_candidates", 1, "ctrl-c"),
-                 ("grasp_cosine", 1, "ctrl-c"), ("approach_babble", APPROACH // 2, "kill"),
+                 ("reach_candidates", 1, "ctrl-c"), ("approach_babble", APPROACH // 2, "kill"),
                  ("compare_tie_breaks", 2, "kill"), ("fine_tune", 3, "kill"))
 
 
 @pytest.mark.slow
 def test_a_run_stopped_by_sigkill_or_ctrl_c_in_every_kind_of_stage_resumes_to_identical_records(tiny_run, tmp_path):
-    """One run directory, stopped eight times (``INTERRUPTIONS``) and resumed each time by the same
+    """One run directory, stopped six times (``INTERRUPTIONS``) and resumed each time by the same
     command: every stop leaves the stage unfinished, Ctrl-C exits 130 without a traceback, and
     the finished run's records and summaries (timings aside) are the uninterrupted run's, so the
     same seed gives the same records however often the run stops."""

@@ -11,9 +11,10 @@ from ppsframework.learning import TwoClusters
 from ppsframework.records import TrialRecord, decode_rep, read_records, trial_records
 from ppsframework.representation import ObjectRep
 
-PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003}
-"""The seed's placement streams: the paper's 40 training and 40 test placements, and "eval",
-further unseen placements for estimates tighter than 40 trials give (beyond the paper)."""
+PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003, "practice": 1004}
+"""The seed's placement streams: the paper's 40 training and 40 test placements, "eval",
+further unseen placements for estimates tighter than 40 trials give, and "practice", fresh
+placements the agent may learn on after training (beyond the paper)."""
 
 
 def placements(ctx: StageContext, kind: str, n: int, n_blocks: int) -> list[Placement]:

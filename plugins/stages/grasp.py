@@ -99,6 +99,10 @@ class GraspParams:
     aperture_from: str = stage_ref("")
     approach_from: str = stage_ref("")
     wrist_from: str = stage_ref("")
+    examples_from: list[str] = stage_ref(default_factory=list)
+    """Finished grasp stages whose grasps (the agent's verdict) join ``wrist_from``'s wrist
+    examples (the paper: "any time new successes are achieved, they can be treated as new
+    example grasps"), e.g. a practice stage on fresh placements."""
     fine_from: str = stage_ref("")
     keep_learning: bool = True
     """With ``wrist``: each success joins the wrist examples for the trials after it (the
@@ -294,6 +298,9 @@ class GraspStage(Stage):
         if "stop_on_reflex" in learned and p.stop_on_reflex is None:
             p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
         examples = list(learned.get("wrist_examples", []))
+        for stage in p.examples_from:
+            for r in common.trials_of(ctx, stage):
+                examples += _new_example(r, ctx.agent.info.wrist_joint)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
                 examples += _new_example(r, ctx.agent.info.wrist_joint)
