@@ -99,10 +99,10 @@ class GraspParams:
     aperture_from: str = stage_ref("")
     approach_from: str = stage_ref("")
     wrist_from: str = stage_ref("")
-    examples_from: list[str] = stage_ref(default_factory=list)
-    """Finished grasp stages whose grasps (the agent's verdict) join ``wrist_from``'s wrist
-    examples (the paper: "any time new successes are achieved, they can be treated as new
-    example grasps"), e.g. a practice stage on fresh placements."""
+    extra_examples_from: list[str] = stage_ref(default_factory=list)
+    """(``grasp`` stages) Finished stages whose examples join ``wrist_from``'s: a grasp stage's
+    grasps (the agent's verdict; the paper: "any time new successes are achieved, they can be
+    treated as new example grasps"), a wrist sweep's examples."""
     fine_from: str = stage_ref("")
     keep_learning: bool = True
     """With ``wrist``: each success joins the wrist examples for the trials after it (the
@@ -298,8 +298,12 @@ class GraspStage(Stage):
         if "stop_on_reflex" in learned and p.stop_on_reflex is None:
             p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
         examples = list(learned.get("wrist_examples", []))
-        for stage in p.examples_from:
-            for r in common.trials_of(ctx, stage):
+        for stage in p.extra_examples_from:
+            swept = ctx.artifacts.learned(stage).get("wrist_examples")
+            if swept is not None:  # a wrist sweep's examples
+                examples += list(swept)
+                continue
+            for r in common.trials_of(ctx, stage):  # a grasp stage's successes
                 examples += _new_example(r, ctx.agent.info.wrist_joint)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
@@ -504,8 +508,10 @@ class WristSearchParams(GraspParams):
     """Wrist-roll values in the sweep, evenly over the last joint's range."""
     examples_from: str = "grasps"
     """Which trials of ``from_stage`` are repeated over the sweep: ``grasps`` (the paper: every
-    successful grasp) or ``bumps`` (every trial that bumped the target, grasps included: the
-    near misses too, so that an agent with few accidental successes still finds wrist values)."""
+    successful grasp), ``bumps`` (every trial that bumped the target, grasps included: the
+    near misses too, so that an agent with few accidental successes still finds wrist values) or
+    ``failures`` (the trials that bumped the target and did not grasp it: where the examples
+    the agent has did not serve, e.g. on practice placements)."""
 
 
 class WristSearchStage(Stage):
@@ -514,8 +520,9 @@ class WristSearchStage(Stage):
 
     def __init__(self, params: WristSearchParams):
         super().__init__(params)
-        if params.examples_from not in ("grasps", "bumps"):
-            raise ValueError(f"wrist_search examples_from = {params.examples_from!r}; allowed: grasps, bumps")
+        if params.examples_from not in ("grasps", "bumps", "failures"):
+            raise ValueError(f"wrist_search examples_from = {params.examples_from!r}; allowed: grasps, "
+                             "bumps, failures")
         if params.values < 2:
             raise ValueError(f"wrist_search values = {params.values}; allowed: >= 2")
 
@@ -527,8 +534,9 @@ class WristSearchStage(Stage):
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
         sources = [r for r in common.trials_of(ctx, p.from_stage)
                    if getattr(r.observed, key) and r.plan.get("q_corrected") is not None
-                   and made_with(r, learned.get("approach", {}))]
-        places = common.placements(ctx, "train", p.trials, 1)
+                   and made_with(r, learned.get("approach", {}))
+                   and not (p.examples_from == "failures" and r.observed.grasp)]
+        places = common.placements(ctx, p.placements, p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         make = _tree_factory(sweep)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
