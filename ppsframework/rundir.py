@@ -159,7 +159,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         changed = [s["name"] for k, s in enumerate(new_stages) if k >= len(old_stages) or old_stages[k] != s]
         log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
         started["config"] = fp
-        started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "stages": changed})
+        started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": _commit(),
+                                                "stages": changed})
         write_json_atomic(path, started)
 
 
