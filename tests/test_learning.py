@@ -316,7 +316,7 @@ def test_frame_strip_of_a_grasp(tmp_path):
     assert rel == "figures/grasp_x_frames.png" and (tmp_path / rel).stat().st_size > 0
 
 
-@pytest.mark.parametrize("field,value,match", [("examples_from", "all", "examples_from = 'all'; allowed: grasps, bumps"),
+@pytest.mark.parametrize("field,value,match", [("examples_from", "all", "examples_from = 'all'; allowed: grasps, bumps, failures"),
                                                ("values", 1, "values = 1; allowed: >= 2")])
 def test_wrist_search_rejects_bad_params_by_name(field, value, match):
     from plugins.stages.grasp import WristSearchParams, WristSearchStage
