@@ -507,3 +507,27 @@ def test_focused_babbling_with_no_node_to_start_from_leaves_the_graph_and_says_s
     out = FocusedBabbleStage(FocusedBabbleParams(nodes=5, graph_from=["babble"])).run(ctx)
     assert out["added"] == 0 and out["nodes"] == graph.n_nodes and "no node of the graph" in out["note"]
     assert (tmp_path / "graph.npz").read_bytes() == before and len(ctx.records) == 0
+
+
+def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_path):
+    """extra_examples_from: a wrist sweep gives what it learned; a grasp stage gives each trial
+    the agent judged a grasp (its corrected pose and the roll it used), nothing from the rest."""
+    from types import SimpleNamespace
+
+    from plugins.stages.grasp import extra_examples
+
+    (tmp_path / "checkpoints").mkdir()
+    sweep = [{"q": [0.1] * 7, "wrist": 0.5}]
+    (tmp_path / "checkpoints" / "wrist_practice.json").write_text(
+        json.dumps({"summary": {}, "learned": {"wrist_examples": sweep}}))
+    (tmp_path / "checkpoints" / "grasp_practice.json").write_text(json.dumps({"summary": {}, "learned": {}}))
+    log = RecordLog(tmp_path / "records" / "grasp_practice.jsonl")
+    q = [0.2] * 7
+    for i, grasp in enumerate((True, False, True)):
+        log.append(trial(i=i, plan={"q_corrected": q, "wrist": -1.0 + i}, observed=Observed(grasp=grasp)).to_json())
+    log.close()
+    ctx = SimpleNamespace(artifacts=Artifacts(tmp_path), run_dir=tmp_path,
+                          agent=SimpleNamespace(info=SimpleNamespace(wrist_joint=-1)))
+    assert extra_examples(ctx, ["wrist_practice"]) == sweep
+    assert extra_examples(ctx, ["grasp_practice"]) == [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
+    assert extra_examples(ctx, []) == []

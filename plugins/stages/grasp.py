@@ -297,14 +297,7 @@ class GraspStage(Stage):
         learned = _learned(ctx, p)
         if "stop_on_reflex" in learned and p.stop_on_reflex is None:
             p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
-        examples = list(learned.get("wrist_examples", []))
-        for stage in p.extra_examples_from:
-            swept = ctx.artifacts.learned(stage).get("wrist_examples")
-            if swept is not None:  # a wrist sweep's examples
-                examples += list(swept)
-                continue
-            for r in common.trials_of(ctx, stage):  # a grasp stage's successes
-                examples += _new_example(r, ctx.agent.info.wrist_joint)
+        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
                 examples += _new_example(r, ctx.agent.info.wrist_joint)
@@ -334,6 +327,20 @@ def grasp_params(p, **changes) -> GraspParams:
     """The GraspParams part of a stage's params (which may extend them), with changes."""
     names = {f.name for f in dataclasses.fields(GraspParams)}
     return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
+
+
+def extra_examples(ctx: StageContext, stages: list[str]) -> list[dict]:
+    """The wrist examples that finished ``stages`` give (``extra_examples_from``): a wrist
+    sweep's (what it learned), a grasp stage's successes (the agent's verdict) otherwise."""
+    out: list[dict] = []
+    for stage in stages:
+        swept = ctx.artifacts.learned(stage).get("wrist_examples")
+        if swept is not None:
+            out += list(swept)
+            continue
+        for r in common.trials_of(ctx, stage):
+            out += _new_example(r, ctx.agent.info.wrist_joint)
+    return out
 
 
 def _new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
