@@ -161,6 +161,29 @@ class SelectCandidates(Leaf):
         return Status.SUCCESS
 
 
+class AvoidObstacles(Leaf):
+    """Drop the candidate final nodes whose stored hand mask and depth range meet an obstacle,
+    any object seen at home but the target (beyond the paper); when every candidate would go,
+    keep them all.  Writes the obstacles for PlanPath."""
+
+    reads = ("candidates", "objects", "target")
+    writes = ("candidates", "obstacles")
+
+    def update(self) -> Status:
+        g = self.services.graph
+        target = self.get("target")
+        obstacles = [o for k, o in self.get("objects").items() if k != target.label]
+        cand = np.asarray(self.get("candidates"))
+        keep = np.ones(len(cand), bool)
+        for o in obstacles:
+            keep &= ~np.isin(cand, g.candidates(o.mask, o.d_range, which="hand"))
+        self.set("obstacles", obstacles)
+        if keep.any():
+            self.set("candidates", cand[keep])
+        self.feedback_message = f"{len(obstacles)} obstacles, {int((~keep).sum())} candidates meet them"
+        return Status.SUCCESS
+
+
 class ChooseFinalNode(Leaf):
     """n_f: ``random`` over the whole graph, ``random_candidate`` among the candidates, or
     ``feature``: the candidate with the smallest value of the learned centre feature (in a
@@ -247,18 +270,49 @@ class PlanPath(Leaf):
     """Shortest path home -> n_f; with ``avoid_target`` the non-final edges whose swept mask or
     depth range meets the target are removed (relaxing to mask-and-depth, then to none)."""
 
-    reads = ("final_node", "path_goal", "approach", "situation", "plan")
+    reads = ("final_node", "path_goal", "approach", "situation", "plan", "obstacles")
     writes = ("path", "plan")
 
-    def __init__(self, name: str = "PlanPath", avoid_target: bool = False, **kwargs):
+    def __init__(self, name: str = "PlanPath", avoid_target: bool = False, avoid_obstacles: bool = False,
+                 **kwargs):
         super().__init__(name, **kwargs)
         self.avoid_target = avoid_target
+        self.avoid_obstacles = avoid_obstacles
+
+    def _obstacle_edges(self, g) -> np.ndarray:
+        """Every edge (the final ones too) whose swept mask and depth range meet an obstacle."""
+        bad = np.zeros(len(g.edges), bool)
+        for o in (self.get("obstacles") if self.has("obstacles") else []):
+            bad |= g.swept_intersects(o.mask, o.d_range)
+        return bad
 
     def update(self) -> Status:
         g = self.services.graph
         nf = self.get("path_goal") if self.has("path_goal") else self.get("final_node")
         path, level = None, "none"
-        if self.avoid_target and self.has("situation"):
+        if self.avoid_obstacles:
+            blocked = self._obstacle_edges(g)
+            plan = dict(self.get("plan"))
+            plan["obstacle_edges"] = int(blocked.sum())
+            if self.avoid_target and self.has("situation"):
+                s = self.get("situation")
+                final_edges = [] if self.has("approach") else \
+                    np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
+                mask_hit = g.swept_intersects(s.target_mask, s.target_depth, need_depth=False)
+                depth_hit = g.swept_intersects(s.target_mask, s.target_depth, need_mask=False)
+                for level, bad in (("obstacles, target mask or depth", mask_hit | depth_hit),
+                                   ("obstacles, target mask and depth", mask_hit & depth_hit),
+                                   ("obstacles", np.zeros(len(g.edges), bool))):
+                    bad = bad.copy()
+                    bad[final_edges] = False
+                    path = g.shortest_path(nf, exclude_edges=np.nonzero(bad | blocked)[0])
+                    if path is not None:
+                        break
+            else:
+                level = "obstacles"
+                path = g.shortest_path(nf, exclude_edges=np.nonzero(blocked)[0])
+            self.set("plan", plan)
+        elif self.avoid_target and self.has("situation"):
             s = self.get("situation")
             # the final edge may meet the target; with a pre-shape the final motion is off the
             # graph, so every edge of the path should keep clear of it

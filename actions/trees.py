@@ -55,27 +55,31 @@ SELECTIONS = ("random", "candidates", "nearest")
 
 def create_reach_tree(selection: str = "random", jacobian: bool = False,
                       retries: int = 12, label: str | None = None,
-                      push: bool = False) -> py_trees.behaviour.Behaviour:
+                      push: bool = False, avoid_obstacles: bool = False) -> py_trees.behaviour.Behaviour:
     """Reach: ``random`` final node; ``candidates`` (random among the learned candidates, path
     avoiding the target); ``nearest`` (the candidate the learned centre feature ranks first);
     ``jacobian`` adds the local-Jacobian correction of the final pose; ``push`` carries the
-    final motion on through the target by the learned length (beyond the paper)."""
+    final motion on through the target by the learned length (beyond the paper);
+    ``avoid_obstacles`` keeps the final node's hand and every edge of the path off the other
+    objects seen at home (beyond the paper)."""
     if selection not in SELECTIONS:
         raise ValueError(f"reach selection {selection!r}; allowed: {', '.join(SELECTIONS)}")
     name = "Reach" + {"random": "Random", "candidates": "Candidates", "nearest": "Nearest"}[selection]
-    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else "") + ("Push" if push else ""),
-                                        memory=True)
+    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else "") + ("Push" if push else "")
+                                        + ("AvoidObstacles" if avoid_obstacles else ""), memory=True)
     children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label)]
     if selection == "random":
         children.append(b.ChooseFinalNode("RandomFinalNode", mode="random"))
     else:
         children.append(b.SelectCandidates("SelectCandidates"))
+        if avoid_obstacles:
+            children.append(b.AvoidObstacles("AvoidObstacles"))
         mode = "random_candidate" if selection == "candidates" else "feature"
         children.append(b.ChooseFinalNode("ChooseByFeature" if mode == "feature" else "RandomCandidate",
                                           mode=mode))
     if jacobian:
         children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
-    children.append(b.PlanPath("PlanPath", avoid_target=selection != "random"))
+    children.append(b.PlanPath("PlanPath", avoid_target=selection != "random", avoid_obstacles=avoid_obstacles))
     if push:
         children.append(b.PushThrough("PushThrough"))
     children += act_and_classify(retries)

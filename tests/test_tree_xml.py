@@ -69,8 +69,8 @@ def test_unnamed_nodes_are_named_by_their_tag_not_at_random(tmp_path):
 
 
 @pytest.mark.parametrize("extra, message", [
-    ("<Teleport/>", r"<Teleport> at Look/Sequence/Teleport is not a known node; allowed: CheckGrasp, "),
-    ('<PlanPath avoid="true"/>', r"unknown attribute\(s\) avoid; allowed: avoid_target"),
+    ("<Teleport/>", r"<Teleport> at Look/Sequence/Teleport is not a known node; allowed: AvoidObstacles, CheckGrasp, "),
+    ('<PlanPath avoid="true"/>', r"unknown attribute\(s\) avoid; allowed: avoid_obstacles, avoid_target"),
     ('<SelectTarget label="{target}"/>', r"not through port remappings"),
     ('<ChooseFinalNode mode="closest"/>', r"ChooseFinalNode mode 'closest'; allowed: random, random_candidate, feature"),
 ])

@@ -230,6 +230,13 @@ class ReachParams:
     """Carry the final motion on through the target by the length ``push_from`` learned
     (beyond the paper)."""
     push_from: str = stage_ref("")
+    n_blocks: int = bounded(1, ge=1)
+    """Blocks placed per trial; the first is the target unless ``target`` names one."""
+    target: str = ""
+    """The target's label (the experimenter names it); empty: the largest object seen."""
+    avoid_obstacles: bool = False
+    """Keep the final hand and the path off every object but the target (beyond the paper);
+    the summary then counts the trials that moved an obstacle (ground truth)."""
     watch: WatchParams = field(default_factory=WatchParams)
 
 
@@ -239,8 +246,8 @@ def _reach_learned(ctx: StageContext, p: ReachParams) -> dict:
 
 
 def _reach_factory(p: ReachParams, push: bool | None = None):
-    return functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries, None,
-                             p.push if push is None else push)
+    return functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries, p.target or None,
+                             p.push if push is None else push, p.avoid_obstacles)
 
 
 class ReachStage(Stage):
@@ -263,9 +270,12 @@ class ReachStage(Stage):
         learned = _reach_learned(ctx, p)
         make = _reach_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        places = common.placements(ctx, p.placements, p.trials, 1)
+        places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
         run_trials(ctx, places, make, learned, p)
-        return reach_summary(ctx.records.records, p)
+        out = reach_summary(ctx.records.records, p)
+        if p.n_blocks > 1:
+            out.update(obstacle_summary(ctx.records.records))
+        return out
 
     def report(self, run_dir, name, summary, records) -> list[str]:
         from plugins.stages import reach_figures
@@ -277,6 +287,22 @@ class ReachStage(Stage):
                 f"anywhere {summary['observed_bump_any']}, ground truth {summary['true_bump']}"
                 + (f"; no candidate for {summary['no_candidate']} placement(s)" if summary.get("no_candidate") else ""),
                 "", f"![placements]({rel})", ""]
+
+
+def obstacle_summary(records: list[dict]) -> dict:
+    """Trials among obstacles (ground truth): how many moved an obstacle (a block other than
+    the target), and how many bumped the target with no obstacle moved."""
+    moved = clean = 0
+    for r in trial_records(records):
+        label = (r.target or {}).get("label")
+        others = [b for name, b in (r.truth.blocks or {}).items() if name != label]
+        hit = any(b.get("displaced") for b in others)
+        moved += hit
+        clean += bool(r.truth.bump) and not hit
+    n = len(records)
+    return {"obstacle_moved": moved, "clean_bump": clean,
+            "clean_bump_rate": round(clean / n, 3) if n else 0.0,
+            "no_obstacle_moved_rate": round((n - moved) / n, 3) if n else 0.0}
 
 
 # ---------------------------------------------------------------------------- push_sweep
