@@ -176,7 +176,7 @@ class AvoidObstacles(Leaf):
         cand = np.asarray(self.get("candidates"))
         keep = np.ones(len(cand), bool)
         for o in obstacles:
-            keep &= ~np.isin(cand, g.candidates(o.mask, o.d_range, which="hand"))
+            keep &= ~g.candidates(o.mask, o.d_range, which="hand")[cand]  # per node: meets it
         self.set("obstacles", obstacles)
         if keep.any():
             self.set("candidates", cand[keep])

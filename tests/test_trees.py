@@ -558,3 +558,44 @@ def test_a_guard_policy_outside_the_allowed_values_is_rejected():
 
     with pytest.raises(ValueError, match="allowed: learned, innate"):
         StopArmOnReflex("g", policy="always")
+
+
+def test_obstacles_keep_the_final_hand_and_the_path_off_them(graph):
+    """AvoidObstacles drops the candidates whose stored hand meets an obstacle (any object but
+    the target), keeping them all when every one would go; PlanPath(avoid_obstacles) plans
+    round every edge whose swept mask and depth meet one."""
+    import actions.behaviours as b
+
+    hand = graph.hand
+    cand = np.arange(40)
+    blocker = hand.get(5) | hand.get(6)  # an obstacle where nodes 5 and 6 put the hand
+    target = ObjectRep("green", hand.get(30), np.array([-100.0, 100.0]), np.zeros(3), np.zeros(3))
+    obstacle = ObjectRep("cyan", blocker, np.array([-100.0, 100.0]), np.zeros(3), np.zeros(3))
+    _write_blackboard({"candidates": cand, "target": target, "objects": {"green": target, "cyan": obstacle}})
+    leaf = b.AvoidObstacles("AvoidObstacles")
+    leaf.setup(services=_services(ScriptedAgent(), graph))
+    leaf.tick_once()
+    kept = py_trees.blackboard.Blackboard.storage[b.NS + "candidates"]
+    met = set(np.nonzero(graph.candidates(blocker, obstacle.d_range, which="hand"))[0].tolist())
+    assert {5, 6} <= met and set(kept.tolist()) == set(cand.tolist()) - met
+    # the plan counts the edges an obstacle blocks and keeps off them; with no way round (the
+    # test graph is nearly a chain) it falls back to the plain path and says so
+    far = 100
+    plain = graph.shortest_path(far)
+    on_path = ObjectRep("cyan", hand.get(plain[len(plain) // 2]), np.array([-100.0, 100.0]),
+                        np.zeros(3), np.zeros(3))
+    swept = graph.swept_intersects(on_path.mask, on_path.d_range)
+    _write_blackboard({"final_node": far, "plan": {}, "obstacles": [on_path]})
+    plan = b.PlanPath("PlanPath", avoid_obstacles=True)
+    plan.setup(services=_services(ScriptedAgent(), graph))
+    plan.tick_once()
+    out = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+    assert out["obstacle_edges"] == int(swept.sum()) > 0
+    round_it = graph.shortest_path(far, exclude_edges=np.nonzero(swept)[0])
+    assert out["path"] == (round_it if round_it is not None else plain)
+    assert out["edges_excluded"] == ("obstacles" if round_it is not None else "none")
+    # an obstacle everywhere: every candidate kept
+    _write_blackboard({"candidates": cand, "objects": {"green": target, "cyan": ObjectRep(
+        "cyan", np.ones_like(blocker), np.array([-100.0, 100.0]), np.zeros(3), np.zeros(3))}})
+    leaf.tick_once()
+    assert set(py_trees.blackboard.Blackboard.storage[b.NS + "candidates"].tolist()) == set(cand.tolist())
