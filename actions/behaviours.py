@@ -290,29 +290,8 @@ class PlanPath(Leaf):
         g = self.services.graph
         nf = self.get("path_goal") if self.has("path_goal") else self.get("final_node")
         path, level = None, "none"
-        if self.avoid_obstacles:
-            blocked = self._obstacle_edges(g)
-            plan = dict(self.get("plan"))
-            plan["obstacle_edges"] = int(blocked.sum())
-            if self.avoid_target and self.has("situation"):
-                s = self.get("situation")
-                final_edges = [] if self.has("approach") else \
-                    np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
-                mask_hit = g.swept_intersects(s.target_mask, s.target_depth, need_depth=False)
-                depth_hit = g.swept_intersects(s.target_mask, s.target_depth, need_mask=False)
-                for level, bad in (("obstacles, target mask or depth", mask_hit | depth_hit),
-                                   ("obstacles, target mask and depth", mask_hit & depth_hit),
-                                   ("obstacles", np.zeros(len(g.edges), bool))):
-                    bad = bad.copy()
-                    bad[final_edges] = False
-                    path = g.shortest_path(nf, exclude_edges=np.nonzero(bad | blocked)[0])
-                    if path is not None:
-                        break
-            else:
-                level = "obstacles"
-                path = g.shortest_path(nf, exclude_edges=np.nonzero(blocked)[0])
-            self.set("plan", plan)
-        elif self.avoid_target and self.has("situation"):
+        levels = []  # (name, edges to leave out), tried in order until a path remains
+        if self.avoid_target and self.has("situation"):
             s = self.get("situation")
             # the final edge may meet the target; with a pre-shape the final motion is off the
             # graph, so every edge of the path should keep clear of it
@@ -320,12 +299,20 @@ class PlanPath(Leaf):
                 np.nonzero((g.edges[:, 0] == nf) | (g.edges[:, 1] == nf))[0]
             mask_hit = g.swept_intersects(s.target_mask, s.target_depth, need_depth=False)
             depth_hit = g.swept_intersects(s.target_mask, s.target_depth, need_mask=False)
-            for level, bad in (("mask or depth", mask_hit | depth_hit), ("mask and depth", mask_hit & depth_hit)):
+            for name, bad in (("mask or depth", mask_hit | depth_hit), ("mask and depth", mask_hit & depth_hit)):
                 bad = bad.copy()
                 bad[final_edges] = False
-                path = g.shortest_path(nf, exclude_edges=np.nonzero(bad)[0])
-                if path is not None:
-                    break
+                levels.append((name, bad))
+        if self.avoid_obstacles:  # every level keeps off the obstacles too, then the obstacles alone
+            blocked = self._obstacle_edges(g)
+            levels = [(f"obstacles, target {name}", bad | blocked) for name, bad in levels] + [("obstacles", blocked)]
+            plan = dict(self.get("plan"))
+            plan["obstacle_edges"] = int(blocked.sum())
+            self.set("plan", plan)
+        for level, bad in levels:
+            path = g.shortest_path(nf, exclude_edges=np.nonzero(bad)[0])
+            if path is not None:
+                break
         if path is None:
             level = "none"
             path = g.shortest_path(nf)

@@ -293,10 +293,7 @@ class GraspStage(Stage):
             raise ValueError("grasp with wrist needs wrist_from (the stage that found the examples)")
 
     def run(self, ctx: StageContext) -> dict:
-        p = self.params
-        learned = _learned(ctx, p)
-        if "stop_on_reflex" in learned and p.stop_on_reflex is None:
-            p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
+        p, learned = learned_policy(ctx, self.params)
         examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
@@ -321,6 +318,15 @@ class GraspStage(Stage):
                 f"miss {summary['miss']} (ground truth: {summary['true_grasp']} held).", "",
                 f"![grasp placements]({rel})", "", *([f"![a successful grasp]({strip})", ""] if strip else []),
                 *grasp_figures.approach_lines(run_dir, name, records)]
+
+
+def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:
+    """A grasp stage's params and the learned choices it grasps with: the stages its ``*_from``
+    name, and the fine-tuned stop on the reflex unless the stage sets its own."""
+    learned = _learned(ctx, p)
+    if "stop_on_reflex" in learned and p.stop_on_reflex is None:
+        p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
+    return p, learned
 
 
 def grasp_params(p, **changes) -> GraspParams:

@@ -17,7 +17,7 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import trial_records
 from plugins.stages import common
-from plugins.stages.grasp import GraspParams, _aperture, _learned, _tree_factory, grasp_params
+from plugins.stages.grasp import GraspParams, _aperture, _tree_factory, learned_policy
 from plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
@@ -57,10 +57,7 @@ class GraspObjectsStage(Stage):
             self._scenes[name] = scene
 
     def run(self, ctx: StageContext) -> dict:
-        p = self.params
-        learned = _learned(ctx, p)
-        if "stop_on_reflex" in learned and p.stop_on_reflex is None:
-            p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
+        p, learned = learned_policy(ctx, self.params)
         learned["wrist_examples"] = list(learned.get("wrist_examples", []))
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
