@@ -29,7 +29,7 @@ import numpy as np
 
 from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Motion, Placement,
                                check_aperture, check_joint_targets)
-from ppsframework.config import SceneConfig, bounded
+from ppsframework.config import SceneConfig, bounded, check_bounds
 from ppsframework.senses import SafetyVerdict, Senses
 from plugins.bodies import sapien_world as sw
 from plugins.bodies.meshes import decimated_urdf
@@ -209,19 +209,16 @@ class SapienArmBody(Body):
 
         self.p = params
         self.scene_cfg = scene_cfg or SceneConfig()
+        # the params' declared ranges (``bounded``), for params built directly rather than by
+        # the config (which checks them before any work); __post_init__ made the other checks
+        check_bounds(params, "body.params")
         if len(params.rest_q) != len(layout.arm):
             raise ValueError(f"body.params.rest_q has {len(params.rest_q)} values; allowed: one per arm "
                              f"joint ({', '.join(layout.arm)})")
-        if not params.disparity_baseline > 0:
-            raise ValueError(f"body.params.disparity_baseline = {params.disparity_baseline}; allowed: > 0")
-        if not 0 < params.mesh_ratio <= 1:
-            raise ValueError(f"body.params.mesh_ratio = {params.mesh_ratio} ; allowed: (0, 1]")
         self.layout = lay = layout
         self._urdf = decimated_urdf(lay.urdf, params.mesh_ratio)
         self._disabled = _disabled_pairs(lay.srdf) if lay.srdf is not None else set()
 
-        if params.shader not in ("minimal", "default"):
-            raise ValueError(f"body.params.shader = {params.shader!r}; allowed: minimal, default")
         sapien.render.set_camera_shader_dir(params.shader)
         # --- the camera's world: what is rendered; never stepped ---------------------------------
         # Its robot and blocks are posed from the physical world before every picture.
@@ -238,8 +235,6 @@ class SapienArmBody(Body):
         joints = {j.name: j for j in self._view_robot.get_active_joints()}
         limits = np.array([joints[n].get_limits()[0] for n in lay.arm], dtype=float)
         self._velocity = _rated_velocities(lay.urdf, lay.arm)
-        if not 0 < params.speed_scale <= 1:
-            raise ValueError(f"body.params.speed_scale = {params.speed_scale}; allowed: (0, 1]")
         rest = np.asarray(params.rest_q, dtype=float)
         self.info = BodyInfo(lay.name, lay.arm, limits, rest, (params.width, params.height),
                              wrist_joint=lay.arm.index(lay.wrist),
@@ -288,10 +283,6 @@ class SapienArmBody(Body):
         ref[self._finger_idx] = self._finger_q(1.0)
         self._kin = sw.ChainKinematics(self.check_robot, lay.arm,
                                        _link_boxes(self._check_links, self._arm_link_names, lay), ref)
-        if not params.picture_cache >= 0:
-            raise ValueError(f"body.params.picture_cache = {params.picture_cache}; allowed: >= 0")
-        if not params.free_motion_margin > 0:
-            raise ValueError(f"body.params.free_motion_margin = {params.free_motion_margin}; allowed: > 0")
 
         self.reset_arm(rest, aperture=1.0)
         self.sim.step()
