@@ -6,10 +6,8 @@ Description
     break-beam between the finger pads drives a simulated Palmar reflex: when it breaks, the
     fingers close and (by default) the arm stops.  Everything but the names and numbers of the
     robot is :class:`plugins.bodies.sapien_arm.SapienArmBody`.
-Randomisations
-    Block placements, drawn from a seeded generator: within view, apart, not occluded at rest.
-Ground truth (evaluation only)
-    Block poses, displacement, whether a block is held, the hand's world position, segmentation.
+Randomisations, ground truth
+    As every arm body's (``plugins.bodies.sapien_arm``).
 """
 from __future__ import annotations
 

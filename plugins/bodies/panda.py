@@ -4,14 +4,12 @@
 Description
     The arm (7 joints) is mounted at the near edge of a table, its hand's two fingers driven
     together (the URDF's mimic pair, as one opening).  A fixed RGB-D camera across the table
-    looks back over it at the robot.  A break-beam between the
-    fingers' rubber pads drives the Palmar reflex: when it breaks, the fingers close and (by
-    default) the arm stops.  Everything but the names and numbers of the robot is
-    :class:`plugins.bodies.sapien_arm.SapienArmBody`, as Baxter's is.
-Randomisations
-    Block placements, drawn from a seeded generator: within view, apart, not occluded at rest.
-Ground truth (evaluation only)
-    Block poses, displacement, whether a block is held, the hand's world position, segmentation.
+    looks back over it at the robot.  A break-beam between the fingers' rubber pads drives the
+    Palmar reflex: when it breaks, the fingers close and (by default) the arm stops.  Everything
+    but the names and numbers of the robot is :class:`plugins.bodies.sapien_arm.SapienArmBody`,
+    as Baxter's is.
+Randomisations, ground truth
+    As every arm body's (``plugins.bodies.sapien_arm``).
 """
 from __future__ import annotations
 
