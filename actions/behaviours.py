@@ -161,10 +161,34 @@ class SelectCandidates(Leaf):
         return Status.SUCCESS
 
 
+def swept_groups(g, obj) -> np.ndarray:
+    """Per edge of ``g``: the intersection group (``GROUP_NAMES``) of its swept mask and depth
+    range with object ``obj``'s: 2 for the mask met, plus 1 for the depth range."""
+    mask = g.swept_intersects(obj.mask, obj.d_range, need_depth=False)
+    depth = g.swept_intersects(obj.mask, obj.d_range, need_mask=False)
+    return 2 * mask.astype(np.int8) + depth.astype(np.int8)
+
+
+def hand_groups(g, obj) -> np.ndarray:
+    """Per node of ``g``: the intersection group of its stored hand mask and depth range with
+    ``obj``'s (0 where the hand was not seen)."""
+    mask = g.candidates(obj.mask, obj.d_range, which="hand", need_depth=False)
+    depth = g.candidates(obj.mask, obj.d_range, which="hand", need_mask=False)
+    return 2 * mask.astype(np.int8) + depth.astype(np.int8)
+
+
+def obstacle_rule(leaf: Leaf):
+    """The learned rule of what keeps off an obstacle, or the default (mask and depth)."""
+    from ppsframework.choices import DEFAULT_OBSTACLE_RULE
+
+    return leaf.services.learned.obstacles or DEFAULT_OBSTACLE_RULE
+
+
 class AvoidObstacles(Leaf):
-    """Drop the candidate final nodes whose stored hand mask and depth range meet an obstacle,
-    any object seen at home but the target (beyond the paper); when every candidate would go,
-    keep them all.  Writes the obstacles for PlanPath."""
+    """Drop the candidate final nodes whose stored hand meets an obstacle (any object seen at
+    home but the target; beyond the paper) in a group the learned rule excludes (with nothing
+    learned: mask and depth); when every candidate would go, the rule's groups are given up in
+    its order, and at the last every candidate is kept.  Writes the obstacles for PlanPath."""
 
     reads = ("candidates", "objects", "target")
     writes = ("candidates", "obstacles")
@@ -174,13 +198,19 @@ class AvoidObstacles(Leaf):
         target = self.get("target")
         obstacles = [o for k, o in self.get("objects").items() if k != target.label]
         cand = np.asarray(self.get("candidates"))
-        keep = np.ones(len(cand), bool)
-        for o in obstacles:
-            keep &= ~g.candidates(o.mask, o.d_range, which="hand")[cand]  # per node: meets it
+        exclude = obstacle_rule(self).exclude
+        groups = [hand_groups(g, o)[cand] for o in obstacles]
         self.set("obstacles", obstacles)
-        if keep.any():
-            self.set("candidates", cand[keep])
-        self.feedback_message = f"{len(obstacles)} obstacles, {int((~keep).sum())} candidates meet them"
+        met = 0
+        for k in range(len(exclude)):
+            keep = np.ones(len(cand), bool)
+            for grp in groups:
+                keep &= ~np.isin(grp, exclude[k:])
+            met = met or int((~keep).sum())
+            if keep.any():
+                self.set("candidates", cand[keep])
+                break
+        self.feedback_message = f"{len(obstacles)} obstacles, {met} candidates meet them"
         return Status.SUCCESS
 
 
@@ -279,12 +309,22 @@ class PlanPath(Leaf):
         self.avoid_target = avoid_target
         self.avoid_obstacles = avoid_obstacles
 
-    def _obstacle_edges(self, g) -> np.ndarray:
-        """Every edge (the final ones too) whose swept mask and depth range meet an obstacle."""
-        bad = np.zeros(len(g.edges), bool)
-        for o in (self.get("obstacles") if self.has("obstacles") else []):
-            bad |= g.swept_intersects(o.mask, o.d_range)
-        return bad
+    def _obstacle_levels(self, g) -> list:
+        """(name, edges to leave out) for each step of giving up the learned rule's groups: every
+        edge (the final ones too) whose swept mask and depth range meet an obstacle in a group
+        the rule still excludes."""
+        rule = obstacle_rule(self)
+        obstacles = self.get("obstacles") if self.has("obstacles") else []
+        groups = [swept_groups(g, o) for o in obstacles]
+        out = []
+        for k in range(len(rule.exclude)):
+            bad = np.zeros(len(g.edges), bool)
+            for grp in groups:
+                bad |= np.isin(grp, rule.exclude[k:])
+            name = "obstacles" if len(rule.exclude) == 1 else \
+                "obstacles (" + ", ".join(GROUP_NAMES[x] for x in rule.exclude[k:]) + ")"
+            out.append((name, bad))
+        return out
 
     def update(self) -> Status:
         g = self.services.graph
@@ -304,10 +344,15 @@ class PlanPath(Leaf):
                 bad[final_edges] = False
                 levels.append((name, bad))
         if self.avoid_obstacles:  # every level keeps off the obstacles too, then the obstacles alone
-            blocked = self._obstacle_edges(g)
-            levels = [(f"obstacles, target {name}", bad | blocked) for name, bad in levels] + [("obstacles", blocked)]
+            obstacle_levels = self._obstacle_levels(g)
+            target_levels = levels
+            if obstacle_levels:  # (a learned rule may exclude nothing)
+                levels = []
+            for oname, blocked in obstacle_levels:
+                levels += [(f"{oname}, target {name}", bad | blocked) for name, bad in target_levels]
+                levels.append((oname, blocked))
             plan = dict(self.get("plan"))
-            plan["obstacle_edges"] = int(blocked.sum())
+            plan["obstacle_edges"] = int(obstacle_levels[0][1].sum()) if obstacle_levels else 0
             self.set("plan", plan)
         for level, bad in levels:
             path = g.shortest_path(nf, exclude_edges=np.nonzero(bad)[0])
@@ -689,6 +734,10 @@ def cosine(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.dot(a, b) / (na * nb))
 
 
+COSINE_BAND = 0.25
+"""The band about the rule's cosine a tie-break chooses in when the rule has none: half the
+step of the cosine table (``plugins.stages.grasp.COS_VALUES``)."""
+
 TIE_BREAKS = ("cosine", "longest_g")
 """How ChooseByCosine picks among the candidates: ``cosine``, the one whose C(g_f, o) is
 nearest the rule (the paper); ``longest_g``, among those whose cosine lies within the rule's
@@ -702,10 +751,19 @@ class ChooseByCosine(Leaf):
     tie-break ``longest_g`` (see ``TIE_BREAKS``) the choice within the rule's band goes to the
     gripper vector seen longest in (u, v): g's disparity part is a difference of mean disparities
     of two overlapping masks and its image part is the better measured one, so a short image
-    vector is one the cosine cannot be trusted on (a gripper pointing along the line of sight)."""
+    vector is one the cosine cannot be trusted on (a gripper pointing along the line of sight).
+
+    ``near_examples`` (beyond the paper) goes, within the band, to the candidate whose pose (every
+    joint but the wrist roll) is nearest a past success's (the learned wrist examples): the
+    approach the agent has seen work, and the pose whose nearest example's roll is the most
+    likely to serve."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
+
+    def __init__(self, name: str = "ChooseByCosine", near_examples: bool = False, **kwargs):
+        super().__init__(name, **kwargs)
+        self.near_examples = near_examples
 
     def update(self) -> Status:
         g = self.services.graph
@@ -729,8 +787,19 @@ class ChooseByCosine(Leaf):
             inside = np.nonzero(score <= rule.band)[0]
             if len(inside):
                 k = int(inside[np.argmax(np.linalg.norm(g.g[cand[inside], :2].astype(float), axis=1))])
+        near = {}
+        examples = self.services.learned.wrist_examples
+        if self.near_examples and examples:
+            inside = np.nonzero(score <= (rule.band if rule.band is not None else COSINE_BAND))[0]
+            if len(inside):
+                info = self.services.agent.info
+                qs = info.without_wrist(np.array([e.q for e in examples], float))
+                d = np.linalg.norm(info.without_wrist(g.q[cand[inside]].astype(float))[:, None, :] - qs[None],
+                                   axis=2).min(axis=1)
+                k = int(inside[int(np.argmin(d))])
+                tie, near = "near_examples", {"example_distance": float(d.min())}
         nf = int(cand[k])
-        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie,
+        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie, **near,
                 "g_f_image_length": float(np.linalg.norm(g.g[nf, :2])),
                 "centre_features": {name: float(f(g, self.get("situation"))[nf])
                                     for name, f in self.services.features.items() if f.kind == "centre"}}

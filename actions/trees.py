@@ -102,18 +102,23 @@ def act_and_classify(retries: int, prefix: str = "") -> list:
 
 def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bool = False,
                       offset: bool = False, retries: int = 12,
-                      label: str | None = None) -> py_trees.behaviour.Behaviour:
+                      label: str | None = None, avoid_obstacles: bool = False,
+                      near_examples: bool = False) -> py_trees.behaviour.Behaviour:
     """Grasp: candidates by the learned criterion; n_f by the learned cosine rule (or the
     nearest, ``approach="nearest"``); optionally an offset aim point; the Jacobian correction;
-    optionally the wrist roll of the nearest past success; optionally a pre-shape pose."""
+    optionally the wrist roll of the nearest past success; optionally a pre-shape pose;
+    ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the cosine rule
+    admits, the pose nearest a past success (beyond the paper)."""
     if approach not in ("cosine", "nearest"):
         raise ValueError(f"grasp approach {approach!r}; allowed: cosine, nearest")
     name = "Grasp" + approach.capitalize() + ("Preshape" if preshape else "") + \
-        ("Wrist" if wrist else "") + ("Offset" if offset else "")
+        ("Wrist" if wrist else "") + ("Offset" if offset else "") + ("AvoidObstacles" if avoid_obstacles else "") + \
+        ("NearExamples" if near_examples else "")
     root = py_trees.composites.Sequence(name, memory=True)
     children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label),
                 b.SelectCandidates("SelectCandidates"),
-                b.ChooseByCosine("ChooseByCosine") if approach == "cosine"
+                *([b.AvoidObstacles("AvoidObstacles")] if avoid_obstacles else []),
+                b.ChooseByCosine("ChooseByCosine", near_examples=near_examples) if approach == "cosine"
                 else b.ChooseFinalNode("ChooseByFeature", mode="feature")]
     if offset:
         children.append(b.OffsetTarget("OffsetTarget"))
@@ -122,7 +127,8 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
         children.append(b.WristFromExamples("WristFromExamples"))
     if preshape:
         children.append(b.Preshape("Preshape"))
-    children += [b.PlanPath("PlanPath", avoid_target=True), *act_and_classify(retries)]
+    children += [b.PlanPath("PlanPath", avoid_target=True, avoid_obstacles=avoid_obstacles),
+                 *act_and_classify(retries)]
     root.add_children(children)
     return root
 

@@ -64,6 +64,28 @@ class ApproachRule:
 
 
 @dataclass(frozen=True)
+class ObstacleRule:
+    """Which motions keep off an obstacle (learn_obstacles, beyond the paper): the intersection
+    groups (``ppsframework.features.GROUP_NAMES``: 3 mask and depth, 2 mask only, 1 depth only)
+    of a swept edge or a final hand with an obstacle that are left out of a plan, in the order
+    they are given up when no plan keeps off them all (the least likely to bump an obstacle
+    first)."""
+
+    exclude: tuple
+    names: tuple = ()
+
+    def __post_init__(self):
+        bad = [g for g in self.exclude if g not in (1, 2, 3)]
+        if bad:
+            raise ValueError(f"learned obstacles exclude = {list(self.exclude)}; allowed: groups 1, 2, 3 "
+                             "(depth only, mask only, mask and depth)")
+
+
+DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
+"""With nothing learned: keep off what meets an obstacle in mask and depth."""
+
+
+@dataclass(frozen=True)
 class WristExample:
     """A past success: q*_f (all joints) and the wrist roll it was made with."""
 
@@ -72,7 +94,7 @@ class WristExample:
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
-          "target_offset", "final_motion_limit", "stop_on_reflex", "aperture")
+          "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles")
 
 
 @dataclass(frozen=True)
@@ -95,6 +117,8 @@ class LearnedChoices:
     """Candidates farther than this (px) from the target centre are not chosen (fine_tune)."""
     stop_on_reflex: bool | None = None
     aperture: float | None = None
+    obstacles: ObstacleRule | None = None
+    """What keeps a motion off the obstacles (learn_obstacles; None: ``DEFAULT_OBSTACLE_RULE``)."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Choices of other keys (a third party's own), as their stages wrote them."""
 
@@ -122,6 +146,9 @@ class LearnedChoices:
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
+        if d.get("obstacles"):
+            r = d["obstacles"]
+            out["obstacles"] = ObstacleRule(tuple(int(g) for g in r["exclude"]), tuple(r.get("names", ())))
         for key in ("final_motion_limit", "stop_on_reflex", "aperture"):
             if d.get(key) is not None:
                 out[key] = d[key]

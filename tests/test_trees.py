@@ -452,6 +452,43 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     assert plan["tie_break"] == tie and np.isclose(plan["g_f_image_length"], np.hypot(*g.g[nodes[chosen], :2]))
 
 
+def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(graph):
+    # the same three candidates; a past success at node 20's pose with another wrist roll: the
+    # candidate nearest it in every joint but the roll is node 20 (C = -0.95, in the band); with
+    # the success at node 30's pose (outside the band) the nearest in the band goes instead
+    import copy
+
+    import actions.behaviours as b
+    from ppsframework.features import Situation
+
+    g = copy.copy(graph)
+    g.g = graph.g.copy()
+    nodes = np.array([10, 20, 30])
+    g.g[nodes] = [[0.0, 3.0, 0.0], [2.0, 6.0, 0.0], [9.0, 2.0, 0.0]]
+    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), g.c_palm[10].astype(float),
+                       np.array([0.0, -10.0, 0.0]))
+    situation = Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target.centre, np.full(g.n_nodes, -1))
+    for example_at, chosen in ((20, 20), (30, 20), (10, 10)):
+        q = g.q[example_at].astype(float).copy()
+        q[-1] += 2.0  # the roll does not count
+        _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+        leaf = b.ChooseByCosine("ChooseByCosine", near_examples=True)
+        leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0},
+                                                           "wrist_examples": [{"q": q.tolist(), "wrist": 0.5}]}))
+        leaf.tick_once()
+        plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+        assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == chosen, example_at
+        assert plan["tie_break"] == "near_examples"
+        d = np.linalg.norm(np.delete(g.q[chosen] - q, -1))
+        assert np.isclose(plan["example_distance"], d)
+    # no examples yet: the learned choice (here the paper's)
+    _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+    leaf = b.ChooseByCosine("ChooseByCosine", near_examples=True)
+    leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0}}))
+    leaf.tick_once()
+    assert py_trees.blackboard.Blackboard.storage[b.NS + "plan"]["tie_break"] == "cosine"
+
+
 def test_an_unknown_tie_break_is_named():
     import actions.behaviours as b
 

@@ -11,10 +11,11 @@ from ppsframework.learning import TwoClusters
 from ppsframework.records import TrialRecord, decode_rep, read_records, trial_records
 from ppsframework.representation import ObjectRep
 
-PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003, "practice": 1004, "practice2": 1005}
+PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003, "practice": 1004, "practice2": 1005,
+                     "practice3": 1006}
 """The seed's placement streams: the paper's 40 training and 40 test placements, "eval",
-further unseen placements for estimates tighter than 40 trials give, and "practice" and
-"practice2", fresh placements the agent may learn on after training, a round each (beyond the
+further unseen placements for estimates tighter than 40 trials give, and "practice" to
+"practice3", fresh placements the agent may learn on after training, a round each (beyond the
 paper)."""
 
 

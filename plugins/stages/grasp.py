@@ -32,6 +32,7 @@ from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
 from plugins.stages import common
+from plugins.stages.reach import obstacle_summary
 from plugins.stages.trials import outcome_counts, run_trials
 
 COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
@@ -104,6 +105,19 @@ class GraspParams:
     grasps (the agent's verdict; the paper: "any time new successes are achieved, they can be
     treated as new example grasps"), a wrist sweep's examples."""
     fine_from: str = stage_ref("")
+    n_blocks: int = bounded(1, ge=1)
+    """(``grasp`` stages) Blocks placed per trial; the first is the target unless ``target``
+    names one (beyond the paper: grasping among obstacles)."""
+    target: str = ""
+    """The target's label (the experimenter names it); empty: the largest object seen."""
+    avoid_obstacles: bool = False
+    """Keep the final hand and the path off every object but the target (beyond the paper)."""
+    near_examples: bool = False
+    """(cosine approach, with ``wrist``) Among the candidates the rule's band admits, the pose
+    nearest a wrist example's (beyond the paper); False: the learned tie-break."""
+    obstacles_from: str = stage_ref("")
+    """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
+    (``learn_obstacles``); empty: what meets one in mask and depth."""
     keep_learning: bool = True
     """With ``wrist``: each success joins the wrist examples for the trials after it (the
     paper's "successes found later join the examples"), which makes the trials sequential.
@@ -116,7 +130,7 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
                                            "intersection": p.intersection_from,
                                            "selection": p.selection_from})
     for key, stage in (("aperture", p.aperture_from), ("approach", p.approach_from),
-                       ("wrist_examples", p.wrist_from)):
+                       ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from)):
         if stage:
             learned.update(common.learned_choices(ctx, {key: stage}))
     if p.fine_from:
@@ -132,7 +146,8 @@ def _aperture(p, learned) -> float:
 
 
 def _tree_factory(p: GraspParams):
-    return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries)
+    return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
+                             p.target or None, p.avoid_obstacles, p.near_examples)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -291,6 +306,12 @@ class GraspStage(Stage):
             raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
         if params.wrist and not params.wrist_from:
             raise ValueError("grasp with wrist needs wrist_from (the stage that found the examples)")
+        if params.near_examples and not (params.approach == "cosine" and params.wrist):
+            raise ValueError("grasp near_examples needs approach: cosine and wrist: true (the examples "
+                             "are the wrist's)")
+        if params.obstacles_from and not params.avoid_obstacles:
+            raise ValueError("grasp obstacles_from needs avoid_obstacles: true (the rule is what the "
+                             "avoiding keeps off)")
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
@@ -301,12 +322,15 @@ class GraspStage(Stage):
         learned["wrist_examples"] = examples
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        places = common.placements(ctx, p.placements, p.trials, 1)
+        places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
         learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
                    after=(lambda rec: examples.extend(_new_example(TrialRecord.from_json(rec),
                                                                    ctx.agent.info.wrist_joint))) if learn else None)
-        return grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
+        out = grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
+        if p.n_blocks > 1:
+            out.update(obstacle_summary(ctx.records.records))
+        return out
 
     def report(self, run_dir, name, summary, records):
         from plugins.stages import grasp_figures

@@ -237,12 +237,16 @@ class ReachParams:
     avoid_obstacles: bool = False
     """Keep the final hand and the path off every object but the target (beyond the paper);
     the summary then counts the trials that moved an obstacle (ground truth)."""
+    obstacles_from: str = stage_ref("")
+    """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
+    (``learn_obstacles``); empty: what meets one in mask and depth."""
     watch: WatchParams = field(default_factory=WatchParams)
 
 
 def _reach_learned(ctx: StageContext, p: ReachParams) -> dict:
     return common.learned_choices(ctx, {"bump_detector": p.detector_from, "intersection": p.intersection_from,
-                                        "selection": p.selection_from, "push": p.push_from if p.push else ""})
+                                        "selection": p.selection_from, "push": p.push_from if p.push else "",
+                                        "obstacles": p.obstacles_from})
 
 
 def _reach_factory(p: ReachParams, push: bool | None = None):
@@ -264,6 +268,9 @@ class ReachStage(Stage):
                              "learned the centre feature)")
         if params.push and not params.push_from:
             raise ValueError("reach push needs push_from (the stage that learned the push-through length)")
+        if params.obstacles_from and not params.avoid_obstacles:
+            raise ValueError("reach obstacles_from needs avoid_obstacles: true (the rule is what the "
+                             "avoiding keeps off)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params

@@ -109,8 +109,13 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
                         ious=(out.get("outcome") or {}).get("ious", {}), other=result)
     truth = Truth(bool(block["displaced"]) if block else False, bool(block["held"]) if block else False, blocks,
                   _approach_truth(ctx, plan, name))
+    # among several objects, the others as the agent saw them at home: what learn_obstacles
+    # learns from (a one-object trial's record has no such field)
+    others = [encode_rep(o) for label, o in (out.get("objects") or {}).items()
+              if target is not None and label != target.label] if len(place.xy) > 1 else []
     rec = TrialRecord(i, place.xy, aperture, out["status"], out["failed_at"], plan, out.get("candidate_group"),
-                      encode_rep(target), dict(out.get("forward") or {}), out.get("grasp_check"), observed, truth)
+                      encode_rep(target), dict(out.get("forward") or {}), out.get("grasp_check"), observed, truth,
+                      {"obstacles": others} if others else {})
     frames = None
     if observed.outcome == "grasp":
         frames = {"forward": np.array(out.get("forward_frames") or []),

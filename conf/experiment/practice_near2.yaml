@@ -1,0 +1,24 @@
+# @package _global_
+# A third round of practice, with the policy it is tested with (issue 21, beyond the paper):
+# experiment=practice_near, then 80 fresh placements ("practice3") grasped choosing the pose
+# nearest a past success (near_examples), each success joining the examples, the failures among
+# them swept over the wrist roll (choosing as the trial did: the one example a sweep trial has is
+# the trial's own pose), and the grasp, frozen, on the test and eval placements with all
+# the examples.
+#   pps-run experiment=practice_near2 hydra.run.dir=<a run of experiment=practice_near, or a finished default run>
+defaults:
+  - practice_near
+curriculum:
+  stages:
+    grasp_practice3:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: practice3, keep_learning: true, trials: 80, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+    wrist_practice3:
+      type: wrist_search
+      params: {from_stage: grasp_practice3, placements: practice3, trials: 80, values: 17, near_examples: true, examples_from: failures, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+    grasp_test_near2:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
+    grasp_eval_near2:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
