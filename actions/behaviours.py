@@ -756,14 +756,18 @@ class ChooseByCosine(Leaf):
     ``near_examples`` (beyond the paper) goes, within the band, to the candidate whose pose (every
     joint but the wrist roll) is nearest a past success's (the learned wrist examples): the
     approach the agent has seen work, and the pose whose nearest example's roll is the most
-    likely to serve."""
+    likely to serve; ``near_band`` > 0 replaces the rule's band for that choice."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
 
-    def __init__(self, name: str = "ChooseByCosine", near_examples: bool = False, **kwargs):
+    def __init__(self, name: str = "ChooseByCosine", near_examples: bool = False, near_band: float = 0.0,
+                 **kwargs):
         super().__init__(name, **kwargs)
+        if not near_band >= 0:
+            raise ValueError(f"ChooseByCosine near_band = {near_band}; allowed: >= 0 (0: the rule's band)")
         self.near_examples = near_examples
+        self.near_band = float(near_band)
 
     def update(self) -> Status:
         g = self.services.graph
@@ -790,7 +794,8 @@ class ChooseByCosine(Leaf):
         near = {}
         examples = self.services.learned.wrist_examples
         if self.near_examples and examples:
-            inside = np.nonzero(score <= (rule.band if rule.band is not None else COSINE_BAND))[0]
+            band = self.near_band or (rule.band if rule.band is not None else COSINE_BAND)
+            inside = np.nonzero(score <= band)[0]
             if len(inside):
                 info = self.services.agent.info
                 qs = info.without_wrist(np.array([e.q for e in examples], float))

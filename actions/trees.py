@@ -103,12 +103,12 @@ def act_and_classify(retries: int, prefix: str = "") -> list:
 def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bool = False,
                       offset: bool = False, retries: int = 12,
                       label: str | None = None, avoid_obstacles: bool = False,
-                      near_examples: bool = False) -> py_trees.behaviour.Behaviour:
+                      near_examples: bool = False, near_band: float = 0.0) -> py_trees.behaviour.Behaviour:
     """Grasp: candidates by the learned criterion; n_f by the learned cosine rule (or the
     nearest, ``approach="nearest"``); optionally an offset aim point; the Jacobian correction;
     optionally the wrist roll of the nearest past success; optionally a pre-shape pose;
     ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the cosine rule
-    admits, the pose nearest a past success (beyond the paper)."""
+    admits (or within ``near_band`` of it), the pose nearest a past success (beyond the paper)."""
     if approach not in ("cosine", "nearest"):
         raise ValueError(f"grasp approach {approach!r}; allowed: cosine, nearest")
     name = "Grasp" + approach.capitalize() + ("Preshape" if preshape else "") + \
@@ -118,7 +118,7 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
     children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label),
                 b.SelectCandidates("SelectCandidates"),
                 *([b.AvoidObstacles("AvoidObstacles")] if avoid_obstacles else []),
-                b.ChooseByCosine("ChooseByCosine", near_examples=near_examples) if approach == "cosine"
+                b.ChooseByCosine("ChooseByCosine", near_examples=near_examples, near_band=near_band) if approach == "cosine"
                 else b.ChooseFinalNode("ChooseByFeature", mode="feature")]
     if offset:
         children.append(b.OffsetTarget("OffsetTarget"))

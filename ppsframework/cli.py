@@ -190,7 +190,11 @@ def seeds_main(argv: list[str] | None = None) -> None:
                     help="run directories, or directories holding them at any depth (a Hydra sweep's)")
     ap.add_argument("--out", type=Path, default=None,
                     help="where seeds.md and figures/seeds.png go (default: the runs' common parent)")
+    ap.add_argument("--unseen", default=None, metavar="STAGE[,STAGE...]",
+                    help="the grasp stages on the test and eval placements pooled as the unseen figure "
+                         "(default: grasp_test,grasp_eval), e.g. a practised policy's own")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    unseen = [x for x in (args.unseen or "").split(",") if x] or None
     out = args.out
     if out is None:
         from ppsframework.seeds import find_runs
@@ -203,7 +207,7 @@ def seeds_main(argv: list[str] | None = None) -> None:
         parents = {d.resolve().parent for d in found}
         out = parents.pop() if len(parents) == 1 else Path(".")
     try:
-        path = write_seeds_report(args.runs, out)
+        path = write_seeds_report(args.runs, out, unseen)
     except (FileNotFoundError, ValueError) as e:
         print(f"pps-seeds: {e}", file=sys.stderr)
         raise SystemExit(2)

@@ -113,13 +113,28 @@ UNSEEN = {"grasp_test": "test", "grasp_eval": "eval"}
 """The stages whose grasps are the unseen figure, and the placements each must have grasped on."""
 
 
-def unseen_grasps(run: dict) -> dict:
+def check_unseen_stages(runs: list[dict], stages: list[str]) -> None:
+    """Refuse, before anything is written, ``--unseen`` stages that are not grasp stages on the
+    test or eval placements in every run (naming what the runs have that are)."""
+    for run in runs:
+        fit = sorted(n for n, s in run["stages"].items() if isinstance(s, dict) and "grasp_rate" in s
+                     and s.get("placements") in ("test", "eval"))
+        bad = [n for n in stages if n not in fit]
+        if bad:
+            raise ValueError(f"--unseen {','.join(bad)}: not a finished grasp stage on the test or eval placements "
+                             f"of {run['dir']}; allowed: {', '.join(fit) or 'none'}")
+
+
+def unseen_grasps(run: dict, stages: list[str] | None = None) -> dict:
     """A run's grasp trials on unseen placements, pooled over ``grasp_test`` (the test
-    placements) and ``grasp_eval`` (the eval placements, ``experiment=eval``): trials, the
-    agent's grasps, ground truth's, and which stages they came from."""
+    placements) and ``grasp_eval`` (the eval placements, ``experiment=eval``), or over the named
+    ``stages`` (a policy's own, e.g. an experiment's practised grasp; see
+    :func:`check_unseen_stages`): trials, the agent's grasps, ground truth's, and which stages
+    they came from."""
     out = {"trials": 0, "grasp": 0, "true_grasp": 0, "stages": []}
+    want = {n: ("test", "eval") for n in stages} if stages else {n: (p,) for n, p in UNSEEN.items()}
     for name, summary in run["stages"].items():
-        if (name in UNSEEN and isinstance(summary, dict) and summary.get("placements") == UNSEEN[name]
+        if (name in want and isinstance(summary, dict) and summary.get("placements") in want[name]
                 and "grasp_rate" in summary):
             for key in ("trials", "grasp", "true_grasp"):
                 out[key] += int(summary.get(key, 0))
@@ -127,13 +142,13 @@ def unseen_grasps(run: dict) -> dict:
     return out
 
 
-def unseen_table(runs: list[dict]) -> list[str]:
+def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]:
     """Grasping on unseen placements (test + eval), per run and pooled over the runs, each rate
     with its 95% Wilson interval: the one number for "how well does it grasp a block it has
     never seen there"."""
     from ppsframework.learning import wilson_interval
 
-    per = [unseen_grasps(r) for r in runs]
+    per = [unseen_grasps(r, stages) for r in runs]
     if not any(u["trials"] for u in per):
         return []
 
@@ -184,12 +199,15 @@ def plot(runs: list[dict], rows: list[dict], path: Path) -> Path | None:
     return path
 
 
-def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
-    """``seeds.md`` (and ``figures/seeds.png``) in ``out_dir`` for the given runs."""
+def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | None = None) -> Path:
+    """``seeds.md`` (and ``figures/seeds.png``) in ``out_dir`` for the given runs; ``unseen``
+    names the stages pooled as the unseen figure (default: grasp_test and grasp_eval)."""
     if not run_dirs:
         raise ValueError("no run directories given")
     run_dirs = find_runs(run_dirs)
     runs = sorted((load_run(d) for d in run_dirs), key=lambda r: (str(r["seed"]), str(r["dir"])))
+    if unseen:
+        check_unseen_stages(runs, unseen)
     rows = figure_rows(runs)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -197,7 +215,7 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path) -> Path:
     lines = ["# ppsframework: runs side by side", "",
              *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']}"
                + (f"; overrides: {' '.join(r['overrides'])}" if r.get("overrides") else "") + ")" for r in runs], "",
-             *table(runs, rows), "", *unseen_table(runs)]
+             *table(runs, rows), "", *unseen_table(runs, unseen)]
     if fig is not None:
         lines += ["![rates per seed](figures/seeds.png)", ""]
     out = out_dir / "seeds.md"

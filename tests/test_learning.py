@@ -531,3 +531,16 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     assert extra_examples(ctx, ["wrist_practice"]) == sweep
     assert extra_examples(ctx, ["grasp_practice"]) == [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
     assert extra_examples(ctx, []) == []
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"near_examples": True, "wrist": False}, "near_examples needs approach: cosine and wrist: true"),
+    ({"near_band": 0.5}, "near_band needs near_examples: true"),
+    ({"near_examples": True, "near_band": 3.0}, r"near_band.*3.0"),
+])
+def test_a_grasp_choosing_near_the_examples_is_checked_before_work(params, message):
+    from ppsframework.config import ConfigError
+
+    base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
+    with pytest.raises((ConfigError, ValueError), match=message):
+        build_plugin_manager().create("stage", "grasp", {**base, **params})

@@ -161,3 +161,31 @@ def test_unseen_grasping_pools_test_and_eval_placements_with_intervals(tmp_path)
     # seed 0: 120 of 160 = 75% (68%-81%); pooled: 200 of 320 = 62.5%
     assert "| grasp (agent) | 75.0% (68%–81%) of 160 | 50.0% (42%–58%) of 160 | 62.5% (57%–68%) of 320 |" in text
     assert "| held (ground truth) | 75.6% " in text
+
+
+def test_unseen_stages_can_be_named_and_bad_names_are_refused_before_writing(tmp_path):
+    """--unseen pools the named stages (a practised policy's) instead of grasp_test and
+    grasp_eval; a stage that is not a grasp on the test or eval placements is refused, naming
+    the stages that are, and nothing is written."""
+    from ppsframework.cli import seeds_main
+
+    def stages(test, eval_, test2, eval2):
+        def grasp(place, n, k):
+            return {"placements": place, "grasp_rate": k / n, "trials": n, "grasp": k, "true_grasp": k}
+        return {"grasp_test": grasp("test", 40, test), "grasp_eval": grasp("eval", 120, eval_),
+                "grasp_test_near": grasp("test", 40, test2), "grasp_eval_near": grasp("eval", 120, eval2),
+                "grasp_practice": grasp("practice", 80, 60)}
+
+    a = _fake_run(tmp_path / "seed=0", 0, stages(20, 60, 30, 90))
+    text = write_seeds_report([a], tmp_path, ["grasp_test_near", "grasp_eval_near"]).read_text()
+    assert "## Grasping on unseen placements (grasp_eval_near + grasp_test_near)" in text
+    assert "| grasp (agent) | 75.0% (68%–81%) of 160 | 75.0% (68%–81%) of 160 |" in text
+    (tmp_path / "seeds.md").unlink()
+    for bad in ("grasp_practice", "grasp_nope"):
+        with pytest.raises(SystemExit) as e:
+            seeds_main([str(a), "--out", str(tmp_path), "--unseen", f"grasp_test_near,{bad}"])
+        assert e.value.code == 2
+    assert not (tmp_path / "seeds.md").exists()
+    with pytest.raises(ValueError, match=r"--unseen grasp_practice: .*allowed: grasp_eval, grasp_eval_near, "
+                                         r"grasp_test, grasp_test_near"):
+        write_seeds_report([a], tmp_path, ["grasp_practice"])

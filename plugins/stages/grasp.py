@@ -115,6 +115,9 @@ class GraspParams:
     near_examples: bool = False
     """(cosine approach, with ``wrist``) Among the candidates the rule's band admits, the pose
     nearest a wrist example's (beyond the paper); False: the learned tie-break."""
+    near_band: float = bounded(0.0, ge=0.0, le=2.0)
+    """With ``near_examples``: the band about the rule's cosine it chooses in (0: the rule's
+    own, the cosine table's bin)."""
     obstacles_from: str = stage_ref("")
     """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
     (``learn_obstacles``); empty: what meets one in mask and depth."""
@@ -147,7 +150,7 @@ def _aperture(p, learned) -> float:
 
 def _tree_factory(p: GraspParams):
     return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
-                             p.target or None, p.avoid_obstacles, p.near_examples)
+                             p.target or None, p.avoid_obstacles, p.near_examples, p.near_band)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -309,6 +312,8 @@ class GraspStage(Stage):
         if params.near_examples and not (params.approach == "cosine" and params.wrist):
             raise ValueError("grasp near_examples needs approach: cosine and wrist: true (the examples "
                              "are the wrist's)")
+        if params.near_band and not params.near_examples:
+            raise ValueError("grasp near_band needs near_examples: true (the band is that choice's)")
         if params.obstacles_from and not params.avoid_obstacles:
             raise ValueError("grasp obstacles_from needs avoid_obstacles: true (the rule is what the "
                              "avoiding keeps off)")
