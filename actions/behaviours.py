@@ -850,10 +850,20 @@ class Preshape(Leaf):
 
 class WristFromExamples(Leaf):
     """The wrist roll's value for the whole trajectory: copied from the nearest past success
-    (distance over the other joints of q*_f)."""
+    (distance over the other joints of q*_f).  With ``by_shape`` > 0 (beyond the paper) the
+    distance adds ``by_shape`` times the distance between the target's major-axis vector o and
+    the one seen at the example (image px and disparity), so that an object seen differently (a
+    block lying down) takes its roll from examples on objects seen like it; examples with no o
+    recorded are then left out, unless none has one."""
 
-    reads = ("q_final", "plan")
+    reads = ("q_final", "plan", "target")
     writes = ("wrist", "plan")
+
+    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, **kwargs):
+        super().__init__(name, **kwargs)
+        if not by_shape >= 0:
+            raise ValueError(f"WristFromExamples by_shape = {by_shape}; allowed: >= 0 (0: joints only)")
+        self.by_shape = float(by_shape)
 
     def update(self) -> Status:
         examples = self.services.learned.wrist_examples
@@ -863,9 +873,17 @@ class WristFromExamples(Leaf):
         q = np.asarray(self.get("q_final"), float)
         qs = np.array([e.q for e in examples], float)
         info = self.services.agent.info
-        k = int(np.argmin(np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)))
+        d = np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)
+        shaped = {}
+        if self.by_shape and self.has("target") and any(e.o is not None for e in examples):
+            o = np.asarray(self.get("target").o, float)
+            dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
+            d = d + self.by_shape * dist_o
+        k = int(np.argmin(d))
+        if self.by_shape and np.isfinite(d[k]) and examples[k].o is not None:
+            shaped = {"wrist_shape_distance": float(np.linalg.norm(examples[k].o - np.asarray(self.get("target").o)))}
         plan = dict(self.get("plan"))
-        plan.update({"wrist": examples[k].wrist, "wrist_example": k})
+        plan.update({"wrist": examples[k].wrist, "wrist_example": k, **shaped})
         self.set("wrist", float(examples[k].wrist))
         self.set("plan", plan)
         return Status.SUCCESS

@@ -87,10 +87,12 @@ DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
 
 @dataclass(frozen=True)
 class WristExample:
-    """A past success: q*_f (all joints) and the wrist roll it was made with."""
+    """A past success: q*_f (all joints), the wrist roll it was made with and, where known, the
+    target's major-axis vector o as the agent saw it then (for a choice by shape)."""
 
     q: np.ndarray
     wrist: float
+    o: np.ndarray | None = None
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
@@ -142,7 +144,8 @@ class LearnedChoices:
             out["approach"] = ApproachRule.from_dict(d["approach"])
         if d.get("push") is not None:
             out["push"] = d["push"]
-        out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"])
+        out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"],
+                                                   None if e.get("o") is None else np.asarray(e["o"], float))
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])

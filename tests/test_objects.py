@@ -18,11 +18,37 @@ from ppsframework.plugins import build_plugin_manager
     ({"objects": ["three_blocks"]}, r"scene 'three_blocks' has 3 objects; allowed: scenes of one object"),
     ({"objects": ["cylinder", "cylinder"]}, r"allowed: distinct scene names"),
     ({"keep_learning": True}, r"keep_learning = True; allowed: False"),
+    ({"wrist_by_shape": 0.01, "wrist": False}, r"wrist_by_shape needs wrist: true"),
+    ({"type": "practice_objects", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
+    ({"type": "practice_objects", "values": 1}, r"values"),
 ])
 def test_bad_objects_are_refused_naming_what_is_allowed(params, message):
     base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
+    params = dict(params)
+    kind = params.pop("type", "grasp_objects")
     with pytest.raises((ConfigError, ValueError), match=message):
-        build_plugin_manager().create("stage", "grasp_objects", {**base, **params})
+        build_plugin_manager().create("stage", kind, {**base, **params})
+
+
+def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_path):
+    """An example a wrist sweep learned before examples kept the target's axis gets it from
+    the sweep's records of its source trial; one that has it keeps its own."""
+    from ppsframework.records import RecordLog
+    from plugins.stages.grasp import with_target_axes
+
+    log = RecordLog(tmp_path / "records" / "wrist_search.jsonl")
+    for src, o in ((3, [0.0, -10.0, 8.0]), (3, [0.0, -10.0, 8.0]), (7, [-5.0, -12.0, -4.0])):
+        log.append({"i": 0, "source_trial": src, "target": {"label": "green", "o": o}})
+    log.close()
+
+    class Ctx:
+        run_dir = tmp_path
+
+    examples = [{"q": [0.0], "wrist": 1.0, "source_trial": 7}, {"q": [0.0], "wrist": 2.0, "source_trial": 3},
+                {"q": [0.0], "wrist": 3.0, "source_trial": 3, "o": [1.0, 1.0, 1.0]}]
+    out = with_target_axes(Ctx(), "wrist_search", examples)
+    assert [e["o"] for e in out] == [[-5.0, -12.0, -4.0], [0.0, -10.0, 8.0], [1.0, 1.0, 1.0]]
+    assert "o" not in examples[0], "the learned examples themselves are not changed"
 
 
 def test_a_scene_swap_puts_the_objects_on_the_table_and_back(body, world):
@@ -91,3 +117,72 @@ def test_grasp_objects_on_a_finished_run_adds_a_generalisation_table(tiny_run, t
     assert sum(r["observed"]["grasp"] for r in recs) == sum(row["grasp"] for row in table.values())
     assert all({p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl") if p.name in before}[k] == v
                for k, v in before.items())
+
+
+@pytest.mark.slow
+def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis(tiny_run, tmp_path):
+    """Appended to a finished tiny run: practice_objects grasps each object on practice
+    placements, sweeps the failures that bumped it, and learns examples with the target's axis;
+    grasp_objects then uses them by shape.  Stopped partway and resumed, it records what the
+    uninterrupted run did."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from ppsframework.curriculum import run_curriculum
+    from ppsframework.world import build_world
+    from tests.conftest import compose
+
+    d = tmp_path / "run"
+    shutil.copytree(tiny_run, d)
+    GlobalHydra.instance().clear()
+    cfg = compose(["curriculum=tiny"])
+    GlobalHydra.instance().clear()
+    stages = OmegaConf.to_container(cfg.curriculum.stages)
+    policy = {"approach": "cosine", "preshape": True, "wrist": True, "offset": True, "objects": ["one_block", "block_lying"],
+              "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
+              "wrist_from": "wrist_search", "fine_from": "fine_tune"}
+    stages["practice_objects"] = {"type": "practice_objects", "params": {**policy, "trials": 3, "values": 3}}
+    stages["grasp_objects"] = {"type": "grasp_objects", "params": {
+        **policy, "trials": 2, "extra_examples_from": ["practice_objects"]}}
+    cfg.curriculum.stages = stages
+    plugins = build_plugin_manager()
+    holder = {}
+
+    def make_world():
+        holder["w"] = build_world(cfg, plugins)
+        return holder["w"]
+
+    def run():
+        try:
+            return run_curriculum(cfg, d, plugins, make_world, log=lambda m: None)
+        finally:
+            if "w" in holder:
+                holder["w"].body.close()
+
+    out = run()
+    path = d / "records" / "practice_objects.jsonl"
+    full = path.read_text()
+    recs = [json.loads(x) for x in full.splitlines()]
+    # a crash partway (records kept, no checkpoint), in the second object's practice or later
+    cut = len(recs) // 2 + 1
+    path.write_text("".join(x + "\n" for x in full.splitlines()[:cut]))
+    for stage in ("practice_objects", "grasp_objects"):
+        (d / "checkpoints" / f"{stage}.json").unlink()
+    (d / "records" / "grasp_objects.jsonl").unlink()
+    again = run()
+    assert path.read_text() == full
+    assert again["stages"]["practice_objects"]["new_examples"] == out["stages"]["practice_objects"]["new_examples"]
+    practice = [r for r in recs if r["phase"] == "practice"]
+    assert [r["object"] for r in practice] == ["one_block"] * 3 + ["block_lying"] * 3
+    assert [r["i"] for r in recs] == list(range(len(recs)))
+    # every practice trial that bumped without grasping is swept over the three rolls, on its own object
+    for r in practice:
+        swept = [s for s in recs if s["phase"] == "sweep" and s["source_trial"] == r["i"]]
+        failed = r["observed"]["bump_any"] and not r["observed"]["grasp"]
+        assert len(swept) == (3 if failed else 0) and all(s["object"] == r["object"] for s in swept)
+        assert all(s["placement"] == r["placement"] for s in swept)
+    summary = out["stages"]["practice_objects"]
+    learned = json.loads((d / "checkpoints" / "practice_objects.json").read_text())["learned"]["wrist_examples"]
+    assert sum(summary["new_examples"].values()) == len(learned)
+    assert all(len(e["o"]) == 3 for e in learned)
+    assert summary["sweep_trials"] == len(recs) - 6
+    assert list(out["stages"]["grasp_objects"]["generalisation"]) == ["one_block", "block_lying"]

@@ -645,3 +645,30 @@ def test_obstacles_keep_the_final_hand_and_the_path_off_them(graph):
         "cyan", np.ones_like(blocker), np.array([-100.0, 100.0]), np.zeros(3), np.zeros(3))}})
     leaf.tick_once()
     assert set(py_trees.blackboard.Blackboard.storage[b.NS + "candidates"].tolist()) == set(cand.tolist())
+
+
+def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
+    """by_shape weighs the target's axis o: a joint-nearer example on an object seen otherwise
+    (o across the image, a block lying down) loses to one seen like the target; examples
+    without o drop out then; by_shape 0 is the paper's nearest in the joints."""
+    import actions.behaviours as b
+
+    q = graph.q[50].astype(float)
+    upright, lying = np.array([0.0, -10.8, 8.3]), np.array([-5.0, -12.0, -4.7])
+    near, far = q + 0.01, q + 0.2
+    examples = [{"q": near.tolist(), "wrist": 1.0, "o": lying.tolist()},
+                {"q": far.tolist(), "wrist": 2.0, "o": upright.tolist()},
+                {"q": q.tolist(), "wrist": 3.0}]  # joint-nearest of all, no o
+    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.zeros(3), upright + 0.5)
+    chosen = {}
+    for by_shape in (0.0, 0.05):
+        _write_blackboard({"q_final": q, "plan": {}, "target": target})
+        leaf = b.WristFromExamples("WristFromExamples", by_shape=by_shape)
+        leaf.setup(services=_services(ScriptedAgent(), graph, {"wrist_examples": examples}))
+        leaf.tick_once()
+        chosen[by_shape] = py_trees.blackboard.Blackboard.storage[b.NS + "wrist"]
+        plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+    assert chosen == {0.0: 3.0, 0.05: 2.0}
+    assert np.isclose(plan["wrist_shape_distance"], np.linalg.norm([0.5, 0.5, 0.5]))
+    with pytest.raises(ValueError, match=r"by_shape = -1.0; allowed: >= 0"):
+        b.WristFromExamples("WristFromExamples", by_shape=-1.0)

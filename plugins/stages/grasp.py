@@ -115,6 +115,11 @@ class GraspParams:
     near_examples: bool = False
     """(cosine approach, with ``wrist``) Among the candidates the rule's band admits, the pose
     nearest a wrist example's (beyond the paper); False: the learned tie-break."""
+    wrist_by_shape: float = bounded(0.0, ge=0.0)
+    """(with ``wrist``) The weight, in rad per unit of o, of the target's major-axis vector o in
+    the distance to a wrist example (beyond the paper: an object seen otherwise than the
+    examples' takes its roll from examples of objects seen like it); 0: the joints only (the
+    paper)."""
     near_band: float = bounded(0.0, ge=0.0, le=2.0)
     """With ``near_examples``: the band about the rule's cosine it chooses in (0: the rule's
     own, the cosine table's bin)."""
@@ -136,6 +141,8 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
                        ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from)):
         if stage:
             learned.update(common.learned_choices(ctx, {key: stage}))
+    if p.wrist_by_shape and learned.get("wrist_examples"):
+        learned["wrist_examples"] = with_target_axes(ctx, p.wrist_from, learned["wrist_examples"])
     if p.fine_from:
         fine = ctx.artifacts.learned(p.fine_from)
         for key in ("final_motion_limit", "target_offset", "stop_on_reflex"):
@@ -150,7 +157,8 @@ def _aperture(p, learned) -> float:
 
 def _tree_factory(p: GraspParams):
     return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
-                             p.target or None, p.avoid_obstacles, p.near_examples, p.near_band)
+                             p.target or None, p.avoid_obstacles, p.near_examples, p.near_band,
+                             p.wrist_by_shape)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -304,23 +312,12 @@ class GraspStage(Stage):
 
     def __init__(self, params: GraspParams):
         super().__init__(params)
-        _tree_factory(params)()  # validates the method
-        if params.approach == "cosine" and not params.approach_from:
-            raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
-        if params.wrist and not params.wrist_from:
-            raise ValueError("grasp with wrist needs wrist_from (the stage that found the examples)")
-        if params.near_examples and not (params.approach == "cosine" and params.wrist):
-            raise ValueError("grasp near_examples needs approach: cosine and wrist: true (the examples "
-                             "are the wrist's)")
-        if params.near_band and not params.near_examples:
-            raise ValueError("grasp near_band needs near_examples: true (the band is that choice's)")
-        if params.obstacles_from and not params.avoid_obstacles:
-            raise ValueError("grasp obstacles_from needs avoid_obstacles: true (the rule is what the "
-                             "avoiding keeps off)")
+        check_policy(params)
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from)
+        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from,
+                                                                             bool(p.wrist_by_shape))
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
                 examples += _new_example(r, ctx.agent.info.wrist_joint)
@@ -349,6 +346,26 @@ class GraspStage(Stage):
                 *grasp_figures.approach_lines(run_dir, name, records)]
 
 
+def check_policy(params: GraspParams) -> None:
+    """Refuse, before any work, a grasp policy whose options do not fit together, naming what
+    each needs (every stage that grasps with a ``GraspParams`` policy asks this)."""
+    _tree_factory(params)()  # validates the method
+    if params.approach == "cosine" and not params.approach_from:
+        raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
+    if params.wrist and not params.wrist_from:
+        raise ValueError("grasp with wrist needs wrist_from (the stage that found the examples)")
+    if params.near_examples and not (params.approach == "cosine" and params.wrist):
+        raise ValueError("grasp near_examples needs approach: cosine and wrist: true (the examples "
+                         "are the wrist's)")
+    if params.wrist_by_shape and not params.wrist:
+        raise ValueError("grasp wrist_by_shape needs wrist: true (it weighs the wrist example's choice)")
+    if params.near_band and not params.near_examples:
+        raise ValueError("grasp near_band needs near_examples: true (the band is that choice's)")
+    if params.obstacles_from and not params.avoid_obstacles:
+        raise ValueError("grasp obstacles_from needs avoid_obstacles: true (the rule is what the "
+                         "avoiding keeps off)")
+
+
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:
     """A grasp stage's params and the learned choices it grasps with: the stages its ``*_from``
     name, and the fine-tuned stop on the reflex unless the stage sets its own."""
@@ -364,14 +381,27 @@ def grasp_params(p, **changes) -> GraspParams:
     return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
 
 
-def extra_examples(ctx: StageContext, stages: list[str]) -> list[dict]:
+def with_target_axes(ctx: StageContext, stage: str, examples: list[dict]) -> list[dict]:
+    """``stage``'s wrist examples, each with the target's major axis o as the agent saw it on the
+    example's placement: an example that has none (a sweep learned before examples kept it) takes
+    it from the sweep's own records of its source trial."""
+    if all(e.get("o") is not None for e in examples):
+        return list(examples)
+    seen = {r["source_trial"]: r["target"]["o"] for r in common.records_of(ctx, stage)
+            if r.get("source_trial") is not None and r.get("target")}
+    return [e if e.get("o") is not None or e.get("source_trial") not in seen
+            else {**e, "o": seen[e["source_trial"]]} for e in examples]
+
+
+def extra_examples(ctx: StageContext, stages: list[str], axes: bool = False) -> list[dict]:
     """The wrist examples that finished ``stages`` give (``extra_examples_from``): a wrist
-    sweep's (what it learned), a grasp stage's successes (the agent's verdict) otherwise."""
+    sweep's (what it learned; with ``axes``, each with the target's axis, see
+    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise."""
     out: list[dict] = []
     for stage in stages:
         swept = ctx.artifacts.learned(stage).get("wrist_examples")
         if swept is not None:
-            out += list(swept)
+            out += with_target_axes(ctx, stage, swept) if axes else list(swept)
             continue
         for r in common.trials_of(ctx, stage):
             out += _new_example(r, ctx.agent.info.wrist_joint)
@@ -386,7 +416,8 @@ def _new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
     if q is None:
         return []
     wrist = rec.plan.get("wrist", q[wrist_joint])
-    return [{"q": q, "wrist": float(wrist)}]
+    axis = (rec.target or {}).get("o")  # the target's major axis as seen (a choice by shape)
+    return [{"q": q, "wrist": float(wrist), **({"o": axis} if axis is not None else {})}]
 
 
 # ---------------------------------------------------------------------------- compare_approaches
@@ -604,17 +635,22 @@ class WristSearchStage(Stage):
                 "learned": {"wrist_examples": examples}}
 
 
-def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1) -> dict | None:
+def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1,
+                  axis: bool = False) -> dict | None:
     """The wrist example a swept trial teaches: the centre of the longest run of rolls that
-    grasped.  None when it teaches nothing about the roll: no roll grasped (and the trial itself
-    was not a grasp), or every roll did (the roll does not matter at that pose, and the sweep's
-    centre would be copied to poses where it does)."""
+    grasped (with ``axis``, and the target's major axis o as seen).  None when it teaches
+    nothing about the roll: no roll grasped (and the trial itself was not a grasp), or every roll
+    did (the roll does not matter at that pose, and the sweep's centre would be copied to poses
+    where it does)."""
     run = _longest_run(ok)
     if (run is None and not rec.observed.grasp) or (ok and all(ok)):
         return None
     centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][wrist_joint])
-    return {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
-            "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
+    out = {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
+           "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
+    if axis and (rec.target or {}).get("o") is not None:
+        out["o"] = rec.target["o"]
+    return out
 
 
 def placement_of(rec: TrialRecord, places: list) -> object:

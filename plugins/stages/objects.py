@@ -9,15 +9,19 @@ orientations" as future work.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from actions.trees import write_tree
 from ppsframework.config import bounded
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
-from ppsframework.records import trial_records
+from ppsframework.records import TrialRecord, trial_records
 from plugins.stages import common
-from plugins.stages.grasp import GraspParams, _aperture, _tree_factory, learned_policy
+from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy, extra_examples,
+                                  grasp_params, learned_policy, wrist_example)
 from plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
@@ -42,7 +46,7 @@ class GraspObjectsStage(Stage):
         from ppsframework.world import load_scene
 
         super().__init__(params)
-        _tree_factory(params)()
+        check_policy(params)
         if params.keep_learning:
             raise ValueError("grasp_objects keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
@@ -58,7 +62,8 @@ class GraspObjectsStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        learned["wrist_examples"] = list(learned.get("wrist_examples", []))
+        learned["wrist_examples"] = list(learned.get("wrist_examples", [])) + \
+            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         n = self.params.trials
@@ -108,6 +113,102 @@ class GraspObjectsStage(Stage):
         return lines + ["", f"![grasp and bump by object]({rel})", ""]
 
 
+@dataclass
+class PracticeObjectsParams(GraspObjectsParams):
+    placements: str = "practice"
+    """Fresh placements the agent may learn on (never the eval ones)."""
+    trials: int = bounded(20, ge=1)
+    """Practice grasps per object."""
+    keep_learning: bool = True
+    values: int = bounded(9, ge=2)
+    """Wrist rolls in the sweep of each failed practice grasp, evenly over the last joint's range."""
+
+
+class PracticeObjectsStage(GraspObjectsStage):
+    """Learning on a mix of objects (the paper's future work): for each object of ``objects`` in
+    turn, the learned grasp on fresh practice placements, each success joining the wrist
+    examples with the target's major axis as seen (so a grasp with ``wrist_by_shape`` takes its
+    roll from objects seen alike), then each practice trial that bumped the object without
+    grasping it repeated over a sweep of the wrist roll, the centre of its longest successful
+    run a new example.  Learns those new examples of every object (``wrist_examples``, for a
+    later stage's ``extra_examples_from``); its summary's ``generalisation`` table is the
+    practice grasps', ``new_examples`` the examples each object gave."""
+
+    def __init__(self, params: PracticeObjectsParams):
+        if params.placements == "eval":
+            raise ValueError("practice_objects placements = 'eval'; allowed: a stream other than eval "
+                             "(the unseen placements evaluations use)")
+        super().__init__(dataclasses.replace(params, keep_learning=False))
+        self.params = params
+
+    def run(self, ctx: StageContext) -> dict:
+        p, learned = learned_policy(ctx, self.params)
+        joint = ctx.agent.info.wrist_joint
+        examples = list(learned.get("wrist_examples", [])) + \
+            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
+        new: list[dict] = []
+        per_object: dict[str, int] = {}
+        lim = ctx.agent.info.limits[joint]
+        rolls = np.linspace(lim[0], lim[1], self.params.values)
+        make = _tree_factory(p)
+        sweep = grasp_params(p, wrist=True)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        n, offset = self.params.trials, 0
+        try:
+            for name in self.params.objects:
+                scene = self._scenes[name]
+                ctx.world.use_scene(scene)
+                places = common.placements(ctx, p.placements, n, 1)
+                done = [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]]
+                before = len(new)
+                for r in done:
+                    new += _new_example(r, joint)
+
+                def learn(rec):
+                    new.extend(_new_example(TrialRecord.from_json(rec), joint))
+
+                run_trials(ctx, places, make, lambda _i: {**learned, "wrist_examples": examples + new}, p,
+                           aperture=_aperture(p, learned), first=offset, scene=scene,
+                           after=learn if self.params.keep_learning else None,
+                           extra=lambda _i, name=name: {"object": name, "phase": "practice"})
+                practice = [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]]
+                offset += n
+                sources = [r for r in practice if r.observed.bump_any and not r.observed.grasp
+                           and r.plan.get("q_corrected") is not None]
+                nv = len(rolls)
+
+                def choices(i, sources=sources, first=offset):
+                    src = sources[(i - first) // nv]
+                    return {**learned, "wrist_examples": [{"q": src.plan["q_corrected"],
+                                                           "wrist": float(rolls[(i - first) % nv])}]}
+
+                run_trials(ctx, [places[r.i - (offset - n)] for r in sources for _ in rolls], _tree_factory(sweep),
+                           choices, sweep, aperture=_aperture(p, learned), first=offset, scene=scene,
+                           extra=lambda i, name=name, sources=sources, first=offset: {
+                               "object": name, "phase": "sweep", "source_trial": sources[(i - first) // nv].i,
+                               "wrist": float(rolls[(i - first) % nv])})
+                swept = ctx.records.records[offset:offset + nv * len(sources)]
+                for j, src in enumerate(sources):
+                    ok = [bool(r["observed"]["grasp"]) for r in swept[j * nv:(j + 1) * nv]]
+                    example = wrist_example(src, ok, rolls, joint, axis=True)
+                    if example is not None:
+                        new.append(example)
+                offset += nv * len(sources)
+                per_object[name] = len(new) - before
+        finally:
+            ctx.world.use_scene(None)
+        practice = [r for r in ctx.records.records if r.get("phase") == "practice"]
+        out = self.summarise(practice)
+        return {**out, "sweep_trials": len(ctx.records) - len(practice), "new_examples": per_object,
+                "learned": {"wrist_examples": new}}
+
+
+def make_practice_objects(params: PracticeObjectsParams) -> PracticeObjectsStage:
+    """Practice, and wrist sweeps where it failed, on each of several objects -> wrist examples
+    keyed by the target's major axis."""
+    return PracticeObjectsStage(params)
+
+
 def make_grasp_objects(params: GraspObjectsParams) -> GraspObjectsStage:
     """The learned grasp on other objects (scenes of one object), unchanged -> a generalisation table."""
     return GraspObjectsStage(params)
@@ -116,3 +217,4 @@ def make_grasp_objects(params: GraspObjectsParams) -> GraspObjectsStage:
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
+    registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams)

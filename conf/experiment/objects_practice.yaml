@@ -1,0 +1,18 @@
+# @package _global_
+# Learning on a mix of objects (issue 21, beyond the paper: the paper's future work), then the
+# grasp on each object again: experiment=objects, then practice_objects (20 fresh "practice"
+# placements of each object, each success a wrist example keeping the target's major axis as seen,
+# the failures swept over 9 wrist rolls) and grasp_objects_practised, the grasp, frozen, on the
+# same 40 eval placements of each object with those examples, each roll taken from the examples
+# nearest in the joints and in the target's axis (wrist_by_shape).
+#   pps-run experiment=objects_practice hydra.run.dir=<a run of experiment=objects, or a finished default run>
+defaults:
+  - objects
+curriculum:
+  stages:
+    practice_objects:
+      type: practice_objects
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 20, values: 9, wrist_by_shape: 0.01, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    grasp_objects_practised:
+      type: grasp_objects
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [practice_objects]}
