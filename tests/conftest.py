@@ -82,6 +82,45 @@ def tiny_run(tmp_path_factory):
     return d
 
 
+def appended_to_tiny_run(tiny_run: Path, run_dir: Path, stages: dict):
+    """A copy of the tiny run at ``run_dir`` with ``stages`` (name -> {type, params}) appended to
+    its curriculum, and a function that runs (or resumes) it and returns the summary: on a
+    finished run only the new stages run."""
+    import shutil
+
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from ppsframework.curriculum import run_curriculum
+    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.world import build_world
+
+    shutil.copytree(tiny_run, run_dir)
+    GlobalHydra.instance().clear()
+    cfg = compose(["curriculum=tiny"])
+    GlobalHydra.instance().clear()
+    cfg.curriculum.stages = {**OmegaConf.to_container(cfg.curriculum.stages), **stages}
+    plugins = build_plugin_manager()
+    holder = {}
+
+    def make_world():
+        holder["w"] = build_world(cfg, plugins)
+        return holder["w"]
+
+    def run(check=None):
+        """Run; ``check(world)`` sees the world before it is closed."""
+        try:
+            out = run_curriculum(cfg, run_dir, plugins, make_world, log=lambda m: None)
+            if check is not None:
+                check(holder["w"])
+            return out
+        finally:
+            if "w" in holder:
+                holder.pop("w").body.close()
+
+    return run
+
+
 def pytest_collection_modifyitems(config, items):
     """With pytest-xdist (``make test`` runs two processes, ``--dist loadgroup``), every test
     that compares with the session's tiny run goes to one process, so the run is made once."""

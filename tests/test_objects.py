@@ -3,11 +3,9 @@ world, placements for each object, a generalisation table, and bad input refused
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 from ppsframework.config import ConfigError
 from ppsframework.plugins import build_plugin_manager
@@ -78,37 +76,19 @@ def test_a_scene_swap_puts_the_objects_on_the_table_and_back(body, world):
 def test_grasp_objects_on_a_finished_run_adds_a_generalisation_table(tiny_run, tmp_path):
     """Appended to a finished tiny run, only grasp_objects runs: two trials on each of two
     objects, recorded by object, summed in the table; the earlier records are untouched."""
-    from hydra.core.global_hydra import GlobalHydra
-
-    from ppsframework.curriculum import run_curriculum
-    from ppsframework.world import build_world
-    from tests.conftest import compose
+    from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
-    shutil.copytree(tiny_run, d)
-    GlobalHydra.instance().clear()
-    cfg = compose(["curriculum=tiny"])
-    GlobalHydra.instance().clear()
-    stages = OmegaConf.to_container(cfg.curriculum.stages)
-    stages["grasp_objects"] = {"type": "grasp_objects", "params": {
+    run = appended_to_tiny_run(tiny_run, d, {"grasp_objects": {"type": "grasp_objects", "params": {
         "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "trials": 2,
         "objects": ["one_block", "block_6cm"], "aperture_from": "aperture_sweep",
-        "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}}
-    cfg.curriculum.stages = stages
+        "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}}})
     before = {p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl")}
-    holder = {}
-    plugins = build_plugin_manager()
 
-    def make_world():
-        holder["w"] = build_world(cfg, plugins)
-        return holder["w"]
+    def scene_back(world):
+        assert world.body.scene_cfg == world.scene, "the run's own scene is back"
 
-    try:
-        out = run_curriculum(cfg, d, plugins, make_world, log=lambda m: None)
-        assert holder["w"].body.scene_cfg == holder["w"].scene, "the run's own scene is back"
-    finally:
-        if "w" in holder:
-            holder["w"].body.close()
+    out = run(scene_back)
     table = out["stages"]["grasp_objects"]["generalisation"]
     assert list(table) == ["one_block", "block_6cm"]
     assert all(row["trials"] == 2 for row in table.values())
@@ -125,39 +105,16 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
     placements, sweeps the failures that bumped it, and learns examples with the target's axis;
     grasp_objects then uses them by shape.  Stopped partway and resumed, it records what the
     uninterrupted run did."""
-    from hydra.core.global_hydra import GlobalHydra
-
-    from ppsframework.curriculum import run_curriculum
-    from ppsframework.world import build_world
-    from tests.conftest import compose
+    from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
-    shutil.copytree(tiny_run, d)
-    GlobalHydra.instance().clear()
-    cfg = compose(["curriculum=tiny"])
-    GlobalHydra.instance().clear()
-    stages = OmegaConf.to_container(cfg.curriculum.stages)
     policy = {"approach": "cosine", "preshape": True, "wrist": True, "offset": True, "objects": ["one_block", "block_lying"],
               "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
               "wrist_from": "wrist_search", "fine_from": "fine_tune"}
-    stages["practice_objects"] = {"type": "practice_objects", "params": {**policy, "trials": 3, "values": 3}}
-    stages["grasp_objects"] = {"type": "grasp_objects", "params": {
-        **policy, "trials": 2, "extra_examples_from": ["practice_objects"]}}
-    cfg.curriculum.stages = stages
-    plugins = build_plugin_manager()
-    holder = {}
-
-    def make_world():
-        holder["w"] = build_world(cfg, plugins)
-        return holder["w"]
-
-    def run():
-        try:
-            return run_curriculum(cfg, d, plugins, make_world, log=lambda m: None)
-        finally:
-            if "w" in holder:
-                holder["w"].body.close()
-
+    run = appended_to_tiny_run(tiny_run, d, {
+        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 3, "values": 3}},
+        "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 2,
+                                                              "extra_examples_from": ["practice_objects"]}}})
     out = run()
     path = d / "records" / "practice_objects.jsonl"
     full = path.read_text()

@@ -4,12 +4,10 @@ blocks recording what the agent saw of the obstacles."""
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import py_trees
 import pytest
-from omegaconf import OmegaConf
 
 from ppsframework.choices import DEFAULT_OBSTACLE_RULE, LearnedChoices, ObstacleRule
 from ppsframework.learning import TwoClusters
@@ -148,41 +146,21 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
     """Appended to a finished tiny run: reaches among three blocks record the two blocks that
     are not the target as the agent saw them, learn_obstacles learns from them, and a grasp
     avoiding by that rule counts the obstacles it moved."""
-    from hydra.core.global_hydra import GlobalHydra
-
-    from ppsframework.curriculum import run_curriculum
-    from ppsframework.world import build_world
-    from tests.conftest import compose
+    from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
-    shutil.copytree(tiny_run, d)
-    GlobalHydra.instance().clear()
-    cfg = compose(["curriculum=tiny"])
-    GlobalHydra.instance().clear()
-    stages = OmegaConf.to_container(cfg.curriculum.stages)
     among = {"n_blocks": 3, "target": "green", "trials": 3}
-    stages["reach_among"] = {"type": "reach", "params": {
-        "selection": "nearest", "jacobian": True, "placements": "practice", "intersection_from": "learn_intersection",
-        "selection_from": "learn_nearest", **among}}
-    stages["learn_obstacles"] = {"type": "learn_obstacles", "params": {"from_stage": "reach_among", "min_trials": 1}}
-    stages["grasp_among"] = {"type": "grasp", "params": {
-        "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "eval",
-        "keep_learning": False, "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
-        "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search",
-        "fine_from": "fine_tune", **among}}
-    cfg.curriculum.stages = stages
-    plugins = build_plugin_manager()
-    holder = {}
-
-    def make_world():
-        holder["w"] = build_world(cfg, plugins)
-        return holder["w"]
-
-    try:
-        out = run_curriculum(cfg, d, plugins, make_world, log=lambda m: None)
-    finally:
-        if "w" in holder:
-            holder["w"].body.close()
+    run = appended_to_tiny_run(tiny_run, d, {
+        "reach_among": {"type": "reach", "params": {
+            "selection": "nearest", "jacobian": True, "placements": "practice", "intersection_from": "learn_intersection",
+            "selection_from": "learn_nearest", **among}},
+        "learn_obstacles": {"type": "learn_obstacles", "params": {"from_stage": "reach_among", "min_trials": 1}},
+        "grasp_among": {"type": "grasp", "params": {
+            "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "eval",
+            "keep_learning": False, "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
+            "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search",
+            "fine_from": "fine_tune", **among}}})
+    out = run()
     recs = [json.loads(x) for x in (d / "records" / "reach_among.jsonl").read_text().splitlines()]
     for r in recs:
         labels = [o["label"] for o in r["obstacles"]]
