@@ -423,16 +423,11 @@ def test_a_block_within_touch_px_of_the_stored_hand_is_with_it(graph, gap, held)
     assert out["result"]["outcome"] == ("grasp" if held else "palmar_bump")
 
 
-@pytest.mark.parametrize("tie, band, chosen", [("cosine", None, 0), ("longest_g", 0.25, 1),
-                                              ("longest_g", 0.01, 0)])
-def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_band(graph, tie, band, chosen):
-    # three candidates for a target whose axis points up the image: one exactly anti-parallel
-    # but short, one a little off (C = -0.95) and twice as long, one longest but across the
-    # axis (C = -0.21, outside the band).  Within a band narrower than the second's offset the
-    # tie-break has only the first.
+def _three_candidates(graph):
+    """A copy of ``graph`` whose nodes 10, 20 and 30 have set gripper vectors, a target whose
+    axis points up the image and its situation: (graph, nodes, target, situation)."""
     import copy
 
-    import actions.behaviours as b
     from ppsframework.features import Situation
 
     g = copy.copy(graph)
@@ -442,6 +437,19 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), g.c_palm[10].astype(float),
                        np.array([0.0, -10.0, 0.0]))
     situation = Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target.centre, np.full(g.n_nodes, -1))
+    return g, nodes, target, situation
+
+
+@pytest.mark.parametrize("tie, band, chosen", [("cosine", None, 0), ("longest_g", 0.25, 1),
+                                              ("longest_g", 0.01, 0)])
+def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_band(graph, tie, band, chosen):
+    # three candidates for a target whose axis points up the image: one exactly anti-parallel
+    # but short, one a little off (C = -0.95) and twice as long, one longest but across the
+    # axis (C = -0.21, outside the band).  Within a band narrower than the second's offset the
+    # tie-break has only the first.
+    import actions.behaviours as b
+
+    g, nodes, target, situation = _three_candidates(graph)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
     approach = {"g_f~o": -1.0} if tie == "cosine" else {"g_f~o": -1.0, "tie_break": tie, "band": band}
     leaf = b.ChooseByCosine("ChooseByCosine")
@@ -456,18 +464,9 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
     # the same three candidates; a past success at node 20's pose with another wrist roll: the
     # candidate nearest it in every joint but the roll is node 20 (C = -0.95, in the band); with
     # the success at node 30's pose (outside the band) the nearest in the band goes instead
-    import copy
-
     import actions.behaviours as b
-    from ppsframework.features import Situation
 
-    g = copy.copy(graph)
-    g.g = graph.g.copy()
-    nodes = np.array([10, 20, 30])
-    g.g[nodes] = [[0.0, 3.0, 0.0], [2.0, 6.0, 0.0], [9.0, 2.0, 0.0]]
-    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), g.c_palm[10].astype(float),
-                       np.array([0.0, -10.0, 0.0]))
-    situation = Situation(np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target.centre, np.full(g.n_nodes, -1))
+    g, nodes, target, situation = _three_candidates(graph)
     for example_at, chosen in ((20, 20), (30, 20), (10, 10)):
         q = g.q[example_at].astype(float).copy()
         q[-1] += 2.0  # the roll does not count
