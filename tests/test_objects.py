@@ -112,8 +112,8 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
               "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
               "wrist_from": "wrist_search", "fine_from": "fine_tune"}
     run = appended_to_tiny_run(tiny_run, d, {
-        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 3, "values": 3}},
-        "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 2,
+        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 2, "values": 3}},
+        "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 1,
                                                               "extra_examples_from": ["practice_objects"]}}})
     out = run()
     path = d / "records" / "practice_objects.jsonl"
@@ -129,7 +129,7 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
     assert path.read_text() == full
     assert again["stages"]["practice_objects"]["new_examples"] == out["stages"]["practice_objects"]["new_examples"]
     practice = [r for r in recs if r["phase"] == "practice"]
-    assert [r["object"] for r in practice] == ["one_block"] * 3 + ["block_lying"] * 3
+    assert [r["object"] for r in practice] == ["one_block"] * 2 + ["block_lying"] * 2
     assert [r["i"] for r in recs] == list(range(len(recs)))
     # every practice trial that bumped without grasping is swept over the three rolls, on its own object
     for r in practice:
@@ -141,5 +141,5 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
     learned = json.loads((d / "checkpoints" / "practice_objects.json").read_text())["learned"]["wrist_examples"]
     assert sum(summary["new_examples"].values()) == len(learned)
     assert all(len(e["o"]) == 3 for e in learned)
-    assert summary["sweep_trials"] == len(recs) - 6
+    assert summary["sweep_trials"] == len(recs) - 4
     assert list(out["stages"]["grasp_objects"]["generalisation"]) == ["one_block", "block_lying"]

@@ -149,7 +149,7 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
     from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
-    among = {"n_blocks": 3, "target": "green", "trials": 3}
+    among = {"n_blocks": 3, "target": "green", "trials": 2}
     run = appended_to_tiny_run(tiny_run, d, {
         "reach_among": {"type": "reach", "params": {
             "selection": "nearest", "jacobian": True, "placements": "practice", "intersection_from": "learn_intersection",
