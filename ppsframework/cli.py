@@ -86,7 +86,11 @@ def look(cfg: DictConfig, run_dir: Path) -> dict:
     from ppsframework.look import write_look
     from ppsframework.world import build_world
 
-    world = build_world(cfg)
+    try:
+        world = build_world(cfg)
+    except _user_errors() as exc:
+        print(f"pps-look: {exc}", file=sys.stderr)
+        raise SystemExit(2)
     body = world.body
     body.hold_marker(bool(cfg.look.marker))
     pose = cfg.look.pose

@@ -36,8 +36,16 @@ def test_pps_look_writes_pictures_and_numbers(tmp_path):
 
 def test_pps_look_rejects_unknown_body(tmp_path):
     out = _run(["pps-look", f"hydra.run.dir={tmp_path}", "body.name=nonesuch"])
-    assert out.returncode != 0
+    assert out.returncode == 2
     assert "unknown body 'nonesuch'; registered body names: baxter" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_pps_look_names_a_bad_body_parameter_without_a_traceback(tmp_path):
+    out = _run(["pps-look", f"hydra.run.dir={tmp_path}", "+body.params.picture_cache=-5"])
+    assert out.returncode == 2
+    assert "pps-look: body.baxter.params.picture_cache = -5; allowed: >= 0" in out.stderr
+    assert "Traceback" not in out.stderr and not (tmp_path / "rgb.png").exists()
 
 
 def test_pps_report_usage_errors(tmp_path):
