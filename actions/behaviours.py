@@ -756,7 +756,9 @@ class ChooseByCosine(Leaf):
     ``near_examples`` (beyond the paper) goes, within the band, to the candidate whose pose (every
     joint but the wrist roll) is nearest a past success's (the learned wrist examples): the
     approach the agent has seen work, and the pose whose nearest example's roll is the most
-    likely to serve; ``near_band`` > 0 replaces the rule's band for that choice."""
+    likely to serve; ``near_band`` > 0 replaces the rule's band for that choice.  With learned
+    ``approaches_by_shape`` the cosine sought is the one learned on the object seen most like
+    the target (nearest major-axis vector o) instead of the rule's."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
@@ -782,7 +784,12 @@ class ChooseByCosine(Leaf):
             cand = near if len(near) else cand
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
-        score = np.abs(cos - rule.cosine)
+        wanted, shaped = rule.cosine, {}
+        by_shape = self.services.learned.approaches_by_shape
+        if by_shape:  # the cosine learned on the object seen most like this one (beyond the paper)
+            e = min(by_shape, key=lambda a: float(np.linalg.norm(a.o - np.asarray(o, float))))
+            wanted, shaped = e.cosine, {"cos_rule": e.cosine, "approach_shape": e.name}
+        score = np.abs(cos - wanted)
         k = int(np.argmin(score))
         tie = rule.tie_break
         if tie not in TIE_BREAKS:
@@ -804,7 +811,7 @@ class ChooseByCosine(Leaf):
                 k = int(inside[int(np.argmin(d))])
                 tie, near = "near_examples", {"example_distance": float(d.min())}
         nf = int(cand[k])
-        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie, **near,
+        plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie, **near, **shaped,
                 "g_f_image_length": float(np.linalg.norm(g.g[nf, :2])),
                 "centre_features": {name: float(f(g, self.get("situation"))[nf])
                                     for name, f in self.services.features.items() if f.kind == "centre"}}

@@ -81,6 +81,18 @@ class ObstacleRule:
                              "(depth only, mask only, mask and depth)")
 
 
+@dataclass(frozen=True)
+class ShapeApproach:
+    """An approach learned for objects seen one way (practice_objects, beyond the paper): the
+    mean major-axis vector o of the object it was learned on, as the agent saw it, and the
+    cosine C(g_f, o) that grasped it most; a target takes the cosine of the entry whose o is
+    nearest its own."""
+
+    o: np.ndarray
+    cosine: float
+    name: str = ""
+
+
 DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
 """With nothing learned: keep off what meets an obstacle in mask and depth."""
 
@@ -96,7 +108,8 @@ class WristExample:
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
-          "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles")
+          "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles",
+          "approaches_by_shape")
 
 
 @dataclass(frozen=True)
@@ -121,6 +134,9 @@ class LearnedChoices:
     aperture: float | None = None
     obstacles: ObstacleRule | None = None
     """What keeps a motion off the obstacles (learn_obstacles; None: ``DEFAULT_OBSTACLE_RULE``)."""
+    approaches_by_shape: tuple = ()
+    """Cosines learned per object seen (:class:`ShapeApproach`, practice_objects); empty: the
+    approach rule's cosine for every target."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Choices of other keys (a third party's own), as their stages wrote them."""
 
@@ -149,6 +165,8 @@ class LearnedChoices:
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
+        out["approaches_by_shape"] = tuple(ShapeApproach(np.asarray(e["o"], float), float(e["g_f~o"]), e.get("name", ""))
+                                           for e in d.get("approaches_by_shape") or ())
         if d.get("obstacles"):
             r = d["obstacles"]
             out["obstacles"] = ObstacleRule(tuple(int(g) for g in r["exclude"]), tuple(r.get("names", ())))

@@ -112,9 +112,11 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
               "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
               "wrist_from": "wrist_search", "fine_from": "fine_tune"}
     run = appended_to_tiny_run(tiny_run, d, {
-        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 2, "values": 3}},
+        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 2, "values": 3,
+                                                                    "cosines": [-1.0, 0.0]}},
         "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 1,
-                                                              "extra_examples_from": ["practice_objects"]}}})
+                                                              "extra_examples_from": ["practice_objects"],
+                                                              "approach_by_shape_from": "practice_objects"}}})
     out = run()
     path = d / "records" / "practice_objects.jsonl"
     full = path.read_text()
@@ -141,5 +143,20 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
     learned = json.loads((d / "checkpoints" / "practice_objects.json").read_text())["learned"]["wrist_examples"]
     assert sum(summary["new_examples"].values()) == len(learned)
     assert all(len(e["o"]) == 3 for e in learned)
-    assert summary["sweep_trials"] == len(recs) - 4
+    compare = [r for r in recs if r["phase"] == "compare"]
+    assert [(r["object"], r["g_f~o"]) for r in compare] == [
+        (name, c) for name in ("one_block", "block_lying") for c in (-1.0, 0.0) for _ in range(2)]
+    assert summary["sweep_trials"] == len(recs) - 4 - 8 and summary["compare_trials"] == 8
+    # each object's approach is one of the compared, learned with the mean o it was seen with
+    shapes = json.loads((d / "checkpoints" / "practice_objects.json").read_text())["learned"]["approaches_by_shape"]
+    assert [e["name"] for e in shapes] == ["one_block", "block_lying"]
+    for e in shapes:
+        seen = [r["target"]["o"] for r in compare if r["object"] == e["name"] and r.get("target")]
+        assert np.allclose(e["o"], np.mean(seen, axis=0)) and e["g_f~o"] == summary["approaches"][e["name"]]
+    # the grasp after it seeks, on each object, the cosine learned on the object seen most like it
+    graspd = [json.loads(x) for x in (d / "records" / "grasp_objects.jsonl").read_text().splitlines()]
+    for r in graspd:
+        if r["plan"].get("selection") == "cosine":
+            assert r["plan"]["approach_shape"] in ("one_block", "block_lying")
+            assert r["plan"]["cos_rule"] == summary["approaches"][r["plan"]["approach_shape"]]
     assert list(out["stages"]["grasp_objects"]["generalisation"]) == ["one_block", "block_lying"]

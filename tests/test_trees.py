@@ -671,3 +671,29 @@ def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
     assert np.isclose(plan["wrist_shape_distance"], np.linalg.norm([0.5, 0.5, 0.5]))
     with pytest.raises(ValueError, match=r"by_shape = -1.0; allowed: >= 0"):
         b.WristFromExamples("WristFromExamples", by_shape=-1.0)
+
+
+def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
+    """With approaches learned per object seen, the cosine sought is the one learned on the
+    object whose o is nearest the target's: an entry at C = 0 for a target seen like it picks
+    the candidate across the axis (node 30, C = -0.21), where the rule's -1 picks node 10."""
+    import actions.behaviours as b
+
+    g, nodes, target, situation = _three_candidates(graph)
+    for entries, chosen in (((), 10),
+                            (({"name": "lying", "o": [0.0, -10.0, 0.0], "g_f~o": 0.0},
+                              {"name": "upright", "o": [0.0, -10.0, 9.0], "g_f~o": -1.0}), 30),
+                            (({"name": "lying", "o": [-8.0, 0.0, -5.0], "g_f~o": 0.0},
+                              {"name": "upright", "o": [0.0, -10.0, 1.0], "g_f~o": -1.0}), 10)):
+        _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+        leaf = b.ChooseByCosine("ChooseByCosine")
+        leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0},
+                                                           "approaches_by_shape": list(entries)}))
+        leaf.tick_once()
+        plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+        assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == chosen
+        if entries:
+            nearest = "lying" if chosen == 30 else "upright"
+            assert plan["approach_shape"] == nearest and plan["cos_rule"] == (0.0 if chosen == 30 else -1.0)
+        else:
+            assert "cos_rule" not in plan

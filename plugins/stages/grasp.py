@@ -120,6 +120,10 @@ class GraspParams:
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
     examples' takes its roll from examples of objects seen like it); 0: the joints only (the
     paper)."""
+    approach_by_shape_from: str = stage_ref("")
+    """(cosine approach) The stage that learned a cosine per object seen (``practice_objects``
+    with ``cosines``): each target's C(g_f, o) is the one learned on the object whose o was
+    nearest its own (beyond the paper); empty: the approach rule's for every target."""
     near_band: float = bounded(0.0, ge=0.0, le=2.0)
     """With ``near_examples``: the band about the rule's cosine it chooses in (0: the rule's
     own, the cosine table's bin)."""
@@ -138,7 +142,8 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
                                            "intersection": p.intersection_from,
                                            "selection": p.selection_from})
     for key, stage in (("aperture", p.aperture_from), ("approach", p.approach_from),
-                       ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from)):
+                       ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from),
+                       ("approaches_by_shape", p.approach_by_shape_from)):
         if stage:
             learned.update(common.learned_choices(ctx, {key: stage}))
     if p.wrist_by_shape and learned.get("wrist_examples"):
@@ -364,6 +369,8 @@ def check_policy(params: GraspParams) -> None:
     if params.obstacles_from and not params.avoid_obstacles:
         raise ValueError("grasp obstacles_from needs avoid_obstacles: true (the rule is what the "
                          "avoiding keeps off)")
+    if params.approach_by_shape_from and params.approach != "cosine":
+        raise ValueError("grasp approach_by_shape_from needs approach: cosine (it chooses the cosine)")
 
 
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:

@@ -20,8 +20,8 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from plugins.stages import common
-from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy, extra_examples,
-                                  grasp_params, learned_policy, wrist_example)
+from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, best_approach, check_policy,
+                                  extra_examples, grasp_params, learned_policy, wrist_example)
 from plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
@@ -122,6 +122,12 @@ class PracticeObjectsParams(GraspObjectsParams):
     keep_learning: bool = True
     values: int = bounded(9, ge=2)
     """Wrist rolls in the sweep of each failed practice grasp, evenly over the last joint's range."""
+    cosines: list[float] = bounded(default_factory=list, ge=-1.0, le=1.0)
+    """Values of C(g_f, o) to compare on each object first (``trials`` grasps each, on the same
+    practice placements, nothing learned from them); the one that grasped it most (the outcome
+    order of ``compare_approaches``; the learned rule's on ties) is then that object's approach,
+    for its practice and, learned as ``approaches_by_shape``, for a later grasp's
+    ``approach_by_shape_from``.  Empty: the learned rule's for every object."""
 
 
 class PracticeObjectsStage(GraspObjectsStage):
@@ -130,9 +136,11 @@ class PracticeObjectsStage(GraspObjectsStage):
     examples with the target's major axis as seen (so a grasp with ``wrist_by_shape`` takes its
     roll from objects seen alike), then each practice trial that bumped the object without
     grasping it repeated over a sweep of the wrist roll, the centre of its longest successful
-    run a new example.  Learns those new examples of every object (``wrist_examples``, for a
-    later stage's ``extra_examples_from``); its summary's ``generalisation`` table is the
-    practice grasps', ``new_examples`` the examples each object gave."""
+    run a new example.  With ``cosines``, each object's practice first compares those approaches
+    and keeps the best for it.  Learns those new examples of every object (``wrist_examples``,
+    for a later stage's ``extra_examples_from``) and, with ``cosines``, each object's approach
+    with its mean o as seen (``approaches_by_shape``); its summary's ``generalisation`` table is
+    the practice grasps', ``new_examples`` the examples each object gave."""
 
     def __init__(self, params: PracticeObjectsParams):
         if params.placements == "eval":
@@ -154,12 +162,37 @@ class PracticeObjectsStage(GraspObjectsStage):
         sweep = grasp_params(p, wrist=True)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         n, offset = self.params.trials, 0
+        rule = dict(learned.get("approach") or {})
+        shapes: list[dict] = []
+        chosen: dict[str, dict] = {}
         try:
             for name in self.params.objects:
                 scene = self._scenes[name]
                 ctx.world.use_scene(scene)
                 places = common.placements(ctx, p.placements, n, 1)
-                done = [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]]
+                mine = dict(learned)
+                if self.params.cosines:  # compare the approaches on this object first
+                    per = {}
+                    for c in self.params.cosines:
+                        run_trials(ctx, places, make, {**learned, "approach": {**rule, "g_f~o": float(c)},
+                                                       "wrist_examples": examples + new}, p,
+                                   aperture=_aperture(p, learned), first=offset, scene=scene,
+                                   extra=lambda _i, name=name, c=c: {"object": name, "phase": "compare",
+                                                                     "g_f~o": float(c)})
+                        per[str(float(c))] = outcome_counts(
+                            [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]])
+                        per[str(float(c))]["trials"] = n
+                        offset += n
+                    best = best_approach(per, rule.get("g_f~o", self.params.cosines[0]))
+                    mine["approach"] = {**rule, "g_f~o": best}
+                    axes = [r["target"]["o"] for r in ctx.records.records[offset - n * len(self.params.cosines):offset]
+                            if r.get("target")]
+                    if axes:
+                        shapes.append({"name": name, "o": np.mean(np.asarray(axes, float), axis=0).tolist(),
+                                       "g_f~o": best})
+                    chosen[name] = {"g_f~o": best, "per_cosine": per}
+                start = offset
+                done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
                 for r in done:
                     new += _new_example(r, joint)
@@ -167,22 +200,22 @@ class PracticeObjectsStage(GraspObjectsStage):
                 def learn(rec):
                     new.extend(_new_example(TrialRecord.from_json(rec), joint))
 
-                run_trials(ctx, places, make, lambda _i: {**learned, "wrist_examples": examples + new}, p,
-                           aperture=_aperture(p, learned), first=offset, scene=scene,
+                run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new}, p,
+                           aperture=_aperture(p, learned), first=start, scene=scene,
                            after=learn if self.params.keep_learning else None,
                            extra=lambda _i, name=name: {"object": name, "phase": "practice"})
-                practice = [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]]
-                offset += n
+                practice = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
+                offset = start + n
                 sources = [r for r in practice if r.observed.bump_any and not r.observed.grasp
                            and r.plan.get("q_corrected") is not None]
                 nv = len(rolls)
 
-                def choices(i, sources=sources, first=offset):
+                def choices(i, sources=sources, first=offset, mine=mine):
                     src = sources[(i - first) // nv]
-                    return {**learned, "wrist_examples": [{"q": src.plan["q_corrected"],
-                                                           "wrist": float(rolls[(i - first) % nv])}]}
+                    return {**mine, "wrist_examples": [{"q": src.plan["q_corrected"],
+                                                        "wrist": float(rolls[(i - first) % nv])}]}
 
-                run_trials(ctx, [places[r.i - (offset - n)] for r in sources for _ in rolls], _tree_factory(sweep),
+                run_trials(ctx, [places[r.i - start] for r in sources for _ in rolls], _tree_factory(sweep),
                            choices, sweep, aperture=_aperture(p, learned), first=offset, scene=scene,
                            extra=lambda i, name=name, sources=sources, first=offset: {
                                "object": name, "phase": "sweep", "source_trial": sources[(i - first) // nv].i,
@@ -199,8 +232,14 @@ class PracticeObjectsStage(GraspObjectsStage):
             ctx.world.use_scene(None)
         practice = [r for r in ctx.records.records if r.get("phase") == "practice"]
         out = self.summarise(practice)
-        return {**out, "sweep_trials": len(ctx.records) - len(practice), "new_examples": per_object,
-                "learned": {"wrist_examples": new}}
+        out = {**out, "sweep_trials": sum(r.get("phase") == "sweep" for r in ctx.records.records),
+               "new_examples": per_object}
+        learned_out = {"wrist_examples": new}
+        if self.params.cosines:
+            out["approaches"] = {k: v["g_f~o"] for k, v in chosen.items()}
+            out["compare_trials"] = sum(r.get("phase") == "compare" for r in ctx.records.records)
+            learned_out["approaches_by_shape"] = shapes
+        return {**out, "learned": learned_out}
 
 
 def make_practice_objects(params: PracticeObjectsParams) -> PracticeObjectsStage:
