@@ -170,6 +170,60 @@ def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]
     return lines + [""]
 
 
+def _rate(k: int, n: int) -> str:
+    """k of n as a percentage with its 95% Wilson interval ("–" for no trials)."""
+    from ppsframework.learning import wilson_interval
+
+    if not n:
+        return "–"
+    lo, hi = wilson_interval(k, n)
+    return f"{k / n:.1%} ({lo:.0%}–{hi:.0%})"
+
+
+def generalisation_tables(runs: list[dict]) -> list[str]:
+    """Every stage with a ``generalisation`` table (``grasp_objects``, ``practice_objects``),
+    pooled over the runs per object: trials, bumped and held (ground truth), the agent's
+    grasps, and the runs whose agent never judged it grasped."""
+    lines: list[str] = []
+    names = [n for n in dict.fromkeys(n for r in runs for n, v in r["stages"].items()
+                                      if isinstance(v, dict) and isinstance(v.get("generalisation"), dict))]
+    for name in names:
+        tables = [r["stages"].get(name, {}).get("generalisation") or {} for r in runs]
+        objects = list(dict.fromkeys(o for t in tables for o in t))
+        lines += [f"## {name}: per object, pooled over {sum(bool(t) for t in tables)} runs", "",
+                  "| object | trials | bumped (ground truth) | held (ground truth) | grasp (agent) | never grasped in |",
+                  "|---|---|---|---|---|---|"]
+        for obj in objects:
+            rows = [t[obj] for t in tables if obj in t]
+            n = sum(int(x.get("trials", 0)) for x in rows)
+            tot = {k: sum(int(x.get(k, 0)) for x in rows) for k in ("true_bump", "true_grasp", "grasp")}
+            never = [str(r["seed"]) for r, t in zip(runs, tables) if obj in t and not t[obj].get("grasp")]
+            lines.append(f"| {obj} | {n} | {_rate(tot['true_bump'], n)} | {_rate(tot['true_grasp'], n)} | "
+                         f"{_rate(tot['grasp'], n)} | {', '.join('seed ' + x for x in never) or '–'} |")
+        lines.append("")
+    return lines
+
+
+def obstacle_table(runs: list[dict]) -> list[str]:
+    """Every stage among obstacles (its summary counts ``obstacle_moved``), pooled over the runs:
+    the target bumped, no obstacle moved, and both (ground truth)."""
+    names = [n for n in dict.fromkeys(n for r in runs for n, v in r["stages"].items()
+                                      if isinstance(v, dict) and "obstacle_moved" in v)]
+    if not names:
+        return []
+    lines = ["## Among obstacles, pooled over the runs (ground truth)", "",
+             "| stage | trials | target bumped | no obstacle moved | both | held |", "|---|---|---|---|---|---|"]
+    for name in names:
+        rows = [r["stages"][name] for r in runs if isinstance(r["stages"].get(name), dict)]
+        n = sum(int(x.get("trials", 0)) for x in rows)
+        bumped = sum(int(x.get("true_bump", 0)) for x in rows)
+        clear = n - sum(int(x.get("obstacle_moved", 0)) for x in rows)
+        both = sum(int(x.get("clean_bump", 0)) for x in rows)
+        held = _rate(sum(int(x.get("true_grasp", 0)) for x in rows), n) if any("grasp_rate" in x for x in rows) else "–"
+        lines.append(f"| {name} | {n} | {_rate(bumped, n)} | {_rate(clear, n)} | {_rate(both, n)} | {held} |")
+    return lines + [""]
+
+
 def plot(runs: list[dict], rows: list[dict], path: Path) -> Path | None:
     """Each reach and grasp stage's rate per run (dots), their mean (bar) and the paper's (red)."""
     import matplotlib
@@ -215,7 +269,8 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | 
     lines = ["# ppsframework: runs side by side", "",
              *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']}"
                + (f"; overrides: {' '.join(r['overrides'])}" if r.get("overrides") else "") + ")" for r in runs], "",
-             *table(runs, rows), "", *unseen_table(runs, unseen)]
+             *table(runs, rows), "", *unseen_table(runs, unseen),
+             *generalisation_tables(runs), *obstacle_table(runs)]
     if fig is not None:
         lines += ["![rates per seed](figures/seeds.png)", ""]
     out = out_dir / "seeds.md"

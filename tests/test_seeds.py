@@ -189,3 +189,25 @@ def test_unseen_stages_can_be_named_and_bad_names_are_refused_before_writing(tmp
     with pytest.raises(ValueError, match=r"--unseen grasp_practice: .*allowed: grasp_eval, grasp_eval_near, "
                                          r"grasp_test, grasp_test_near"):
         write_seeds_report([a], tmp_path, ["grasp_practice"])
+
+
+def test_generalisation_and_obstacle_figures_are_pooled_over_the_runs(tmp_path):
+    """A stage's per-object table and a stage among obstacles are summed over the runs, each rate
+    with its interval; an object the agent never judged grasped names the runs."""
+    def run(seed, g6, moved):
+        gen = {"block_3cm": {"trials": 40, "true_bump": 39, "true_grasp": 30, "grasp": 30},
+               "block_6cm": {"trials": 40, "true_bump": 35, "true_grasp": 1, "grasp": g6}}
+        return {"grasp_objects": {"trials": 80, "grasp_rate": 0.4, "placements": "eval", "generalisation": gen},
+                "reach_avoiding": {"trials": 40, "true_bump": 38, "obstacle_moved": moved, "clean_bump": 36},
+                "grasp_among": {"trials": 40, "true_bump": 37, "obstacle_moved": 2, "clean_bump": 35,
+                                "grasp_rate": 0.5, "true_grasp": 20}}
+
+    a = _fake_run(tmp_path / "seed=0", 0, run(0, 0, 4))
+    b = _fake_run(tmp_path / "seed=1", 1, run(1, 2, 2))
+    text = write_seeds_report([a, b], tmp_path).read_text()
+    assert "## grasp_objects: per object, pooled over 2 runs" in text
+    assert "| block_3cm | 80 | 97.5% (91%–99%) | 75.0% (65%–83%) | 75.0% (65%–83%) | – |" in text
+    assert "| block_6cm | 80 | 87.5% (78%–93%) | 2.5% (1%–9%) | 2.5% (1%–9%) | seed 0 |" in text
+    # 80 reaches, 6 moved an obstacle: 74 clear; the grasp among them also reports the held
+    assert "| reach_avoiding | 80 | 95.0% (88%–98%) | 92.5% (85%–97%) | 90.0% (81%–95%) | – |" in text
+    assert "| grasp_among | 80 | 92.5% (85%–97%) | 95.0% (88%–98%) | 87.5% (78%–93%) | 50.0% (39%–61%) |" in text
