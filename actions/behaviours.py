@@ -184,6 +184,19 @@ def obstacle_rule(leaf: Leaf):
     return leaf.services.learned.obstacles or DEFAULT_OBSTACLE_RULE
 
 
+def met_by_level(groups: list[np.ndarray], exclude: tuple, size: int) -> list[np.ndarray]:
+    """For each step of giving up a rule's groups (all of ``exclude``, then all but its first,
+    ...): per element (node or edge), whether it meets an obstacle in a group still excluded;
+    ``groups`` holds each obstacle's per-element groups."""
+    out = []
+    for k in range(len(exclude)):
+        met = np.zeros(size, bool)
+        for grp in groups:
+            met |= np.isin(grp, exclude[k:])
+        out.append(met)
+    return out
+
+
 class AvoidObstacles(Leaf):
     """Drop the candidate final nodes whose stored hand meets an obstacle (any object seen at
     home but the target; beyond the paper) in a group the learned rule excludes (with nothing
@@ -198,19 +211,15 @@ class AvoidObstacles(Leaf):
         target = self.get("target")
         obstacles = [o for k, o in self.get("objects").items() if k != target.label]
         cand = np.asarray(self.get("candidates"))
-        exclude = obstacle_rule(self).exclude
-        groups = [hand_groups(g, o)[cand] for o in obstacles]
+        levels = met_by_level([hand_groups(g, o)[cand] for o in obstacles], obstacle_rule(self).exclude,
+                              len(cand))
         self.set("obstacles", obstacles)
-        met = 0
-        for k in range(len(exclude)):
-            keep = np.ones(len(cand), bool)
-            for grp in groups:
-                keep &= ~np.isin(grp, exclude[k:])
-            met = met or int((~keep).sum())
-            if keep.any():
-                self.set("candidates", cand[keep])
+        for met in levels:
+            if not met.all():
+                self.set("candidates", cand[~met])
                 break
-        self.feedback_message = f"{len(obstacles)} obstacles, {met} candidates meet them"
+        count = int(levels[0].sum()) if levels else 0
+        self.feedback_message = f"{len(obstacles)} obstacles, {count} candidates meet them"
         return Status.SUCCESS
 
 
@@ -313,18 +322,12 @@ class PlanPath(Leaf):
         """(name, edges to leave out) for each step of giving up the learned rule's groups: every
         edge (the final ones too) whose swept mask and depth range meet an obstacle in a group
         the rule still excludes."""
-        rule = obstacle_rule(self)
+        exclude = obstacle_rule(self).exclude
         obstacles = self.get("obstacles") if self.has("obstacles") else []
-        groups = [swept_groups(g, o) for o in obstacles]
-        out = []
-        for k in range(len(rule.exclude)):
-            bad = np.zeros(len(g.edges), bool)
-            for grp in groups:
-                bad |= np.isin(grp, rule.exclude[k:])
-            name = "obstacles" if len(rule.exclude) == 1 else \
-                "obstacles (" + ", ".join(GROUP_NAMES[x] for x in rule.exclude[k:]) + ")"
-            out.append((name, bad))
-        return out
+        levels = met_by_level([swept_groups(g, o) for o in obstacles], exclude, len(g.edges))
+        return [("obstacles" if len(exclude) == 1 else
+                 "obstacles (" + ", ".join(GROUP_NAMES[x] for x in exclude[k:]) + ")", bad)
+                for k, bad in enumerate(levels)]
 
     def update(self) -> Status:
         g = self.services.graph
@@ -881,14 +884,13 @@ class WristFromExamples(Leaf):
         qs = np.array([e.q for e in examples], float)
         info = self.services.agent.info
         d = np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)
-        shaped = {}
+        dist_o = None
         if self.by_shape and self.has("target") and any(e.o is not None for e in examples):
             o = np.asarray(self.get("target").o, float)
             dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
             d = d + self.by_shape * dist_o
         k = int(np.argmin(d))
-        if self.by_shape and np.isfinite(d[k]) and examples[k].o is not None:
-            shaped = {"wrist_shape_distance": float(np.linalg.norm(examples[k].o - np.asarray(self.get("target").o)))}
+        shaped = {"wrist_shape_distance": float(dist_o[k])} if dist_o is not None else {}
         plan = dict(self.get("plan"))
         plan.update({"wrist": examples[k].wrist, "wrist_example": k, **shaped})
         self.set("wrist", float(examples[k].wrist))
