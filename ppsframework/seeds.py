@@ -142,21 +142,26 @@ def unseen_grasps(run: dict, stages: list[str] | None = None) -> dict:
     return out
 
 
+def _rate(k: int, n: int) -> str:
+    """k of n as a percentage with its 95% Wilson interval ("–" for no trials)."""
+    from ppsframework.learning import wilson_interval
+
+    if not n:
+        return "–"
+    lo, hi = wilson_interval(k, n)
+    return f"{k / n:.1%} ({lo:.0%}–{hi:.0%})"
+
+
 def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]:
     """Grasping on unseen placements (test + eval), per run and pooled over the runs, each rate
     with its 95% Wilson interval: the one number for "how well does it grasp a block it has
     never seen there"."""
-    from ppsframework.learning import wilson_interval
-
     per = [unseen_grasps(r, stages) for r in runs]
     if not any(u["trials"] for u in per):
         return []
 
     def cell(k: int, n: int) -> str:
-        if not n:
-            return "–"
-        lo, hi = wilson_interval(k, n)
-        return f"{k / n:.1%} ({lo:.0%}–{hi:.0%}) of {n}"
+        return f"{_rate(k, n)} of {n}" if n else "–"
 
     stages = sorted({s for u in per for s in u["stages"]})
     head = " | ".join(f"seed {r['seed']}" for r in runs)
@@ -170,23 +175,13 @@ def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]
     return lines + [""]
 
 
-def _rate(k: int, n: int) -> str:
-    """k of n as a percentage with its 95% Wilson interval ("–" for no trials)."""
-    from ppsframework.learning import wilson_interval
-
-    if not n:
-        return "–"
-    lo, hi = wilson_interval(k, n)
-    return f"{k / n:.1%} ({lo:.0%}–{hi:.0%})"
-
-
 def generalisation_tables(runs: list[dict]) -> list[str]:
     """Every stage with a ``generalisation`` table (``grasp_objects``, ``practice_objects``),
     pooled over the runs per object: trials, bumped and held (ground truth), the agent's
     grasps, and the runs whose agent never judged it grasped."""
     lines: list[str] = []
-    names = [n for n in dict.fromkeys(n for r in runs for n, v in r["stages"].items()
-                                      if isinstance(v, dict) and isinstance(v.get("generalisation"), dict))]
+    names = list(dict.fromkeys(n for r in runs for n, v in r["stages"].items()
+                                  if isinstance(v, dict) and isinstance(v.get("generalisation"), dict)))
     for name in names:
         tables = [r["stages"].get(name, {}).get("generalisation") or {} for r in runs]
         objects = list(dict.fromkeys(o for t in tables for o in t))
@@ -207,8 +202,8 @@ def generalisation_tables(runs: list[dict]) -> list[str]:
 def obstacle_table(runs: list[dict]) -> list[str]:
     """Every stage among obstacles (its summary counts ``obstacle_moved``), pooled over the runs:
     the target bumped, no obstacle moved, and both (ground truth)."""
-    names = [n for n in dict.fromkeys(n for r in runs for n, v in r["stages"].items()
-                                      if isinstance(v, dict) and "obstacle_moved" in v)]
+    names = list(dict.fromkeys(n for r in runs for n, v in r["stages"].items()
+                                  if isinstance(v, dict) and "obstacle_moved" in v))
     if not names:
         return []
     lines = ["## Among obstacles, pooled over the runs (ground truth)", "",
