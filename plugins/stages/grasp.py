@@ -618,21 +618,11 @@ class WristSearchStage(Stage):
                    and not (p.examples_from == "failures" and r.observed.grasp)]
         places = common.placements(ctx, p.placements, p.trials, 1)
         sweep = grasp_params(p, wrist=True)
-        make = _tree_factory(sweep)
-        write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        nv = len(values)
-
-        def choices(i: int) -> dict:
-            q = sources[i // nv].plan["q_corrected"]
-            return {**learned, "wrist_examples": [{"q": q, "wrist": float(values[i % nv])}]}
-
-        run_trials(ctx, [placement_of(r, places) for r in sources for _ in values], make, choices, sweep,
-                   aperture=_aperture(p, learned),
-                   extra=lambda i: {"example": i // nv, "wrist": float(values[i % nv]),
-                                    "source_trial": sources[i // nv].i})
+        write_tree(_tree_factory(sweep)(), ctx.run_dir / "trees", ctx.name)
+        outcomes = sweep_rolls(ctx, sources, [placement_of(r, places) for r in sources], values, learned, sweep,
+                               extra=lambda j, src, roll: {"example": j, "wrist": roll, "source_trial": src.i})
         examples, any_roll = [], 0
-        for j, rec in enumerate(sources):
-            ok = [bool(r.observed.grasp) for r in trial_records(ctx.records.records) if r.extra["example"] == j]
+        for rec, ok in zip(sources, outcomes):
             example = wrist_example(rec, ok, values, ctx.agent.info.wrist_joint)
             any_roll += bool(ok) and all(ok)
             if example is not None:
@@ -640,6 +630,29 @@ class WristSearchStage(Stage):
         return {"examples": len(examples), "swept": len(sources), "any_roll": any_roll,
                 "trials": len(ctx.records), "examples_from": p.examples_from,
                 "learned": {"wrist_examples": examples}}
+
+
+def sweep_rolls(ctx: StageContext, sources: list[TrialRecord], places: list, rolls: np.ndarray, learned: dict,
+                p: GraspParams, *, first: int = 0, extra=None, scene=None) -> list[list[bool]]:
+    """Each trial of ``sources`` repeated on its placement (``places``, in the same order) once
+    per wrist roll of ``rolls``, its pose the one example, recorded from index ``first`` (a
+    resumed sweep runs only what is missing); ``extra(j, source, roll)`` adds fields to the
+    record of source ``j`` at ``roll``.  Returns, per source, the agent's grasp verdict at each
+    roll."""
+    nv = len(rolls)
+
+    def at(i: int) -> tuple[int, float]:
+        return (i - first) // nv, float(rolls[(i - first) % nv])
+
+    def choices(i: int) -> dict:
+        j, roll = at(i)
+        return {**learned, "wrist_examples": [{"q": sources[j].plan["q_corrected"], "wrist": roll}]}
+
+    run_trials(ctx, [place for place in places for _ in rolls], _tree_factory(p), choices, p,
+               aperture=_aperture(p, learned), first=first, scene=scene,
+               extra=None if extra is None else (lambda i: extra(at(i)[0], sources[at(i)[0]], at(i)[1])))
+    swept = ctx.records.records[first:first + nv * len(sources)]
+    return [[bool(r["observed"]["grasp"]) for r in swept[j * nv:(j + 1) * nv]] for j in range(len(sources))]
 
 
 def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1,

@@ -21,7 +21,8 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from plugins.stages import common
 from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, best_approach, check_policy,
-                                  extra_examples, grasp_params, learned_policy, wrist_example)
+                                  extra_examples, grasp_params, grasp_summary, learned_policy, sweep_rolls,
+                                  wrist_example)
 from plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
@@ -179,9 +180,7 @@ class PracticeObjectsStage(GraspObjectsStage):
                                    aperture=_aperture(p, learned), first=offset, scene=scene,
                                    extra=lambda _i, name=name, c=c: {"object": name, "phase": "compare",
                                                                      "g_f~o": float(c)})
-                        per[str(float(c))] = outcome_counts(
-                            [TrialRecord.from_json(r) for r in ctx.records.records[offset:offset + n]])
-                        per[str(float(c))]["trials"] = n
+                        per[str(float(c))] = grasp_summary(ctx.records.records[offset:offset + n])
                         offset += n
                     best = best_approach(per, rule.get("g_f~o", self.params.cosines[0]))
                     mine["approach"] = {**rule, "g_f~o": best}
@@ -190,7 +189,7 @@ class PracticeObjectsStage(GraspObjectsStage):
                     if axes:
                         shapes.append({"name": name, "o": np.mean(np.asarray(axes, float), axis=0).tolist(),
                                        "g_f~o": best})
-                    chosen[name] = {"g_f~o": best, "per_cosine": per}
+                    chosen[name] = best
                 start = offset
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
@@ -208,25 +207,15 @@ class PracticeObjectsStage(GraspObjectsStage):
                 offset = start + n
                 sources = [r for r in practice if r.observed.bump_any and not r.observed.grasp
                            and r.plan.get("q_corrected") is not None]
-                nv = len(rolls)
-
-                def choices(i, sources=sources, first=offset, mine=mine):
-                    src = sources[(i - first) // nv]
-                    return {**mine, "wrist_examples": [{"q": src.plan["q_corrected"],
-                                                        "wrist": float(rolls[(i - first) % nv])}]}
-
-                run_trials(ctx, [places[r.i - start] for r in sources for _ in rolls], _tree_factory(sweep),
-                           choices, sweep, aperture=_aperture(p, learned), first=offset, scene=scene,
-                           extra=lambda i, name=name, sources=sources, first=offset: {
-                               "object": name, "phase": "sweep", "source_trial": sources[(i - first) // nv].i,
-                               "wrist": float(rolls[(i - first) % nv])})
-                swept = ctx.records.records[offset:offset + nv * len(sources)]
-                for j, src in enumerate(sources):
-                    ok = [bool(r["observed"]["grasp"]) for r in swept[j * nv:(j + 1) * nv]]
+                outcomes = sweep_rolls(ctx, sources, [places[r.i - start] for r in sources], rolls, mine, sweep,
+                                       first=offset, scene=scene,
+                                       extra=lambda _j, src, roll, name=name: {
+                                           "object": name, "phase": "sweep", "source_trial": src.i, "wrist": roll})
+                for src, ok in zip(sources, outcomes):
                     example = wrist_example(src, ok, rolls, joint, axis=True)
                     if example is not None:
                         new.append(example)
-                offset += nv * len(sources)
+                offset += len(rolls) * len(sources)
                 per_object[name] = len(new) - before
         finally:
             ctx.world.use_scene(None)
@@ -236,7 +225,7 @@ class PracticeObjectsStage(GraspObjectsStage):
                "new_examples": per_object}
         learned_out = {"wrist_examples": new}
         if self.params.cosines:
-            out["approaches"] = {k: v["g_f~o"] for k, v in chosen.items()}
+            out["approaches"] = chosen
             out["compare_trials"] = sum(r.get("phase") == "compare" for r in ctx.records.records)
             learned_out["approaches_by_shape"] = shapes
         return {**out, "learned": learned_out}
