@@ -176,25 +176,31 @@ def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]
 
 
 def generalisation_tables(runs: list[dict]) -> list[str]:
-    """Every stage with a ``generalisation`` table (``grasp_objects``, ``practice_objects``),
-    pooled over the runs per object: trials, bumped and held (ground truth), the agent's
-    grasps, and the runs whose agent never judged it grasped."""
+    """Every stage with a ``generalisation`` table (``grasp_objects``, ``practice_objects``,
+    ``reach_objects``), pooled over the runs per object: trials, bumped (ground truth, and the
+    agent's verdict) and, for a grasp's table, held (ground truth), the agent's grasps and the
+    runs whose agent never judged it grasped."""
     lines: list[str] = []
     names = list(dict.fromkeys(n for r in runs for n, v in r["stages"].items()
                                   if isinstance(v, dict) and isinstance(v.get("generalisation"), dict)))
     for name in names:
         tables = [r["stages"].get(name, {}).get("generalisation") or {} for r in runs]
         objects = list(dict.fromkeys(o for t in tables for o in t))
+        grasps = any("true_grasp" in row for t in tables for row in t.values())
         lines += [f"## {name}: per object, pooled over {sum(bool(t) for t in tables)} runs", "",
-                  "| object | trials | bumped (ground truth) | held (ground truth) | grasp (agent) | never grasped in |",
-                  "|---|---|---|---|---|---|"]
+                  "| object | trials | bumped (ground truth) | bumped (agent) |"
+                  + (" held (ground truth) | grasp (agent) | never grasped in |" if grasps else ""),
+                  "|---|---|---|---|" + ("---|---|---|" if grasps else "")]
         for obj in objects:
             rows = [t[obj] for t in tables if obj in t]
             n = sum(int(x.get("trials", 0)) for x in rows)
-            tot = {k: sum(int(x.get(k, 0)) for x in rows) for k in ("true_bump", "true_grasp", "grasp")}
-            never = [str(r["seed"]) for r, t in zip(runs, tables) if obj in t and not t[obj].get("grasp")]
-            lines.append(f"| {obj} | {n} | {_rate(tot['true_bump'], n)} | {_rate(tot['true_grasp'], n)} | "
-                         f"{_rate(tot['grasp'], n)} | {', '.join('seed ' + x for x in never) or '–'} |")
+            tot = {k: sum(int(x.get(k, 0)) for x in rows) for k in ("true_bump", "bump", "true_grasp", "grasp")}
+            line = f"| {obj} | {n} | {_rate(tot['true_bump'], n)} | {_rate(tot['bump'], n)} |"
+            if grasps:
+                never = [str(r["seed"]) for r, t in zip(runs, tables) if obj in t and not t[obj].get("grasp")]
+                line += (f" {_rate(tot['true_grasp'], n)} | {_rate(tot['grasp'], n)} | "
+                         f"{', '.join('seed ' + x for x in never) or '–'} |")
+            lines.append(line)
         lines.append("")
     return lines
 

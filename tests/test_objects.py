@@ -19,11 +19,16 @@ from ppsframework.plugins import build_plugin_manager
     ({"wrist_by_shape": 0.01, "wrist": False}, r"wrist_by_shape needs wrist: true"),
     ({"type": "practice_objects", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
     ({"type": "practice_objects", "values": 1}, r"values"),
+    ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
+    ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
+    ({"type": "reach_objects", "selection": "closest"}, r"reach selection 'closest'; allowed: random, candidates"),
+    ({"type": "reach_objects", "push_from": ""}, r"reach push needs push_from"),
 ])
 def test_bad_objects_are_refused_naming_what_is_allowed(params, message):
-    base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
     params = dict(params)
     kind = params.pop("type", "grasp_objects")
+    base = {} if kind == "reach_objects" else \
+        {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
     with pytest.raises((ConfigError, ValueError), match=message):
         build_plugin_manager().create("stage", kind, {**base, **params})
 
@@ -97,6 +102,38 @@ def test_grasp_objects_on_a_finished_run_adds_a_generalisation_table(tiny_run, t
     assert sum(r["observed"]["grasp"] for r in recs) == sum(row["grasp"] for row in table.values())
     assert all({p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl") if p.name in before}[k] == v
                for k, v in before.items())
+
+
+@pytest.mark.slow
+def test_reach_objects_runs_the_learned_reach_on_each_object(tiny_run, tmp_path):
+    """Appended to a finished tiny run, reach_objects reaches each object with the final reach
+    skill (its tree: nearest candidate, Jacobian, push-through), records by object and sums the
+    agent's and the ground truth's bumps per object; the run's own scene comes back."""
+    from tests.conftest import appended_to_tiny_run
+
+    d = tmp_path / "run"
+    run = appended_to_tiny_run(tiny_run, d, {"reach_objects": {"type": "reach_objects", "params": {
+        "trials": 2, "objects": ["block_lying", "one_block"]}}})
+
+    def scene_back(world):
+        assert world.body.scene_cfg == world.scene, "the run's own scene is back"
+
+    out = run(scene_back)
+    summary = out["stages"]["reach_objects"]
+    table = summary["generalisation"]
+    assert list(table) == ["block_lying", "one_block"] and summary["trials"] == 4
+    recs = [json.loads(x) for x in (d / "records" / "reach_objects.jsonl").read_text().splitlines()]
+    assert [r["object"] for r in recs] == ["block_lying"] * 2 + ["one_block"] * 2
+    for name, row in table.items():
+        mine = [r for r in recs if r["object"] == name]
+        assert row == {"trials": 2, "bump_final": sum(r["observed"]["bump_final"] for r in mine),
+                       "bump": sum(r["observed"]["bump_any"] for r in mine),
+                       "true_bump": sum(r["truth"]["bump"] for r in mine)}
+    assert "PushThrough" in (d / "trees" / "reach_objects.txt").read_text()
+    stage = build_plugin_manager().create("stage", "reach_objects", {"objects": ["block_lying", "one_block"]})
+    lines = stage.report(d, "reach_objects", summary, recs)
+    assert sum(line.startswith("| block_lying | 2 |") or line.startswith("| one_block | 2 |") for line in lines) == 2
+    assert (d / "figures" / "reach_objects_objects.png").exists()
 
 
 @pytest.mark.slow

@@ -195,9 +195,11 @@ def test_generalisation_and_obstacle_figures_are_pooled_over_the_runs(tmp_path):
     """A stage's per-object table and a stage among obstacles are summed over the runs, each rate
     with its interval; an object the agent never judged grasped names the runs."""
     def run(seed, g6, moved):
-        gen = {"block_3cm": {"trials": 40, "true_bump": 39, "true_grasp": 30, "grasp": 30},
-               "block_6cm": {"trials": 40, "true_bump": 35, "true_grasp": 1, "grasp": g6}}
+        gen = {"block_3cm": {"trials": 40, "bump": 38, "true_bump": 39, "true_grasp": 30, "grasp": 30},
+               "block_6cm": {"trials": 40, "bump": 36, "true_bump": 35, "true_grasp": 1, "grasp": g6}}
+        reach = {"block_6cm": {"trials": 40, "bump_final": 30, "bump": 38 - seed, "true_bump": 39}}  # 75 of 80
         return {"grasp_objects": {"trials": 80, "grasp_rate": 0.4, "placements": "eval", "generalisation": gen},
+                "reach_objects": {"trials": 40, "placements": "eval", "generalisation": reach},
                 "reach_avoiding": {"trials": 40, "true_bump": 38, "obstacle_moved": moved, "clean_bump": 36},
                 "grasp_among": {"trials": 40, "true_bump": 37, "obstacle_moved": 2, "clean_bump": 35,
                                 "grasp_rate": 0.5, "true_grasp": 20}}
@@ -206,8 +208,12 @@ def test_generalisation_and_obstacle_figures_are_pooled_over_the_runs(tmp_path):
     b = _fake_run(tmp_path / "seed=1", 1, run(1, 2, 2))
     text = write_seeds_report([a, b], tmp_path).read_text()
     assert "## grasp_objects: per object, pooled over 2 runs" in text
-    assert "| block_3cm | 80 | 97.5% (91%–99%) | 75.0% (65%–83%) | 75.0% (65%–83%) | – |" in text
-    assert "| block_6cm | 80 | 87.5% (78%–93%) | 2.5% (1%–9%) | 2.5% (1%–9%) | seed 0 |" in text
+    assert "| block_3cm | 80 | 97.5% (91%–99%) | 95.0% (88%–98%) | 75.0% (65%–83%) | 75.0% (65%–83%) | – |" in text
+    assert "| block_6cm | 80 | 87.5% (78%–93%) | 90.0% (81%–95%) | 2.5% (1%–9%) | 2.5% (1%–9%) | seed 0 |" in text
+    # a reach's table has no grasp columns (no run "never grasped" what it only reached)
+    reach = text.split("## reach_objects: per object, pooled over 2 runs")[1].split("##")[0]
+    assert "| object | trials | bumped (ground truth) | bumped (agent) |\n" in reach
+    assert "| block_6cm | 80 | 97.5% (91%–99%) | 93.8% (86%–97%) |\n" in reach
     # 80 reaches, 6 moved an obstacle: 74 clear; the grasp among them also reports the held
     assert "| reach_avoiding | 80 | 95.0% (88%–98%) | 92.5% (85%–97%) | 90.0% (81%–95%) | – |" in text
     assert "| grasp_among | 80 | 92.5% (85%–97%) | 95.0% (88%–98%) | 87.5% (78%–93%) | 50.0% (39%–61%) |" in text

@@ -153,15 +153,16 @@ def approach_lines(run_dir: Path, name: str, records: list[dict]) -> list[str]:
             f"![aimed pose]({rel})", ""]
 
 
-def generalisation_chart(run_dir: Path, name: str, table: dict) -> str:
-    """Per object: bumped and grasped, the agent's verdict beside ground truth, each rate with
-    its 95% interval (Wilson) over the object's trials."""
+def generalisation_chart(run_dir: Path, name: str, table: dict, skill: str = "grasp") -> str:
+    """Per object: bumped and (for the grasp) grasped, the agent's verdict beside ground truth,
+    each rate with its 95% interval (Wilson) over the object's trials."""
     from ppsframework.learning import wilson_interval
 
     plt = _plt()
     objects = list(table)
-    bars = (("bump", "bumped (agent)", "tab:orange"), ("true_bump", "bumped (truth)", "gold"),
-            ("grasp", "grasped (agent)", "tab:green"), ("true_grasp", "held (truth)", "yellowgreen"))
+    bars = (("bump", "bumped (agent)", "tab:orange"), ("true_bump", "bumped (truth)", "gold"))
+    if skill == "grasp":
+        bars += (("grasp", "grasped (agent)", "tab:green"), ("true_grasp", "held (truth)", "yellowgreen"))
     fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(objects) + 2), 3.8))
     width = 0.8 / len(bars)
     for b, (key, label, colour) in enumerate(bars):
@@ -174,6 +175,6 @@ def generalisation_chart(run_dir: Path, name: str, table: dict) -> str:
     ax.set_xticks(range(len(objects)), objects, rotation=20, fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("fraction of trials")
-    ax.set_title(f"{name}: the learned grasp on other objects (unseen placements)")
+    ax.set_title(f"{name}: the learned {skill} on other objects (unseen placements)")
     ax.legend(fontsize=7, ncol=2)
     return _save(fig, run_dir, f"{name}_objects")

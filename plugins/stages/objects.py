@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from actions.trees import write_tree
-from ppsframework.config import bounded
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
@@ -23,9 +23,47 @@ from plugins.stages import common
 from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, best_approach, check_policy,
                                   extra_examples, grasp_params, grasp_summary, learned_policy, sweep_rolls,
                                   wrist_example)
+from plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
 from plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
+
+
+def object_scenes(stage: str, objects: list[str]) -> dict:
+    """The scenes named by a stage's ``objects`` (``conf/scene/<name>.yaml``), each of one object;
+    a repeated, unknown or many-object name raises, naming the field and what is allowed."""
+    from ppsframework.world import load_scene
+
+    if not objects or len(set(objects)) != len(objects):
+        raise ValueError(f"{stage} objects = {objects}; allowed: distinct scene names")
+    scenes = {}
+    for name in objects:
+        scene = load_scene(name)  # an unknown name raises, naming the known ones
+        if len(scene.blocks) != 1:
+            raise ValueError(f"{stage} objects: scene {name!r} has {len(scene.blocks)} "
+                             "objects; allowed: scenes of one object")
+        scenes[name] = scene
+    return scenes
+
+
+def for_each_object(ctx: StageContext, scenes: dict, n: int, placements: str, run) -> None:
+    """Each object's ``n`` trials in turn, skipping the objects whose trials are recorded (a
+    resumed stage): the object on the table, its placements drawn from the ``placements``
+    stream, then ``run(first, places, scene, name)`` (``first``: its first trial's index)."""
+    try:
+        for k, (name, scene) in enumerate(scenes.items()):
+            if len(ctx.records) >= (k + 1) * n:
+                continue  # resumed: this object's trials are recorded
+            ctx.world.use_scene(scene)  # placements that keep this object in view and apart
+            run(k * n, common.placements(ctx, placements, n, 1), scene, name)
+    finally:
+        ctx.world.use_scene(None)
+
+
+def object_rows(names: list[str], records: list[dict]) -> dict[str, list[TrialRecord]]:
+    """A stage's trial records by the object they were on (the record's ``object``)."""
+    typed = trial_records(records)
+    return {name: [r for r, raw in zip(typed, records) if raw.get("object") == name] for name in names}
 
 
 @dataclass
@@ -44,22 +82,12 @@ class GraspObjectsStage(Stage):
     """The learned grasp, unchanged, on each object of ``objects`` on unseen placements."""
 
     def __init__(self, params: GraspObjectsParams):
-        from ppsframework.world import load_scene
-
         super().__init__(params)
         check_policy(params)
         if params.keep_learning:
             raise ValueError("grasp_objects keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
-        if not params.objects or len(set(params.objects)) != len(params.objects):
-            raise ValueError(f"grasp_objects objects = {params.objects}; allowed: distinct scene names")
-        self._scenes = {}
-        for name in params.objects:
-            scene = load_scene(name)  # an unknown name raises, naming the known ones
-            if len(scene.blocks) != 1:
-                raise ValueError(f"grasp_objects objects: scene {name!r} has {len(scene.blocks)} "
-                                 "objects; allowed: scenes of one object")
-            self._scenes[name] = scene
+        self._scenes = object_scenes("grasp_objects", params.objects)
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
@@ -67,25 +95,15 @@ class GraspObjectsStage(Stage):
             extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        n = self.params.trials
-        try:
-            for k, name in enumerate(self.params.objects):
-                if len(ctx.records) >= (k + 1) * n:
-                    continue  # resumed: this object's trials are recorded
-                scene = self._scenes[name]
-                ctx.world.use_scene(scene)  # placements that keep this object in view and apart
-                places = common.placements(ctx, self.params.placements, n, 1)
-                run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned), first=k * n,
-                           extra=lambda _i, name=name: {"object": name}, scene=scene)
-        finally:
-            ctx.world.use_scene(None)
+        for_each_object(ctx, self._scenes, self.params.trials, self.params.placements,
+                        lambda first, places, scene, name: run_trials(
+                            ctx, places, make, learned, p, aperture=_aperture(p, learned), first=first,
+                            extra=lambda _i: {"object": name}, scene=scene))
         return self.summarise(ctx.records.records)
 
     def summarise(self, records: list[dict]) -> dict:
-        typed = trial_records(records)
         table = {}
-        for name in self.params.objects:
-            recs = [r for r, raw in zip(typed, records) if raw.get("object") == name]
+        for name, recs in object_rows(self.params.objects, records).items():
             counts = outcome_counts(recs)
             table[name] = {"trials": len(recs), "bump": int(sum(r.observed.bump_any for r in recs)),
                            "true_bump": int(sum(r.truth.bump for r in recs)), "grasp": counts["grasp"],
@@ -242,7 +260,75 @@ def make_grasp_objects(params: GraspObjectsParams) -> GraspObjectsStage:
     return GraspObjectsStage(params)
 
 
+@dataclass
+class ReachObjectsParams(ReachParams):
+    selection: str = "nearest"
+    jacobian: bool = True
+    push: bool = True
+    intersection_from: str = stage_ref("learn_intersection")
+    selection_from: str = stage_ref("learn_nearest")
+    push_from: str = stage_ref("push_sweep")
+    objects: list[str] = field(default_factory=lambda: list(OBJECTS))
+    """Scenes of ``conf/scene/``, one object each, as for ``grasp_objects``."""
+    placements: str = "eval"
+    """Unseen placements: the eval stream (never used for learning)."""
+    trials: int = bounded(40, ge=1)
+    """Trials per object."""
+
+
+class ReachObjectsStage(Stage):
+    """The learned Reach skill (by default the final one: nearest candidate, Jacobian
+    correction, push-through), unchanged, on each object of ``objects`` on unseen placements.
+    Its summary's ``generalisation`` table gives per object the trials, the agent's bumps (at
+    the final node and anywhere) and the ground truth's."""
+
+    def __init__(self, params: ReachObjectsParams):
+        super().__init__(params)
+        check_reach(params)
+        if params.n_blocks != 1:
+            raise ValueError(f"reach_objects n_blocks = {params.n_blocks}; allowed: 1 (each scene is one object)")
+        self._scenes = object_scenes("reach_objects", params.objects)
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _reach_learned(ctx, p)
+        make = _reach_factory(p)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        for_each_object(ctx, self._scenes, p.trials, p.placements,
+                        lambda first, places, scene, name: run_trials(
+                            ctx, places, make, learned, p, first=first, extra=lambda _i: {"object": name},
+                            scene=scene))
+        return self.summarise(ctx.records.records)
+
+    def summarise(self, records: list[dict]) -> dict:
+        table = {name: {"trials": len(recs), "bump_final": int(sum(r.observed.bump_final for r in recs)),
+                        "bump": int(sum(r.observed.bump_any for r in recs)),
+                        "true_bump": int(sum(r.truth.bump for r in recs))}
+                 for name, recs in object_rows(self.params.objects, records).items()}
+        total = {k: sum(row[k] for row in table.values()) for k in ("trials", "bump_final", "bump", "true_bump")}
+        return {**total, "objects": len(table), "placements": self.params.placements, "generalisation": table}
+
+    def report(self, run_dir, name, summary, records):
+        from plugins.stages import grasp_figures
+
+        rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"], skill="reach")
+        lines = [f"## {name}", "", f"The learned reach, unchanged, on other objects ({summary['placements']} "
+                 "placements, never used for learning); the agent's verdict, ground truth in brackets.", "",
+                 "| object | trials | bump at the final node | bump anywhere (truth) |", "|---|---|---|---|"]
+        for obj, row in summary["generalisation"].items():
+            n = max(row["trials"], 1)
+            lines.append(f"| {obj} | {row['trials']} | {row['bump_final'] / n:.0%} | "
+                         f"{row['bump'] / n:.0%} ({row['true_bump'] / n:.0%}) |")
+        return lines + ["", f"![bump by object]({rel})", ""]
+
+
+def make_reach_objects(params: ReachObjectsParams) -> ReachObjectsStage:
+    """The learned reach on other objects (scenes of one object), unchanged -> a generalisation table."""
+    return ReachObjectsStage(params)
+
+
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
     registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams)
+    registry.add("reach_objects", make_reach_objects, params=ReachObjectsParams)

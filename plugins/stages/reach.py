@@ -259,18 +259,7 @@ class ReachStage(Stage):
 
     def __init__(self, params: ReachParams):
         super().__init__(params)
-        create_reach_tree(params.selection, params.jacobian)  # validates the method
-        if params.selection != "random" and not params.intersection_from:
-            raise ValueError(f"reach selection {params.selection!r} needs intersection_from "
-                             "(the stage that learned the candidate criterion)")
-        if params.selection == "nearest" and not params.selection_from:
-            raise ValueError("reach selection 'nearest' needs selection_from (the stage that "
-                             "learned the centre feature)")
-        if params.push and not params.push_from:
-            raise ValueError("reach push needs push_from (the stage that learned the push-through length)")
-        if params.obstacles_from and not params.avoid_obstacles:
-            raise ValueError("reach obstacles_from needs avoid_obstacles: true (the rule is what the "
-                             "avoiding keeps off)")
+        check_reach(params)
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -294,6 +283,22 @@ class ReachStage(Stage):
                 f"anywhere {summary['observed_bump_any']}, ground truth {summary['true_bump']}"
                 + (f"; no candidate for {summary['no_candidate']} placement(s)" if summary.get("no_candidate") else ""),
                 "", f"![placements]({rel})", ""]
+
+
+def check_reach(params: ReachParams) -> None:
+    """A reach policy's parameters agree with each other (raised before any trial runs)."""
+    create_reach_tree(params.selection, params.jacobian)  # validates the method
+    if params.selection != "random" and not params.intersection_from:
+        raise ValueError(f"reach selection {params.selection!r} needs intersection_from "
+                         "(the stage that learned the candidate criterion)")
+    if params.selection == "nearest" and not params.selection_from:
+        raise ValueError("reach selection 'nearest' needs selection_from (the stage that "
+                         "learned the centre feature)")
+    if params.push and not params.push_from:
+        raise ValueError("reach push needs push_from (the stage that learned the push-through length)")
+    if params.obstacles_from and not params.avoid_obstacles:
+        raise ValueError("reach obstacles_from needs avoid_obstacles: true (the rule is what the "
+                         "avoiding keeps off)")
 
 
 def obstacle_summary(records: list[dict]) -> dict:
