@@ -78,16 +78,20 @@ def test_a_scene_swap_puts_the_objects_on_the_table_and_back(body, world):
 
 
 @pytest.mark.slow
-def test_grasp_objects_on_a_finished_run_adds_a_generalisation_table(tiny_run, tmp_path):
-    """Appended to a finished tiny run, only grasp_objects runs: two trials on each of two
-    objects, recorded by object, summed in the table; the earlier records are untouched."""
+def test_the_skills_on_other_objects_add_generalisation_tables(tiny_run, tmp_path):
+    """Appended to a finished tiny run, only grasp_objects and reach_objects run: two trials on
+    each of two objects each, recorded by object, summed per object in their tables; the reach
+    is the final reach skill (nearest candidate, Jacobian, push-through); the run's own scene
+    comes back and the earlier records are untouched."""
     from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
-    run = appended_to_tiny_run(tiny_run, d, {"grasp_objects": {"type": "grasp_objects", "params": {
-        "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "trials": 2,
-        "objects": ["one_block", "block_6cm"], "aperture_from": "aperture_sweep",
-        "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}}})
+    run = appended_to_tiny_run(tiny_run, d, {
+        "grasp_objects": {"type": "grasp_objects", "params": {
+            "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "trials": 2,
+            "objects": ["one_block", "block_6cm"], "aperture_from": "aperture_sweep",
+            "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}},
+        "reach_objects": {"type": "reach_objects", "params": {"trials": 2, "objects": ["block_lying", "one_block"]}}})
     before = {p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl")}
 
     def scene_back(world):
@@ -103,22 +107,6 @@ def test_grasp_objects_on_a_finished_run_adds_a_generalisation_table(tiny_run, t
     assert all({p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl") if p.name in before}[k] == v
                for k, v in before.items())
 
-
-@pytest.mark.slow
-def test_reach_objects_runs_the_learned_reach_on_each_object(tiny_run, tmp_path):
-    """Appended to a finished tiny run, reach_objects reaches each object with the final reach
-    skill (its tree: nearest candidate, Jacobian, push-through), records by object and sums the
-    agent's and the ground truth's bumps per object; the run's own scene comes back."""
-    from tests.conftest import appended_to_tiny_run
-
-    d = tmp_path / "run"
-    run = appended_to_tiny_run(tiny_run, d, {"reach_objects": {"type": "reach_objects", "params": {
-        "trials": 2, "objects": ["block_lying", "one_block"]}}})
-
-    def scene_back(world):
-        assert world.body.scene_cfg == world.scene, "the run's own scene is back"
-
-    out = run(scene_back)
     summary = out["stages"]["reach_objects"]
     table = summary["generalisation"]
     assert list(table) == ["block_lying", "one_block"] and summary["trials"] == 4
