@@ -66,6 +66,20 @@ def object_rows(names: list[str], records: list[dict]) -> dict[str, list[TrialRe
     return {name: [r for r, raw in zip(typed, records) if raw.get("object") == name] for name in names}
 
 
+def object_table(run_dir, name: str, summary: dict, skill: str, columns: list[str], cells) -> tuple[str, list[str]]:
+    """A per-object stage's chart (its relative path) and the report's table: a row per object
+    of the ``generalisation`` table, ``cells(row, trials)`` giving the ``columns``' cells."""
+    from plugins.stages import grasp_figures
+
+    rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"], skill=skill)
+    lines = [f"## {name}", "", f"The learned {skill}, unchanged, on other objects ({summary['placements']} "
+             "placements, never used for learning); the agent's verdict, ground truth in brackets.", "",
+             "| object | trials | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
+    for obj, row in summary["generalisation"].items():
+        lines.append(f"| {obj} | {row['trials']} | " + " | ".join(cells(row, max(row["trials"], 1))) + " |")
+    return rel, lines
+
+
 @dataclass
 class GraspObjectsParams(GraspParams):
     objects: list[str] = field(default_factory=lambda: list(OBJECTS))
@@ -116,16 +130,10 @@ class GraspObjectsStage(Stage):
                 "generalisation": table}
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
-
-        rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"])
-        lines = [f"## {name}", "", f"The learned grasp, unchanged, on other objects ({summary['placements']} "
-                 "placements, never used for learning); the agent's verdict, ground truth in brackets.", "",
-                 "| object | trials | bump | grasp | Palmar bump without grasp |", "|---|---|---|---|---|"]
-        for obj, row in summary["generalisation"].items():
-            n = max(row["trials"], 1)
-            lines.append(f"| {obj} | {row['trials']} | {row['bump'] / n:.0%} ({row['true_bump'] / n:.0%}) | "
-                         f"{row['grasp'] / n:.0%} ({row['true_grasp'] / n:.0%}) | {row['palmar_bump']} |")
+        rel, lines = object_table(run_dir, name, summary, "grasp", ["bump", "grasp", "Palmar bump without grasp"],
+                                  lambda row, n: [f"{row['bump'] / n:.0%} ({row['true_bump'] / n:.0%})",
+                                                  f"{row['grasp'] / n:.0%} ({row['true_grasp'] / n:.0%})",
+                                                  str(row["palmar_bump"])])
         if summary["never_grasped"]:
             lines += ["", "Never grasped by the agent's own verdict, so not graspable by this policy as far "
                       f"as its outcomes tell: {', '.join(summary['never_grasped'])}."]
@@ -309,16 +317,9 @@ class ReachObjectsStage(Stage):
         return {**total, "objects": len(table), "placements": self.params.placements, "generalisation": table}
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
-
-        rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"], skill="reach")
-        lines = [f"## {name}", "", f"The learned reach, unchanged, on other objects ({summary['placements']} "
-                 "placements, never used for learning); the agent's verdict, ground truth in brackets.", "",
-                 "| object | trials | bump at the final node | bump anywhere (truth) |", "|---|---|---|---|"]
-        for obj, row in summary["generalisation"].items():
-            n = max(row["trials"], 1)
-            lines.append(f"| {obj} | {row['trials']} | {row['bump_final'] / n:.0%} | "
-                         f"{row['bump'] / n:.0%} ({row['true_bump'] / n:.0%}) |")
+        rel, lines = object_table(run_dir, name, summary, "reach", ["bump at the final node", "bump anywhere (truth)"],
+                                  lambda row, n: [f"{row['bump_final'] / n:.0%}",
+                                                  f"{row['bump'] / n:.0%} ({row['true_bump'] / n:.0%})"])
         return lines + ["", f"![bump by object]({rel})", ""]
 
 
