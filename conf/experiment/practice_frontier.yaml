@@ -1,0 +1,24 @@
+# @package _global_
+# A fourth round of practice, where the agent's experience is thinnest (issue 21, beyond the
+# paper): experiment=practice_near2, then, shown 400 fresh "practice4" placements, the agent
+# plans each grasp at home and practises on the 80 whose planned pose lies farthest from every
+# past success (choose_from), each success joining the examples, the failures among them swept
+# over the wrist roll; then the grasp, frozen, on the test and eval placements with all the
+# examples.
+#   pps-run experiment=practice_frontier hydra.run.dir=<a run of experiment=practice_near2>
+defaults:
+  - practice_near2
+curriculum:
+  stages:
+    grasp_practice4:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: practice4, choose_from: 400, keep_learning: true, trials: 80, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
+    wrist_practice4:
+      type: wrist_search
+      params: {from_stage: grasp_practice4, placements: practice4, trials: 400, values: 17, near_examples: true, examples_from: failures, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+    grasp_test_frontier:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3, grasp_practice4, wrist_practice4]}
+    grasp_eval_frontier:
+      type: grasp
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3, grasp_practice4, wrist_practice4]}
