@@ -369,6 +369,7 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
     pose (every joint but the wrist roll) lies from the nearest of its wrist examples; the
     farthest ``n`` are kept.  A placement where the plan fails (no target seen, no pre-shape)
     comes last: a trial there fails before it moves, and teaches nothing."""
+    from actions.behaviours import PlanPath
     from actions.trees import run_tree
 
     examples = learned.get("wrist_examples") or []
@@ -377,19 +378,23 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
     info = ctx.agent.info
     qs = info.without_wrist(np.array([e["q"] for e in examples], float))
     graph = ctx.artifacts.graph
+    aperture = _aperture(p, learned)
     dist = []
-    for k, place in enumerate(places):
-        root = make()
-        tail = next(i for i, c in enumerate(root.children) if c.name == "PlanPath")
-        for child in list(root.children[tail:]):
-            root.remove_child(child)
-        ctx.world.use_scene(None)
-        ctx.world.reset_arm(graph.q[graph.home], _aperture(p, learned))
-        ctx.world.place_blocks(place)
-        out = run_tree(root, common.services(ctx, k, learned, p.watch, _aperture(p, learned), p.retries))
-        q = out.get("q_final")
-        dist.append(-np.inf if out["status"] != "SUCCESS" or q is None else
-                    float(np.linalg.norm(qs - info.without_wrist(np.asarray(q, float)), axis=1).min()))
+    with ctx.progress(len(places)) as bar:
+        bar.set_postfix_str("planning, to choose where to practise")
+        for k, place in enumerate(places):
+            root = make()
+            tail = next(i for i, c in enumerate(root.children) if isinstance(c, PlanPath))
+            for child in list(root.children[tail:]):
+                root.remove_child(child)
+            ctx.world.use_scene(None)
+            ctx.world.reset_arm(graph.q[graph.home], aperture)
+            ctx.world.place_blocks(place)
+            out = run_tree(root, common.services(ctx, k, learned, p.watch, aperture, p.retries))
+            q = out.get("q_final")
+            dist.append(-np.inf if out["status"] != "SUCCESS" or q is None else
+                        float(np.linalg.norm(qs - info.without_wrist(np.asarray(q, float)), axis=1).min()))
+            bar.update(1)
     order = np.argsort(-np.asarray(dist), kind="stable")[:n]
     keep = sorted(int(k) for k in order)
     kept = [dist[k] for k in keep if np.isfinite(dist[k])]
