@@ -33,7 +33,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
 from plugins.stages import common
 from plugins.stages.reach import obstacle_summary
-from plugins.stages.trials import outcome_counts, run_trials
+from plugins.stages.trials import outcome_counts, run_trials, set_up_trial
 
 COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
 VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
@@ -377,7 +377,6 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
         raise LookupError(f"{ctx.name}: choose_from needs wrist examples to measure experience by")
     info = ctx.agent.info
     qs = info.without_wrist(np.array([e["q"] for e in examples], float))
-    graph = ctx.artifacts.graph
     aperture = _aperture(p, learned)
     dist = []
     with ctx.progress(len(places)) as bar:
@@ -387,9 +386,7 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
             tail = next(i for i, c in enumerate(root.children) if isinstance(c, PlanPath))
             for child in list(root.children[tail:]):
                 root.remove_child(child)
-            ctx.world.use_scene(None)
-            ctx.world.reset_arm(graph.q[graph.home], aperture)
-            ctx.world.place_blocks(place)
+            set_up_trial(ctx, place, aperture)
             out = run_tree(root, common.services(ctx, k, learned, p.watch, aperture, p.retries))
             q = out.get("q_final")
             dist.append(-np.inf if out["status"] != "SUCCESS" or q is None else

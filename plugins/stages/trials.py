@@ -88,14 +88,21 @@ def summarise_trials(records: list[dict]) -> dict:
     return out
 
 
-def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float,
-              scene=None):
-    """One trial from a reset world: the record, and the frames when it was a grasp.  ``scene``
-    (a ``SceneConfig``) puts other objects on the table for it; None, the run's own."""
+def set_up_trial(ctx: StageContext, place, aperture: float, scene=None) -> None:
+    """The world as a trial starts in (experimenter's side): the scene's objects (``scene``, a
+    ``SceneConfig``; None, the run's own), the arm at rest at the graph's home node with the
+    gripper at ``aperture``, the blocks at ``place``."""
     ctx.world.use_scene(scene)
     graph = ctx.artifacts.graph
     ctx.world.reset_arm(graph.q[graph.home], aperture)
     ctx.world.place_blocks(place)
+
+
+def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float,
+              scene=None):
+    """One trial from a reset world: the record, and the frames when it was a grasp.  ``scene``
+    (a ``SceneConfig``) puts other objects on the table for it; None, the run's own."""
+    set_up_trial(ctx, place, aperture, scene)
     out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
                                                 getattr(p, "stop_on_reflex", None)))
     blocks = common.truth_of_blocks(ctx.world.ground_truth())
