@@ -19,6 +19,8 @@ from ppsframework.plugins import build_plugin_manager
     ({"wrist_by_shape": 0.01, "wrist": False}, r"wrist_by_shape needs wrist: true"),
     ({"type": "practice_objects", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
     ({"type": "practice_objects", "values": 1}, r"values"),
+    ({"type": "practice_objects", "choose_from": 400}, r"practice_objects choose_from = 400; allowed: 0"),
+    ({"choose_from": 400}, r"grasp_objects choose_from = 400; allowed: 0"),
     ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
     ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
     ({"type": "reach_objects", "selection": "closest"}, r"reach selection 'closest'; allowed: random, candidates"),

@@ -101,6 +101,9 @@ class GraspObjectsStage(Stage):
         if params.keep_learning:
             raise ValueError("grasp_objects keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
+        if params.choose_from:
+            raise ValueError(f"grasp_objects choose_from = {params.choose_from}; allowed: 0 (an "
+                             "evaluation grasps the stream's placements as they come, not chosen ones)")
         self._scenes = object_scenes("grasp_objects", params.objects)
 
     def run(self, ctx: StageContext) -> dict:
@@ -173,6 +176,9 @@ class PracticeObjectsStage(GraspObjectsStage):
         if params.placements == "eval":
             raise ValueError("practice_objects placements = 'eval'; allowed: a stream other than eval "
                              "(the unseen placements evaluations use)")
+        if params.choose_from:
+            raise ValueError(f"practice_objects choose_from = {params.choose_from}; allowed: 0 (each "
+                             "object's practice grasps its stream's placements as they come)")
         super().__init__(dataclasses.replace(params, keep_learning=False))
         self.params = params
 
