@@ -20,7 +20,7 @@ from py_trees.common import Access, Status
 from py_trees.ports import PortsMixin
 
 from actions.services import Services
-from ppsframework.body import Motion, MotionEvent
+from ppsframework.body import Motion, MotionEvent, speed_kwargs
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
 from ppsframework.senses import MoveResult
@@ -518,7 +518,8 @@ class StopArmOnReflex(Leaf):
 class MoveForwardWatching(MotionLeaf):
     """Follow the path (ending at q_final), watching the initial object masks for a significant
     change; stop at the first change.  With ``resume``, first repeat the motion up to where the
-    previous pass stopped, ignoring changes, then continue watching."""
+    previous pass stopped, ignoring changes, then continue watching.  At the learned pace
+    (``learned.speed``; none learned: the body's own), as :class:`ReturnHome` is."""
 
     reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
     writes = ("forward", "forward_frames", "motion")
@@ -539,7 +540,8 @@ class MoveForwardWatching(MotionLeaf):
         self._masks = [o.mask for o in self.get("objects").values()]
         self._ignore_until = self.get("forward")["stopped_at"] if self.resume else -1
         self._change_at, self._frames, self._last = None, [], len(waypoints) - 1
-        return self.services.agent.start_motion(waypoints, self.services.aperture, percepts=True)
+        return self.services.agent.start_motion(waypoints, self.services.aperture, percepts=True,
+                                                **speed_kwargs(self.services.learned.speed))
 
     def on_event(self, event: MotionEvent) -> None:
         if event.kind != "waypoint":
@@ -586,7 +588,8 @@ class ReturnHome(MotionLeaf):
         # waypoint k of the forward motion is path node k + 1; retrace the nodes passed
         self._nodes = list(reversed(path[:min(fwd["stopped_at"] + 2, len(path))]))
         return self.services.agent.start_motion(with_wrist(self, [g.q[n] for n in self._nodes]),
-                                                self.services.aperture, record=self.watch)
+                                                self.services.aperture, record=self.watch,
+                                                **speed_kwargs(self.services.learned.speed))
 
     def write(self, res: MoveResult) -> None:
         self.set("returned", {"nodes": self._nodes, "reached_home": res.reached == len(self._nodes) - 1,

@@ -234,23 +234,27 @@ class Body(abc.ABC):
 
     @abc.abstractmethod
     def start_motion(self, waypoints: Sequence[np.ndarray] | np.ndarray, aperture: float, *,
-                     percepts: bool = False, record: bool = False) -> Motion:
+                     percepts: bool = False, record: bool = False, speed: float = 1.0) -> Motion:
         """Start a motion through joint-space waypoints (linear interpolation under PD control),
         advanced by the returned :class:`Motion`'s ``step()``.
 
-        The gripper is driven to ``aperture`` (in [0, 1]) first.  When the Palmar reflex fires
-        the fingers close and the motion reports a ``reflex`` event; whether the arm then stops
-        is the driver's decision (``Motion.halt``).  Bad waypoints or aperture raise before
-        anything moves.
+        The gripper is driven to ``aperture`` (in [0, 1]) first.  ``speed`` (in (0, 1]) is the
+        fraction of the body's own pace the arm moves at (1: as fast as it ever does).  When the
+        Palmar reflex fires the fingers close and the motion reports a ``reflex`` event; whether
+        the arm then stops is the driver's decision (``Motion.halt``).  Bad waypoints, aperture
+        or speed raise before anything moves.  (A caller that needs no other speed passes none,
+        so a body written before ``speed`` existed still works there.)
         """
 
     def move_through(self, waypoints: Sequence[np.ndarray] | np.ndarray, aperture: float, *,
                      record: bool = False, stop_when: StopWhen | None = None,
-                     stop_on_reflex: bool | None = None) -> MoveResult:
+                     stop_on_reflex: bool | None = None, speed: float | None = None) -> MoveResult:
         """The whole motion in one call: stops early when ``stop_when`` says so, or when the
         Palmar reflex fires and ``stop_on_reflex`` (default: ``reflex_stops_arm``).  With
-        ``record`` the percept at each waypoint is returned."""
-        motion = self.start_motion(waypoints, aperture, percepts=stop_when is not None, record=record)
+        ``record`` the percept at each waypoint is returned; ``speed`` as in :meth:`start_motion`
+        (None: the body's own pace)."""
+        motion = self.start_motion(waypoints, aperture, percepts=stop_when is not None, record=record,
+                                   **speed_kwargs(speed))
         stops = self.reflex_stops_arm if stop_on_reflex is None else bool(stop_on_reflex)
         return drive(motion, stop_on_reflex=stops, stop_when=stop_when)
 
@@ -315,13 +319,21 @@ class AgentView:
         return self._body.reflex_stops_arm
 
     def start_motion(self, waypoints, aperture: float, *, percepts: bool = False,
-                     record: bool = False) -> Motion:
-        return self._body.start_motion(waypoints, aperture, percepts=percepts, record=record)
+                     record: bool = False, speed: float | None = None) -> Motion:
+        return self._body.start_motion(waypoints, aperture, percepts=percepts, record=record,
+                                       **speed_kwargs(speed))
 
     def move_through(self, waypoints, aperture: float, *, record: bool = False,
-                     stop_when: StopWhen | None = None, stop_on_reflex: bool | None = None) -> MoveResult:
+                     stop_when: StopWhen | None = None, stop_on_reflex: bool | None = None,
+                     speed: float | None = None) -> MoveResult:
         return self._body.move_through(waypoints, aperture, record=record, stop_when=stop_when,
-                                       stop_on_reflex=stop_on_reflex)
+                                       stop_on_reflex=stop_on_reflex, **speed_kwargs(speed))
+
+
+def speed_kwargs(speed: float | None) -> dict:
+    """``{"speed": speed}`` for a body's motion command, or nothing when ``speed`` is None (the
+    body's own pace; a body written before ``speed`` existed then still works)."""
+    return {} if speed is None else {"speed": speed}
 
 
 def check_joint_targets(q: np.ndarray, info: BodyInfo, tol: float = 1e-6) -> np.ndarray:
@@ -339,6 +351,14 @@ def check_joint_targets(q: np.ndarray, info: BodyInfo, tol: float = 1e-6) -> np.
             raise ValueError(f"joint target {name} = {float(q[k])!r} is outside its range; "
                              f"allowed: [{lo:.4f}, {hi:.4f}]")
     return q
+
+
+def check_speed(speed: float) -> float:
+    """A motion's speed, a fraction of the body's own pace in (0, 1]."""
+    v = float(speed)
+    if not np.isfinite(v) or v <= 0.0 or v > 1.0:
+        raise ValueError(f"speed = {speed!r} is outside its range; allowed: > 0 and <= 1")
+    return v
 
 
 def check_aperture(aperture: float) -> float:

@@ -109,7 +109,7 @@ class WristExample:
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
           "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles",
-          "approaches_by_shape")
+          "approaches_by_shape", "speed")
 
 
 @dataclass(frozen=True)
@@ -137,6 +137,9 @@ class LearnedChoices:
     approaches_by_shape: tuple = ()
     """Cosines learned per object seen (:class:`ShapeApproach`, practice_objects); empty: the
     approach rule's cosine for every target."""
+    speed: float | None = None
+    """The fraction of the body's pace a reach's motions go at (speed_sweep, beyond the paper);
+    None: the body's own."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Choices of other keys (a third party's own), as their stages wrote them."""
 
@@ -170,7 +173,7 @@ class LearnedChoices:
         if d.get("obstacles"):
             r = d["obstacles"]
             out["obstacles"] = ObstacleRule(tuple(int(g) for g in r["exclude"]), tuple(r.get("names", ())))
-        for key in ("final_motion_limit", "stop_on_reflex", "aperture"):
+        for key in ("final_motion_limit", "stop_on_reflex", "aperture", "speed"):
             if d.get(key) is not None:
                 out[key] = d[key]
         return cls(**out)

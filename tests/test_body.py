@@ -89,6 +89,39 @@ def test_a_move_reaches_its_target(body):
     np.testing.assert_allclose(res.senses[-1].q, res.q_end, atol=1e-6)
 
 
+def test_a_motion_at_a_fraction_of_the_pace_takes_that_many_times_the_steps(body, monkeypatch):
+    """``speed`` scales the interpolation: a segment at pace 0.4 is driven in ceil(1 / 0.4) as
+    many targets, and still ends at its waypoint."""
+    q0 = body.info.rest_q
+    q1 = q0 + np.array([0.1, -0.05, 0.0, 0.08, 0.0, 0.0, 0.1])
+    monkeypatch.setattr(body, "_segment_is_free", lambda a, b: False)  # simulate every step
+    targets = []
+    set_targets = body._set_arm_targets
+    monkeypatch.setattr(body, "_set_arm_targets", lambda q: (targets.append(q), set_targets(q)))
+    counts = {}
+    for speed in (None, 1.0, 0.4):
+        body.reset_arm(q0, 1.0)
+        targets.clear()
+        res = body.move_through([q1], 1.0, speed=speed)
+        assert res.stopped_by == "end" and np.max(np.abs(res.q_end - q1)) < 5e-3
+        counts[speed] = len(targets)
+    step = body.p.speed_scale * body._velocity * body.p.timestep
+    full = int(np.ceil(np.max(np.abs(q1 - q0) / step)))
+    slow = int(np.ceil(np.max(np.abs(q1 - q0) / (0.4 * step))))
+    assert counts[None] == counts[1.0] >= full, "no pace given: the body's own"
+    # the same holds and rests around the segment, and the segment in 'slow' targets, not 'full'
+    assert counts[0.4] - counts[1.0] == slow - full and slow > 2 * full
+
+
+@pytest.mark.parametrize("speed", [0.0, -0.5, 1.5, float("nan")])
+def test_a_bad_pace_is_refused_before_anything_moves(body, speed):
+    body.reset_arm(aperture=1.0)
+    before = body.senses().q
+    with pytest.raises(ValueError, match=r"speed = .* is outside its range; allowed: > 0 and <= 1"):
+        AgentView(body).move_through([body.info.rest_q + 0.05], 1.0, speed=speed)
+    np.testing.assert_array_equal(body.senses().q, before)
+
+
 def test_stop_when_callback_stops_early(body):
     q = body.info.rest_q
     wps = [q + d for d in (np.full(7, 0.02), np.full(7, 0.04), np.full(7, 0.06))]

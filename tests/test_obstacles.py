@@ -145,11 +145,13 @@ def test_obstacles_from_without_avoiding_is_refused():
 def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_used(tiny_run, tmp_path):
     """Appended to a finished tiny run: reaches among three blocks record the two blocks that
     are not the target as the agent saw them, learn_obstacles learns from them, and a grasp
-    avoiding by that rule counts the obstacles it moved."""
+    avoiding by that rule counts the obstacles it moved; a sweep of paces keeps one and a reach
+    goes at it."""
     from tests.conftest import appended_to_tiny_run
 
     d = tmp_path / "run"
     among = {"n_blocks": 3, "target": "green", "trials": 2}
+    reach_choices = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
     run = appended_to_tiny_run(tiny_run, d, {
         "reach_among": {"type": "reach", "params": {
             "selection": "nearest", "jacobian": True, "placements": "practice", "intersection_from": "learn_intersection",
@@ -159,7 +161,13 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
             "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "eval",
             "keep_learning": False, "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
             "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search",
-            "fine_from": "fine_tune", **among}}})
+            "fine_from": "fine_tune", **among}},
+        "sweep": {"type": "speed_sweep", "params": {
+            "placements": "practice2", "speeds": [1.0, 0.5], "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
+            **reach_choices, **among, "trials": 1}},
+        "paced": {"type": "reach", "params": {
+            "selection": "nearest", "jacobian": True, "placements": "eval", "avoid_obstacles": True,
+            "obstacles_from": "learn_obstacles", "speed_from": "sweep", **reach_choices, **among, "trials": 1}}})
     out = run()
     recs = [json.loads(x) for x in (d / "records" / "reach_among.jsonl").read_text().splitlines()]
     for r in recs:
@@ -173,5 +181,74 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
     assert grasp["method"].endswith("AvoidObstacles") and "obstacle_moved" in grasp
     grecs = [json.loads(x) for x in (d / "records" / "grasp_among.jsonl").read_text().splitlines()]
     assert all("obstacle_edges" in r["plan"] for r in grecs if r["plan"].get("path"))
+    # the pace: one reach at each, the kept one in the sweep's summary and used by the next reach
+    sweep, paced = out["stages"]["sweep"], out["stages"]["paced"]
+    srecs = [json.loads(x) for x in (d / "records" / "sweep.jsonl").read_text().splitlines()]
+    assert [r["speed"] for r in srecs] == [1.0, 0.5]
+    assert set(sweep["per_speed"]) == {"1.0", "0.5"} and sweep["speed"] in (1.0, 0.5)
+    for row in sweep["per_speed"].values():
+        assert row["clean_bump_seen"] <= row["observed_bump_final"] and "obstacle_moved" in row
+    assert paced["speed"] == sweep["speed"] and "obstacle_moved" in paced
     one_block = [json.loads(x) for x in (d / "records" / "grasp_test.jsonl").read_text().splitlines()]
     assert all("obstacles" not in r for r in one_block), "a one-object trial records no obstacles"
+
+
+# ---------------------------------------------------------------------------- the pace among obstacles
+class PacedAgent(ScriptedAgent):
+    """A scripted agent that takes a pace and remembers the one each motion was given."""
+
+    def __init__(self):
+        super().__init__()
+        self.speeds = []
+
+    def start_motion(self, waypoints, aperture, percepts=False, record=False, speed=1.0):
+        self.speeds.append(speed)
+        return super().start_motion(waypoints, aperture, percepts, record)
+
+
+def test_a_learned_pace_reaches_every_motion_and_none_learned_passes_none():
+    from actions.trees import create_reach_tree, run_tree
+
+    graph, _ = linear_graph(300, seed=7)
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    agent = PacedAgent()
+    run_tree(create_reach_tree("random"), _services(agent, graph, {"bump_detector": detector, "speed": 0.4}))
+    assert len(agent.speeds) == len(agent.calls) >= 2 and set(agent.speeds) == {0.4}, "out and back"
+    assert LearnedChoices.from_dict({"speed": 0.4}).speed == 0.4 and LearnedChoices.from_dict({}).speed is None
+    # nothing learned: the leaves pass no pace, so a body without the keyword still works
+    plain = ScriptedAgent()
+    out = run_tree(create_reach_tree("random"), _services(plain, graph, {"bump_detector": detector}))
+    assert out["status"] == "SUCCESS" and len(plain.calls) >= 2
+
+
+def test_the_pace_kept_is_the_one_seen_to_bump_the_target_cleanly_most_the_first_on_ties():
+    from plugins.stages.reach import best_pace
+
+    table = {"1.0": {"clean_bump_seen": 30}, "0.7": {"clean_bump_seen": 34}, "0.4": {"clean_bump_seen": 34}}
+    assert best_pace(table, [1.0, 0.7, 0.4]) == 0.7
+    assert best_pace(table, [0.4, 0.7, 1.0]) == 0.4
+    assert best_pace({"1.0": {"clean_bump_seen": 2}, "0.5": {"clean_bump_seen": 1}}, [1.0, 0.5]) == 1.0
+
+
+def test_the_obstacles_seen_bumped_are_those_whose_iou_the_detector_calls_rare():
+    from plugins.stages.obstacles import obstacles_seen_bumped
+
+    detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
+    rec = {"observed": {"ious": {"green": 0.1, "cyan": 0.2, "purple": 0.95}},
+           "obstacles": [{"label": "cyan"}, {"label": "purple"}]}
+    assert obstacles_seen_bumped(rec, detector) == ["cyan"]
+    assert obstacles_seen_bumped({"observed": {"ious": {"green": 0.1}}}, detector) == [], "one object: none"
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"speeds": []}, r"speeds = \[\]; allowed: a non-empty list"),
+    ({"speeds": [1.0, 0.0]}, r"allowed: a non-empty list of distinct fractions > 0 and <= 1"),
+    ({"speeds": [1.5]}, r"speeds = \[1.5\]"),
+    ({"speeds": [0.4, 0.4]}, r"distinct"),
+    ({"speed_from": "speed_sweep"}, r"speed_from must be empty"),
+    ({"intersection_from": ""}, r"needs intersection_from"),
+])
+def test_a_speed_sweep_refuses_bad_params_before_any_trial(params, match):
+    base = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
+    with pytest.raises(ValueError, match=match):
+        build_plugin_manager().create("stage", "speed_sweep", {**base, **params})

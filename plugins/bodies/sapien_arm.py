@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Motion, Placement,
-                               check_aperture, check_joint_targets)
+                               check_aperture, check_joint_targets, check_speed)
 from ppsframework.config import SceneConfig, bounded, check_bounds
 from ppsframework.senses import SafetyVerdict, Senses
 from plugins.bodies import sapien_world as sw
@@ -596,8 +596,9 @@ class SapienArmBody(Body):
         return bool(self.p.reflex_stops_arm)
 
     def start_motion(self, waypoints, aperture: float, *, percepts: bool = False,
-                     record: bool = False) -> Motion:
+                     record: bool = False, speed: float = 1.0) -> Motion:
         aperture = check_aperture(aperture)
+        speed = check_speed(speed)
         wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
         wps = np.stack([check_joint_targets(w, self.info) for w in wps])
 
@@ -605,18 +606,18 @@ class SapienArmBody(Body):
             self._come_to_rest(aperture)
             return self._arm_q()
 
-        return Motion(self._motion_events(wps, aperture), senses=self.senses, hold=self._hold_arm,
+        return Motion(self._motion_events(wps, aperture, speed), senses=self.senses, hold=self._hold_arm,
                       rest=rest, percepts=percepts, record=record)
 
-    def _motion_events(self, wps: np.ndarray, aperture: float):
+    def _motion_events(self, wps: np.ndarray, aperture: float, speed: float = 1.0):
         """Drive the arm through ``wps``: each segment's targets interpolated in steps no longer
-        than the joints' rated speed allows, then settled; yields ("waypoint", i) at each
+        than ``speed`` times the pace ``speed_scale`` of the joints' rated speed allows, then settled; yields ("waypoint", i) at each
         waypoint and ("reflex", i) at the physics step where the beam breaks (the fingers are
         then closing and the arm still moving, until the driver halts it)."""
         p = self.p
         reflex_armed = not self._marker_held and not self._fingers_closed_by_reflex
         self._set_finger_targets(aperture if not self._fingers_closed_by_reflex else 0.0)
-        max_step = p.speed_scale * self._velocity * p.timestep
+        max_step = p.speed_scale * speed * self._velocity * p.timestep
         start = self._arm_q()
         for i, goal in enumerate(wps):
             if p.free_motion and self._segment_is_free(start, goal):

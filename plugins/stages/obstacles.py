@@ -61,6 +61,13 @@ def motion_group(graph, rec: dict, obj: ObjectRep) -> int:
     return max(codes, default=0)
 
 
+def obstacles_seen_bumped(rec: dict, detector) -> list[str]:
+    """The labels of a trial's obstacles (the objects but the target, as seen at home) whose IOU
+    the learned bump detector calls a bump: what the agent saw the motion knock."""
+    ious = rec["observed"]["ious"]
+    return [o["label"] for o in rec.get("obstacles") or [] if detector.is_rare(ious.get(o["label"], 1.0))]
+
+
 def exclusion_rule(table: dict[int, dict], min_trials: int) -> dict:
     """The groups a plan leaves out, from P(bump | group): those above the ``neither`` group's
     rate (the lowest rate when that group has too few examples) and those with too few examples,

@@ -23,6 +23,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
 from ppsframework.records import decode_mask, encode_rep, jsonable, trial_records
 from plugins.stages import common
+from plugins.stages.obstacles import obstacles_seen_bumped
 from plugins.stages.trials import outcome_counts, parallel_calls, run_trials
 
 
@@ -240,13 +241,16 @@ class ReachParams:
     obstacles_from: str = stage_ref("")
     """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
     (``learn_obstacles``); empty: what meets one in mask and depth."""
+    speed_from: str = stage_ref("")
+    """The stage that learned the pace the motions go at (``speed_sweep``); empty: the body's
+    own (beyond the paper)."""
     watch: WatchParams = field(default_factory=WatchParams)
 
 
 def _reach_learned(ctx: StageContext, p: ReachParams) -> dict:
     return common.learned_choices(ctx, {"bump_detector": p.detector_from, "intersection": p.intersection_from,
                                         "selection": p.selection_from, "push": p.push_from if p.push else "",
-                                        "obstacles": p.obstacles_from})
+                                        "obstacles": p.obstacles_from, "speed": p.speed_from})
 
 
 def _reach_factory(p: ReachParams, push: bool | None = None):
@@ -271,6 +275,8 @@ class ReachStage(Stage):
         out = reach_summary(ctx.records.records, p)
         if p.n_blocks > 1:
             out.update(obstacle_summary(ctx.records.records))
+        if p.speed_from:
+            out["speed"] = learned["speed"]
         return out
 
     def report(self, run_dir, name, summary, records) -> list[str]:
@@ -370,6 +376,85 @@ class PushSweepStage(Stage):
         return lines + ["", f"![placements]({rel})", ""]
 
 
+# ---------------------------------------------------------------------------- speed_sweep
+@dataclass
+class SpeedSweepParams(ReachParams):
+    selection: str = "nearest"
+    jacobian: bool = True
+    placements: str = "practice2"
+    speeds: list[float] = field(default_factory=lambda: [1.0, 0.7, 0.4])
+    """The paces tried, fractions of the body's own (in (0, 1]); ties go to the first listed."""
+
+
+def best_pace(per_speed: dict[str, dict], speeds: list[float]) -> float:
+    """The pace whose reaches the agent saw bump the target at the final node with no obstacle
+    seen bumped most often (``clean_bump_seen`` of ``per_speed[str(pace)]``); the first of
+    ``speeds`` on ties."""
+    return max(speeds, key=lambda v: (per_speed[str(v)]["clean_bump_seen"], -speeds.index(v)))
+
+
+class SpeedSweepStage(Stage):
+    """The reach as configured (among obstacles, avoiding them, say) on fresh placements at each
+    pace in ``speeds`` (beyond the paper); keeps the pace whose reaches the agent saw bump the
+    target at the final node while it saw no obstacle bumped most often (the first listed on
+    ties).  Its summary is the chosen pace's reaches, with every pace's agent and ground-truth
+    counts beside."""
+
+    def __init__(self, params: SpeedSweepParams):
+        super().__init__(params)
+        check_reach(params)
+        if params.speed_from:
+            raise ValueError("speed_sweep.params.speed_from must be empty (the sweep sets the pace)")
+        if not params.speeds or any(not (0.0 < v <= 1.0) for v in params.speeds) \
+                or len(set(params.speeds)) != len(params.speeds):
+            raise ValueError(f"speed_sweep.params.speeds = {params.speeds}; allowed: a non-empty list "
+                             "of distinct fractions > 0 and <= 1 of the body's pace")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        learned = _reach_learned(ctx, p)
+        make = _reach_factory(p)
+        write_tree(make(), ctx.run_dir / "trees", ctx.name)
+        places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
+        speeds = [float(v) for v in p.speeds]
+        for k, v in enumerate(speeds):
+            if len(ctx.records) >= (k + 1) * p.trials:
+                continue
+            run_trials(ctx, places, make, {**learned, "speed": v}, p, first=k * p.trials,
+                       extra=lambda _i, v=v: {"speed": v})
+        detector = learned["bump_detector"]
+        table = {}
+        for v in speeds:
+            recs = [r for r in ctx.records.records if r["speed"] == v]
+            seen = [bool(obstacles_seen_bumped(r, detector)) for r in recs]
+            s = reach_summary(recs, p)
+            row = {c: s[c] for c in ("observed_bump_final", "true_bump")}
+            row["obstacle_seen_bumped"] = int(sum(seen))
+            row["clean_bump_seen"] = int(sum(r["observed"]["bump_final"] and not b for r, b in zip(recs, seen)))
+            if p.n_blocks > 1:
+                o = obstacle_summary(recs)
+                row.update(obstacle_moved=o["obstacle_moved"], clean_bump=o["clean_bump"])
+            table[str(v)] = row
+        best = best_pace(table, speeds)
+        chosen = [r for r in ctx.records.records if r["speed"] == best]
+        out = reach_summary(chosen, p)
+        if p.n_blocks > 1:
+            out.update(obstacle_summary(chosen))
+        return {**out, "speed": best, "per_speed": table, "learned": {"speed": best}}
+
+    def report(self, run_dir, name, summary, records) -> list[str]:
+        from plugins.stages import reach_figures
+
+        rel = reach_figures.placement_map(run_dir, name, [r for r in records if r["speed"] == summary["speed"]])
+        lines = [f"## {name}", "", f"Learned pace: **{summary['speed']}** of the body's own (most reaches "
+                 "the agent saw bump the target at the final node with no obstacle seen bumped).", "",
+                 "| pace | agent: target bumped, no obstacle seen bumped | agent: obstacle seen bumped "
+                 "| target bumped (truth) | obstacle moved (truth) |", "|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['clean_bump_seen']} | {v['obstacle_seen_bumped']} | {v['true_bump']} | "
+                  f"{v.get('obstacle_moved', '-')} |" for k, v in summary["per_speed"].items()]
+        return lines + ["", f"![placements]({rel})", ""]
+
+
 def reach_summary(records: list[dict], p: ReachParams) -> dict:
     """A reach stage's figures: the agent's verdicts beside ground truth, and its method."""
     records = trial_records(records)
@@ -465,6 +550,11 @@ def make_learn_nearest(params: LearnNearestParams) -> LearnNearestStage:
     return LearnNearestStage(params)
 
 
+def make_speed_sweep(params: SpeedSweepParams) -> SpeedSweepStage:
+    """The reach at each pace -> the pace with most target bumps and no obstacle seen bumped."""
+    return SpeedSweepStage(params)
+
+
 def make_push_sweep(params: PushSweepParams) -> PushSweepStage:
     """The final reach with each push-through length -> the length with most bumps seen."""
     return PushSweepStage(params)
@@ -476,4 +566,5 @@ def pps_register_stages(registry) -> None:
     registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams)
     registry.add("reach", make_reach, params=ReachParams)
     registry.add("push_sweep", make_push_sweep, params=PushSweepParams)
+    registry.add("speed_sweep", make_speed_sweep, params=SpeedSweepParams)
     registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams)

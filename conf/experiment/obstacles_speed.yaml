@@ -1,0 +1,18 @@
+# @package _global_
+# The pace of a reach among obstacles, learned (issue 21, beyond the paper): experiment=
+# obstacles_learned, then the avoiding reach with the learned rule on 40 fresh "practice2"
+# three-block placements at each of three paces (1, 0.7 and 0.4 of the body's own), the pace
+# kept whose reaches the agent saw bump the target with no obstacle seen bumped most often, and
+# the avoiding reach at that pace on the same 40 unseen (eval) placements as the others.
+# On a finished default run (or one of experiment=obstacles_learned):
+#   pps-run experiment=obstacles_speed hydra.run.dir=<the run>
+defaults:
+  - obstacles_learned
+curriculum:
+  stages:
+    speed_sweep_among_blocks:
+      type: speed_sweep
+      params: {selection: nearest, jacobian: true, push: true, placements: practice2, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, speeds: [1.0, 0.7, 0.4], obstacles_from: learn_obstacles, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+    reach_avoiding_learned_paced:
+      type: reach
+      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, obstacles_from: learn_obstacles, speed_from: speed_sweep_among_blocks, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
