@@ -137,6 +137,18 @@ def test_a_motion_advances_event_by_event_and_halts_where_it_is(at_rest):
     assert np.abs(body.senses().q - q).max() < 0.05, "the arm stayed at the waypoint it reached"
 
 
+def test_a_motion_at_a_slower_pace_reaches_its_waypoints(at_rest):
+    """``start_motion``'s ``speed`` (a learned pace, ``speed_sweep``): the same waypoints at half
+    the body's pace, and a pace outside (0, 1] refused naming ``speed``."""
+    body = at_rest
+    q = _safe_pose_near_rest(body, seed=5)
+    res = body.move_through([q, body.info.rest_q], 1.0, record=True, speed=0.5)
+    assert res.reached == 1 and res.stopped_by == "end" and np.abs(res.senses[0].q - q).max() < 0.05
+    for speed in (0.0, 1.5):
+        with pytest.raises(ValueError, match="speed"):
+            body.move_through([q], 1.0, speed=speed)
+
+
 def test_is_safe_accepts_rest_and_names_its_reasons(at_rest):
     body = at_rest
     assert body.is_safe(body.info.rest_q)
