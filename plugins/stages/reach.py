@@ -258,6 +258,22 @@ def _reach_factory(p: ReachParams, push: bool | None = None):
                              p.push if push is None else push, p.avoid_obstacles)
 
 
+def _set_up_reaches(ctx: StageContext, p: ReachParams):
+    """A reach stage's learned choices, tree factory (its tree written) and placements."""
+    make = _reach_factory(p)
+    write_tree(make(), ctx.run_dir / "trees", ctx.name)
+    return _reach_learned(ctx, p), make, common.placements(ctx, p.placements, p.trials, p.n_blocks)
+
+
+def reaches_summary(records: list[dict], p: ReachParams) -> dict:
+    """:func:`reach_summary`, with the obstacle counts of :func:`obstacle_summary` among several
+    blocks."""
+    out = reach_summary(records, p)
+    if p.n_blocks > 1:
+        out.update(obstacle_summary(records))
+    return out
+
+
 class ReachStage(Stage):
     """Reach the single target block on each placement with the configured method."""
 
@@ -267,14 +283,9 @@ class ReachStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _reach_learned(ctx, p)
-        make = _reach_factory(p)
-        write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
+        learned, make, places = _set_up_reaches(ctx, p)
         run_trials(ctx, places, make, learned, p)
-        out = reach_summary(ctx.records.records, p)
-        if p.n_blocks > 1:
-            out.update(obstacle_summary(ctx.records.records))
+        out = reaches_summary(ctx.records.records, p)
         if p.speed_from:
             out["speed"] = learned["speed"]
         return out
@@ -323,6 +334,15 @@ def obstacle_summary(records: list[dict]) -> dict:
             "no_obstacle_moved_rate": round((n - moved) / n, 3) if n else 0.0}
 
 
+def run_sweep(ctx: StageContext, key: str, values: list[float], places, make, learned: dict, p) -> None:
+    """The trials on ``places`` once per value of the learned choice ``key`` (each record
+    carrying it as ``key``), the values in order, from where the records end."""
+    for k, v in enumerate(values):
+        if len(ctx.records) >= (k + 1) * p.trials:
+            continue
+        run_trials(ctx, places, make, {**learned, key: v}, p, first=k * p.trials, extra=lambda _i, v=v: {key: v})
+
+
 # ---------------------------------------------------------------------------- push_sweep
 @dataclass
 class PushSweepParams(ReachParams):
@@ -353,11 +373,7 @@ class PushSweepStage(Stage):
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         lengths = [float(v) for v in p.lengths]
-        for k, v in enumerate(lengths):
-            if len(ctx.records) >= (k + 1) * p.trials:
-                continue
-            run_trials(ctx, places, make, {**learned, "push": v}, p, first=k * p.trials,
-                       extra=lambda _i, v=v: {"push": v})
+        run_sweep(ctx, "push", lengths, places, make, learned, p)
         per = {str(v): reach_summary([r for r in ctx.records.records if r["push"] == v], p) for v in lengths}
         best = max(lengths, key=lambda v: (per[str(v)]["observed_bump_final"], -v))
         table = {k: {c: s[c] for c in ("observed_bump_final", "observed_bump_any", "true_bump")}
@@ -412,34 +428,21 @@ class SpeedSweepStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _reach_learned(ctx, p)
-        make = _reach_factory(p)
-        write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
+        learned, make, places = _set_up_reaches(ctx, p)
         speeds = [float(v) for v in p.speeds]
-        for k, v in enumerate(speeds):
-            if len(ctx.records) >= (k + 1) * p.trials:
-                continue
-            run_trials(ctx, places, make, {**learned, "speed": v}, p, first=k * p.trials,
-                       extra=lambda _i, v=v: {"speed": v})
+        run_sweep(ctx, "speed", speeds, places, make, learned, p)
         detector = learned["bump_detector"]
         table = {}
         for v in speeds:
             recs = [r for r in ctx.records.records if r["speed"] == v]
             seen = [bool(obstacles_seen_bumped(r, detector)) for r in recs]
-            s = reach_summary(recs, p)
-            row = {c: s[c] for c in ("observed_bump_final", "true_bump")}
+            s = reaches_summary(recs, p)
+            row = {c: s[c] for c in ("observed_bump_final", "true_bump", "obstacle_moved", "clean_bump") if c in s}
             row["obstacle_seen_bumped"] = int(sum(seen))
             row["clean_bump_seen"] = int(sum(r["observed"]["bump_final"] and not b for r, b in zip(recs, seen)))
-            if p.n_blocks > 1:
-                o = obstacle_summary(recs)
-                row.update(obstacle_moved=o["obstacle_moved"], clean_bump=o["clean_bump"])
             table[str(v)] = row
         best = best_pace(table, speeds)
-        chosen = [r for r in ctx.records.records if r["speed"] == best]
-        out = reach_summary(chosen, p)
-        if p.n_blocks > 1:
-            out.update(obstacle_summary(chosen))
+        out = reaches_summary([r for r in ctx.records.records if r["speed"] == best], p)
         return {**out, "speed": best, "per_speed": table, "learned": {"speed": best}}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
