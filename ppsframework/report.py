@@ -30,6 +30,7 @@ def write_report(run_dir: Path, plugins=None, damages: list | None = None) -> Pa
     if started:
         lines += [f"seed {cfg.get('seed')}, body {cfg.body.name}, perception {cfg.perception.name}, "
                   f"commit {started.get('commit', '?')}, machine {started.get('machine', '?')}, "
+                  + (f"renderer {started['renderer']}, " if started.get("renderer") else "") +
                   f"started {started.get('started')}", ""]
         lines += headline(summary, _stage_specs(cfg))
     lines += ["## Every stage's figures", "", "| stage | figures |", "|---|---|"]

@@ -125,7 +125,7 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     if not path.exists():
         if write:
             write_json_atomic(path, {"config": fp, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-                                     "commit": _commit(), "machine": _machine(),
+                                     "commit": _commit(), "machine": _machine(), "renderer": renderer(),
                                      "versions": installed_versions(plugins),
                                      "overrides": list(overrides or [])})
         return
@@ -264,6 +264,20 @@ def _commit() -> str:
         return out.stdout.strip() + ("+changes" if dirty else "") if out.returncode == 0 else "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def renderer() -> str:
+    """The CPU Vulkan driver's package and version where the system says (Debian's
+    ``mesa-vulkan-drivers``, lavapipe): pictures, and so every percept and record, may differ
+    between its versions.  "unknown" elsewhere."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "mesa-vulkan-drivers"], capture_output=True,
+                             text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return f"mesa-vulkan-drivers {out.stdout.strip()}" if out.returncode == 0 and out.stdout.strip() else "unknown"
 
 
 def _machine() -> str:

@@ -150,6 +150,25 @@ def test_run_json_records_core_library_versions(tmp_path):
         assert versions[name][0].isdigit(), (name, versions[name])
 
 
+def test_run_json_records_the_renderer_and_says_unknown_without_dpkg(tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    _run([_count("a")], tmp_path)
+    said = json.loads((tmp_path / "run.json").read_text())["renderer"]
+    if shutil.which("dpkg-query") and subprocess.run(["dpkg-query", "-W", "mesa-vulkan-drivers"],
+                                                     capture_output=True).returncode == 0:
+        assert said.startswith("mesa-vulkan-drivers ") and said.split()[1][0].isdigit(), said
+    else:
+        assert said == "unknown"
+
+    def no_dpkg(*a, **k):
+        raise FileNotFoundError("dpkg-query")
+
+    monkeypatch.setattr(subprocess, "run", no_dpkg)
+    assert rundir.renderer() == "unknown"
+
+
 # --- resume checks the run directory -----------------------------------------------------------
 
 def test_a_cut_last_stage_is_run_again_to_the_same_records(tmp_path):
