@@ -611,7 +611,8 @@ class SapienArmBody(Body):
 
     def _motion_events(self, wps: np.ndarray, aperture: float, speed: float = 1.0):
         """Drive the arm through ``wps``: each segment's targets interpolated in steps no longer
-        than ``speed`` times the pace ``speed_scale`` of the joints' rated speed allows, then settled; yields ("waypoint", i) at each
+        than ``speed`` times the pace ``speed_scale`` of the joints' rated speed allows, then
+        settled; yields ("waypoint", i) at each
         waypoint and ("reflex", i) at the physics step where the beam breaks (the fingers are
         then closing and the arm still moving, until the driver halts it)."""
         p = self.p
