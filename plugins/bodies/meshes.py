@@ -4,19 +4,23 @@ The original Baxter meshes (~412k triangles) make a 160x120 colour frame cost ~4
 Mesa's lavapipe.  Quadric decimation of every visual mesh to a fraction of its triangles looks the
 same at that resolution and renders several times faster.  The decimated meshes and a rewritten
 URDF that points at them are written once into a cache directory keyed by a hash of the source
-URDF, the source mesh files and the decimation ratio, and rebuilt when missing.
+URDF, the source mesh files and the decimation ratio, and rebuilt when missing.  The entry is
+self-contained: the collision meshes are copied into it unchanged, so that removing the
+environment the entry was built from (a virtualenv, a worktree) cannot leave it pointing at files
+that are gone, which would silently drop those links' collision shapes.
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import re
+import shutil
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: collision meshes copied into the entry
 
 
 def cache_root() -> Path:
@@ -108,8 +112,9 @@ def _write_obj(path: Path, parts) -> int:
 def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     """Return the path of a cached URDF whose visual meshes are decimated to ``ratio``.
 
-    Collision meshes keep their original files (only their ``package://`` URIs are made absolute).
-    The cache entry is built atomically (written in a temporary directory, then renamed).
+    Collision meshes are byte-for-byte copies of their original files.  The cache entry is built
+    atomically (written in a temporary directory, then renamed), and built again if a file it
+    names is missing.
     """
     if not 0 < ratio <= 1:
         raise ValueError(f"mesh decimation ratio must be in (0, 1], got {ratio!r}")
@@ -120,7 +125,7 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     key = _hash_files([urdf_path, *files.values()], f"v{CACHE_VERSION}:{ratio}")
     out_dir = cache_root() / "meshes" / f"{urdf_path.stem}-{key}"
     out_urdf = out_dir / urdf_path.name
-    if out_urdf.exists():
+    if out_urdf.exists() and not missing_meshes(out_urdf):
         return out_urdf
 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -138,13 +143,23 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
         return _MESH_RE.sub(lambda m: f'<mesh filename="{decimated[m.group(1)]}"', match.group(0))
 
     new_text = _VISUAL_RE.sub(rewrite_visual, text)
-    new_text = _MESH_RE.sub(lambda m: f'<mesh filename="{files.get(m.group(1), m.group(1))}"'
-                            if m.group(1) in files else m.group(0), new_text)
+    copied: dict[str, Path] = {}
+    for k, uri in enumerate(sorted(set(_MESH_RE.findall(_VISUAL_RE.sub("", text))))):
+        name = f"collision_{k:03d}_{files[uri].name}"
+        shutil.copyfile(files[uri], tmp / name)
+        copied[uri] = out_dir / name
+    new_text = _MESH_RE.sub(lambda m: f'<mesh filename="{copied[m.group(1)]}"'
+                            if m.group(1) in copied else m.group(0), new_text)
     (tmp / urdf_path.name).write_text(new_text)
+    if out_dir.exists():  # a stale entry (a file it names is gone): replace it
+        shutil.rmtree(out_dir, ignore_errors=True)
     try:
         os.replace(tmp, out_dir)
     except OSError:  # another process won the race; use its copy
-        import shutil
-
         shutil.rmtree(tmp, ignore_errors=True)
     return out_urdf
+
+
+def missing_meshes(urdf: Path) -> list[str]:
+    """The mesh files ``urdf`` names (absolute paths) that do not exist."""
+    return [f for f in _MESH_RE.findall(urdf.read_text()) if not Path(f).exists()]
