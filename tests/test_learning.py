@@ -562,7 +562,8 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
               "wrist_from": "wrist_search", "fine_from": "fine_tune"}
     d = tmp_path / "run"
     run = appended_to_tiny_run(tiny_run, d, {
-        "grasp_all": {"type": "grasp", "params": {**policy, "trials": 4, "choose_from": 4}},
+        # the reference: all four grasped with the examples it starts with (none of its own join)
+        "grasp_all": {"type": "grasp", "params": {**policy, "trials": 4, "choose_from": 4, "keep_learning": False}},
         "grasp_thin": {"type": "grasp", "params": {**policy, "trials": 2, "choose_from": 4}}})
     # the agent's past successes: the poses of two of its graph's viewed nodes
     g = PPSGraph.load(d / "graph.npz")
@@ -583,7 +584,10 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
     _, pool = distances("grasp_all")
     thin, chosen = distances("grasp_thin")
     assert len(pool) == 4 and len(chosen) == 2
-    assert set(chosen) == set(sorted(pool, key=pool.get)[2:])  # the two farthest of the four
+    # the two farthest of the four; of equally far ones, the first the stream gave (records keep
+    # the stream's order, and the tiny run's graph can plan one pose for all four)
+    order = list(pool)
+    assert set(chosen) == set(sorted(order, key=lambda k: (-pool[k], order.index(k)))[:2])
     summary = out["stages"]["grasp_thin"]
     assert summary["chosen_from"] == 4 and summary["chosen_distance_min"] == round(min(chosen.values()), 4)
     # stopped after its first trial, resumed: the same choice, the same records
