@@ -922,7 +922,7 @@ class WristFromExamples(Leaf):
 
 
 def roll_from_neighbours(qs: np.ndarray, rolls: np.ndarray, q: np.ndarray, d: np.ndarray, k: int,
-                         limits: tuple[float, float], ridge: float = 0.3) -> tuple[float, int]:
+                         limits: tuple[float, float], ridge: float = 0.1) -> tuple[float, int]:
     """The wrist roll at pose ``q`` (every joint but the roll) from a local model over the ``k``
     examples (poses ``qs``, rolls ``rolls``) nearest by ``d`` (inf: not eligible): a weighted
     linear fit of the doubled roll angle's cosine and sine over the pose, read at ``q``.  The
