@@ -872,20 +872,11 @@ class WristFromExamples(Leaf):
     reads = ("q_final", "plan", "target")
     writes = ("wrist", "plan")
 
-    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, neighbours: int = 0,
-                 alike: float = 0.0, **kwargs):
+    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, **kwargs):
         super().__init__(name, **kwargs)
         if not by_shape >= 0:
             raise ValueError(f"WristFromExamples by_shape = {by_shape}; allowed: >= 0 (0: joints only)")
-        if neighbours == 1 or neighbours < 0:
-            raise ValueError(f"WristFromExamples neighbours = {neighbours}; allowed: 0 (copy the nearest "
-                             "example's roll) or at least 2 (a local model over that many)")
-        if not alike >= 0 or (alike and not neighbours):
-            raise ValueError(f"WristFromExamples alike = {alike}; allowed: 0, or > 0 with neighbours "
-                             "(the model's examples are those seen within alike of the target)")
         self.by_shape = float(by_shape)
-        self.neighbours = int(neighbours)
-        self.alike = float(alike)
 
     def update(self) -> Status:
         examples = self.services.learned.wrist_examples
@@ -903,51 +894,11 @@ class WristFromExamples(Leaf):
             d = d + self.by_shape * dist_o
         k = int(np.argmin(d))
         shaped = {"wrist_shape_distance": float(dist_o[k])} if dist_o is not None else {}
-        roll, fitted = float(examples[k].wrist), {}
-        if self.neighbours:
-            j = info.wrist_joint
-            fit_d = d
-            if self.alike and self.has("target"):  # only examples on objects seen like this one
-                o = np.asarray(self.get("target").o, float)
-                seen = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
-                fit_d = np.where(seen <= self.alike, d, np.inf)
-            roll, used = roll_from_neighbours(info.without_wrist(qs), np.array([e.wrist for e in examples]),
-                                              info.without_wrist(q), fit_d, self.neighbours, tuple(info.limits[j]))
-            fitted = {"wrist_nearest": float(examples[k].wrist), "wrist_neighbours": used}
         plan = dict(self.get("plan"))
-        plan.update({"wrist": roll, "wrist_example": k, **shaped, **fitted})
-        self.set("wrist", roll)
+        plan.update({"wrist": examples[k].wrist, "wrist_example": k, **shaped})
+        self.set("wrist", float(examples[k].wrist))
         self.set("plan", plan)
         return Status.SUCCESS
-
-
-def roll_from_neighbours(qs: np.ndarray, rolls: np.ndarray, q: np.ndarray, d: np.ndarray, k: int,
-                         limits: tuple[float, float], ridge: float = 0.1) -> tuple[float, int]:
-    """The wrist roll at pose ``q`` (every joint but the roll) from a local model over the ``k``
-    examples (poses ``qs``, rolls ``rolls``) nearest by ``d`` (inf: not eligible): a weighted
-    linear fit of the doubled roll angle's cosine and sine over the pose, read at ``q``.  The
-    doubled angle because a parallel gripper's finger line repeats every half turn of the
-    roll, so rolls half a turn apart are one value; the weights fall off as a Gaussian of the
-    distance over the k-th's; ``ridge`` (relative to the summed weight times the neighbourhood's
-    squared radius) keeps the slopes small where the neighbours do not span the pose space.  Of the rolls
-    equivalent to the fitted one, the one within ``limits`` nearest the nearest example's is
-    returned, with the number of examples used.  Fewer than two eligible: the nearest's own."""
-    order = np.argsort(d, kind="stable")
-    near = order[np.isfinite(d[order])][:k]
-    if len(near) < 2:  # too few to fit: the nearest example's own roll
-        return float(rolls[order[0]]), len(near)
-    x = qs[near] - q
-    scale = max(float(d[near].max()), 1e-9)
-    w = np.exp(-(d[near] / scale) ** 2)
-    X = np.hstack([np.ones((len(near), 1)), x])
-    y = np.stack([np.cos(2 * rolls[near]), np.sin(2 * rolls[near])], axis=1)
-    reg = ridge * w.sum() * scale ** 2 * np.diag([0.0] + [1.0] * x.shape[1])
-    coef = np.linalg.solve(X.T @ (w[:, None] * X) + reg, X.T @ (w[:, None] * y))[0]
-    fitted = 0.5 * float(np.arctan2(coef[1], coef[0]))
-    lo, hi = limits
-    options = [fitted + n * np.pi for n in range(-4, 5) if lo <= fitted + n * np.pi <= hi]
-    ref = float(rolls[near[0]])
-    return (min(options, key=lambda r: abs(r - ref)) if options else ref), len(near)
 
 
 class OffsetTarget(Leaf):

@@ -673,67 +673,6 @@ def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
         b.WristFromExamples("WristFromExamples", by_shape=-1.0)
 
 
-def test_a_wrist_model_follows_the_roll_a_pose_needs_where_copying_does_not():
-    """Rolls that change with the pose (here linearly in two joints, each example given as any
-    of its half-turn equivalents): the local model reads the right roll at a new pose, which
-    the nearest example's copy misses; half-turn equivalents are one value; the roll stays in
-    the joint's limits; too few eligible examples fall back to the nearest's own."""
-    from actions.behaviours import roll_from_neighbours
-
-    rng = np.random.default_rng(3)
-    qs = rng.uniform(-0.4, 0.4, (30, 2))
-    need = lambda q: 0.3 + 1.5 * q[..., 0] - 0.8 * q[..., 1]  # noqa: E731
-    rolls = need(qs) + np.pi * rng.integers(-1, 1, 30)
-    q = np.array([0.2, 0.25])
-    d = np.linalg.norm(qs - q, axis=1)
-    fitted, used = roll_from_neighbours(qs, rolls, q, d, 12, (-3.0, 3.0), ridge=1e-3)
-    half_turn = lambda a: abs((a + np.pi / 2) % np.pi - np.pi / 2)  # noqa: E731
-    copied = rolls[np.argmin(d)]
-    assert used == 12 and half_turn(fitted - need(q)) < 0.01
-    assert half_turn(copied - need(q)) > 0.05  # the copy is off by the pose's difference
-    assert -3.0 <= fitted <= 3.0 and abs(fitted - copied) <= np.pi / 2  # the equivalent nearest the copy
-    # two examples half a turn apart are the same finger line
-    one, _ = roll_from_neighbours(np.zeros((2, 2)), np.array([0.4, 0.4 + np.pi]), np.zeros(2), np.zeros(2), 2, (-3.0, 3.0))
-    assert np.isclose(one, 0.4)
-    # only one eligible (the others inf): the nearest example's own roll
-    d_one = np.full(30, np.inf)
-    d_one[7] = 0.2
-    assert roll_from_neighbours(qs, rolls, q, d_one, 12, (-3.0, 3.0)) == (rolls[7], 1)
-
-
-def test_the_wrist_leaf_records_the_model_beside_the_nearest(graph):
-    """With ``neighbours`` the leaf sets the fitted roll and records the copied one beside it;
-    a model over one example is refused, naming what is allowed."""
-    import actions.behaviours as b
-
-    q = graph.q[50].astype(float)
-    examples = [{"q": (q + dq).tolist(), "wrist": 1.0 + 2 * dq} for dq in (0.01, 0.05, -0.04, 0.08)]
-    _write_blackboard({"q_final": q, "plan": {}})
-    leaf = b.WristFromExamples("WristFromExamples", neighbours=4)
-    leaf.setup(services=_services(ScriptedAgent(), graph, {"wrist_examples": examples}))
-    leaf.tick_once()
-    plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
-    assert plan["wrist_nearest"] == 1.02 and plan["wrist_neighbours"] == 4
-    assert plan["wrist"] == py_trees.blackboard.Blackboard.storage[b.NS + "wrist"] != 1.02
-    with pytest.raises(ValueError, match=r"neighbours = 1; allowed: 0 .* or at least 2"):
-        b.WristFromExamples("WristFromExamples", neighbours=1)
-    # alike: only the examples on objects seen like the target enter the model
-    lying, upright = np.array([6.0, -12.0, -4.7]), np.array([4.0, -10.0, 8.5])
-    seen = [{"q": (q + 0.01).tolist(), "wrist": 2.5, "o": upright.tolist()},
-            {"q": (q + 0.02).tolist(), "wrist": 2.6, "o": upright.tolist()},
-            {"q": (q + 0.2).tolist(), "wrist": 0.4, "o": lying.tolist()},
-            {"q": (q - 0.2).tolist(), "wrist": 0.6, "o": (lying + 1).tolist()}]
-    target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.zeros(3), lying)
-    _write_blackboard({"q_final": q, "plan": {}, "target": target})
-    leaf = b.WristFromExamples("WristFromExamples", neighbours=3, alike=6.0)
-    leaf.setup(services=_services(ScriptedAgent(), graph, {"wrist_examples": seen}))
-    leaf.tick_once()
-    plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
-    assert plan["wrist_neighbours"] == 2 and 0.4 <= plan["wrist"] <= 0.6  # the two lying ones
-    with pytest.raises(ValueError, match=r"alike = 6.0; allowed: 0, or > 0 with neighbours"):
-        b.WristFromExamples("WristFromExamples", alike=6.0)
-
-
 def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
     """With approaches learned per object seen, the cosine sought is the one learned on the
     object whose o is nearest the target's: an entry at C = 0 for a target seen like it picks

@@ -120,13 +120,6 @@ class GraspParams:
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
     examples' takes its roll from examples of objects seen like it); 0: the joints only (the
     paper)."""
-    wrist_neighbours: int = bounded(0, ge=0)
-    """(with ``wrist``) 0: the roll of the nearest wrist example (the paper); k >= 2: the roll a
-    local model fitted over the k nearest examples gives at the planned pose (beyond the paper:
-    the roll a placement needs changes with the arm's pose, which copying does not follow)."""
-    wrist_alike: float = bounded(0.0, ge=0.0)
-    """(with ``wrist_neighbours``) Fit the roll only over examples whose target axis o, as seen,
-    lies within this of the target's (image px and disparity); 0: every example."""
     approach_by_shape_from: str = stage_ref("")
     """(cosine approach) The stage that learned a cosine per object seen (``practice_objects``
     with ``cosines``): each target's C(g_f, o) is the one learned on the object whose o was
@@ -176,7 +169,7 @@ def _aperture(p, learned) -> float:
 def _tree_factory(p: GraspParams):
     return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
                              p.target or None, p.avoid_obstacles, p.near_examples, p.near_band,
-                             p.wrist_by_shape, p.wrist_neighbours, p.wrist_alike)
+                             p.wrist_by_shape)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -412,12 +405,6 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
 def check_policy(params: GraspParams) -> None:
     """Refuse, before any work, a grasp policy whose options do not fit together, naming what
     each needs (every stage that grasps with a ``GraspParams`` policy asks this)."""
-    if params.wrist_neighbours and not params.wrist:
-        raise ValueError("grasp wrist_neighbours needs wrist: true (it fits the wrist examples' rolls)")
-    if params.wrist_neighbours == 1:
-        raise ValueError("grasp wrist_neighbours = 1; allowed: 0 (the nearest example's roll) or at least 2")
-    if params.wrist_alike and not params.wrist_neighbours:
-        raise ValueError("grasp wrist_alike needs wrist_neighbours (it chooses the model's examples)")
     _tree_factory(params)()  # validates the method
     if params.approach == "cosine" and not params.approach_from:
         raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
