@@ -60,3 +60,22 @@ def test_a_bad_decimation_ratio_is_refused(source):
 
     with pytest.raises(ValueError, match="ratio"):
         decimated_urdf(source / "box.urdf", 0)
+
+
+def test_an_entry_another_process_finished_meanwhile_is_kept(source, monkeypatch):
+    """A process that finds no usable entry builds one; if another process's whole entry has
+    appeared by the time it is done, that entry stays (processes may be loading from it)."""
+    import plugins.bodies.meshes as meshes
+
+    out = meshes.decimated_urdf(source / "box.urdf", 0.5)
+    before = out.parent.stat().st_ino
+    real, calls = meshes.missing_meshes, []
+
+    def stale_at_first(urdf):  # the first look finds it unusable, as if not yet written
+        calls.append(urdf)
+        return ["not yet"] if len(calls) == 1 else real(urdf)
+
+    monkeypatch.setattr(meshes, "missing_meshes", stale_at_first)
+    assert meshes.decimated_urdf(source / "box.urdf", 0.5) == out
+    assert len(calls) == 2 and out.parent.stat().st_ino == before and real(out) == []
+    assert not [p for p in out.parent.parent.iterdir() if p.name.startswith(".build-")]

@@ -151,7 +151,10 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     new_text = _MESH_RE.sub(lambda m: f'<mesh filename="{copied[m.group(1)]}"'
                             if m.group(1) in copied else m.group(0), new_text)
     (tmp / urdf_path.name).write_text(new_text)
-    if out_dir.exists():  # a stale entry (a file it names is gone): replace it
+    if out_urdf.exists() and not missing_meshes(out_urdf):  # another process built it meanwhile
+        shutil.rmtree(tmp, ignore_errors=True)
+        return out_urdf
+    if out_dir.exists():  # a stale entry (a file it names is gone), and only that: replace it
         shutil.rmtree(out_dir, ignore_errors=True)
     try:
         os.replace(tmp, out_dir)
