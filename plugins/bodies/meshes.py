@@ -125,7 +125,7 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     key = _hash_files([urdf_path, *files.values()], f"v{CACHE_VERSION}:{ratio}")
     out_dir = cache_root() / "meshes" / f"{urdf_path.stem}-{key}"
     out_urdf = out_dir / urdf_path.name
-    if out_urdf.exists() and not missing_meshes(out_urdf):
+    if _usable(out_urdf):
         return out_urdf
 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -151,7 +151,7 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     new_text = _MESH_RE.sub(lambda m: f'<mesh filename="{copied[m.group(1)]}"'
                             if m.group(1) in copied else m.group(0), new_text)
     (tmp / urdf_path.name).write_text(new_text)
-    if out_urdf.exists() and not missing_meshes(out_urdf):  # another process built it meanwhile
+    if _usable(out_urdf):  # another process built it meanwhile
         shutil.rmtree(tmp, ignore_errors=True)
         return out_urdf
     if out_dir.exists():  # a stale entry (a file it names is gone), and only that: replace it
@@ -161,6 +161,11 @@ def decimated_urdf(urdf_path: str | Path, ratio: float = 0.1) -> Path:
     except OSError:  # another process won the race; use its copy
         shutil.rmtree(tmp, ignore_errors=True)
     return out_urdf
+
+
+def _usable(urdf: Path) -> bool:
+    """A cache entry's URDF exists and every mesh file it names is there."""
+    return urdf.exists() and not missing_meshes(urdf)
 
 
 def missing_meshes(urdf: Path) -> list[str]:
