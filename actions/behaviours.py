@@ -764,7 +764,10 @@ class ChooseByCosine(Leaf):
     approach the agent has seen work, and the pose whose nearest example's roll is the most
     likely to serve; ``near_band`` > 0 replaces the rule's band for that choice.  With learned
     ``approaches_by_shape`` the cosine sought is the one learned on the object seen most like
-    the target (nearest major-axis vector o) instead of the rule's."""
+    the target (nearest major-axis vector o) instead of the rule's.  A learned ``along`` (the
+    rule's, or the shape's; beyond the paper) replaces the cosine: the candidate whose gripper
+    vector reaches furthest along it in the image (g_f's (u, v) projected on along's; the
+    disparity part is left out for the reason ``longest_g`` leaves it out)."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
@@ -790,23 +793,28 @@ class ChooseByCosine(Leaf):
             cand = near if len(near) else cand
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
-        wanted, shaped = rule.cosine, {}
+        wanted, along, shaped = rule.cosine, rule.along, {}
         by_shape = self.services.learned.approaches_by_shape
-        if by_shape:  # the cosine learned on the object seen most like this one (beyond the paper)
+        if by_shape:  # the approach learned on the object seen most like this one (beyond the paper)
             e = min(by_shape, key=lambda a: float(np.linalg.norm(a.o - np.asarray(o, float))))
-            wanted, shaped = e.cosine, {"cos_rule": e.cosine, "approach_shape": e.name}
+            wanted, along, shaped = e.cosine, e.along, {"cos_rule": e.cosine, "approach_shape": e.name}
         score = np.abs(cos - wanted)
         k = int(np.argmin(score))
         tie = rule.tie_break
         if tie not in TIE_BREAKS:
             raise ValueError(f"learned approach tie_break = {tie!r}; allowed: {', '.join(TIE_BREAKS)}")
-        if tie == "longest_g":
+        if along is not None:  # the gripper vector reaching furthest along the learned one, in (u, v)
+            uv = np.asarray(along, float)[:2]
+            reach = g.g[cand, :2].astype(float) @ (uv / np.linalg.norm(uv))
+            k = int(np.argmax(np.where(np.isfinite(reach), reach, -np.inf)))
+            tie, shaped = "along", {**shaped, "along_reach": float(reach[k])}
+        elif tie == "longest_g":
             inside = np.nonzero(score <= rule.band)[0]
             if len(inside):
                 k = int(inside[np.argmax(np.linalg.norm(g.g[cand[inside], :2].astype(float), axis=1))])
         near = {}
         examples = self.services.learned.wrist_examples
-        if self.near_examples and examples:
+        if self.near_examples and examples and along is None:
             band = self.near_band or (rule.band if rule.band is not None else COSINE_BAND)
             inside = np.nonzero(score <= band)[0]
             if len(inside):

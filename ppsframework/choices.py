@@ -34,12 +34,29 @@ class SelectionRule:
     feature: str
 
 
+def gripper_vector(value, what: str) -> tuple | None:
+    """``value`` as a gripper vector (u, v, d): three finite numbers, its image part (u, v) not
+    zero; None stays None.  ``what`` names the field in the error."""
+    if value is None:
+        return None
+    try:
+        v = np.asarray(value, float)
+    except (TypeError, ValueError):
+        v = np.zeros(0)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.linalg.norm(v[:2]) > 0:
+        raise ValueError(f"{what} = {value!r}; allowed: a gripper vector (u, v, d) of three finite "
+                         "numbers, (u, v) not both zero; or none")
+    return tuple(float(x) for x in v)
+
+
 @dataclass(frozen=True)
 class ApproachRule:
     """How a grasp approaches (learn_cosine, compare_approaches): the cosine C(g_f, o) the
     gripper vector makes with the target's major axis (``"g_f~o"``), the one with the palm's
     final motion (``"g_f~m_pf"``), whether to pre-shape and by how long a move back along g_f
-    (image px), the tie-break among near-equal candidates and the cosine band it applies in."""
+    (image px), the tie-break among near-equal candidates and the cosine band it applies in;
+    ``along`` (beyond the paper), a gripper vector (u, v, d) to approach along instead of the
+    cosine: the candidate whose g_f reaches furthest along it in the image."""
 
     cosine: float
     cosine_to_motion: float | None = None
@@ -47,6 +64,10 @@ class ApproachRule:
     preshape_length: float | None = None
     tie_break: str = "cosine"
     band: float | None = None
+    along: tuple | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "along", gripper_vector(self.along, "learned approach along"))
 
     _KEYS = {"cosine": "g_f~o", "cosine_to_motion": "g_f~m_pf"}
 
@@ -85,12 +106,17 @@ class ObstacleRule:
 class ShapeApproach:
     """An approach learned for objects seen one way (practice_objects, beyond the paper): the
     mean major-axis vector o of the object it was learned on, as the agent saw it, and the
-    cosine C(g_f, o) that grasped it most; a target takes the cosine of the entry whose o is
-    nearest its own."""
+    cosine C(g_f, o) that grasped it most, or, where approaching along a gripper vector grasped
+    it more (``along``, see :class:`ApproachRule`), that vector; a target takes the approach of
+    the entry whose o is nearest its own."""
 
     o: np.ndarray
     cosine: float
     name: str = ""
+    along: tuple | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "along", gripper_vector(self.along, f"learned approach of {self.name or 'a shape'}: along"))
 
 
 DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
@@ -168,7 +194,8 @@ class LearnedChoices:
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
-        out["approaches_by_shape"] = tuple(ShapeApproach(np.asarray(e["o"], float), float(e["g_f~o"]), e.get("name", ""))
+        out["approaches_by_shape"] = tuple(ShapeApproach(np.asarray(e["o"], float), float(e["g_f~o"]), e.get("name", ""),
+                                                         e.get("along"))
                                            for e in d.get("approaches_by_shape") or ())
         if d.get("obstacles"):
             r = d["obstacles"]

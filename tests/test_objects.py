@@ -20,6 +20,8 @@ from ppsframework.plugins import build_plugin_manager
     ({"type": "practice_objects", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
     ({"type": "practice_objects", "values": 1}, r"values"),
     ({"type": "practice_objects", "choose_from": 400}, r"practice_objects choose_from = 400; allowed: 0"),
+    ({"type": "practice_objects", "along_from": ["practice_objects"]},
+     r"along_from = \['practice_objects'\] needs cosines"),
     ({"choose_from": 400}, r"grasp_objects choose_from = 400; allowed: 0"),
     ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
     ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
@@ -54,6 +56,43 @@ def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_pat
     out = with_target_axes(Ctx(), "wrist_search", examples)
     assert [e["o"] for e in out] == [[-5.0, -12.0, -4.0], [0.0, -10.0, 8.0], [1.0, 1.0, 1.0]]
     assert "o" not in examples[0], "the learned examples themselves are not changed"
+
+
+def _trial(i, node, grasp, **extra):
+    from ppsframework.records import TrialRecord
+
+    return TrialRecord.from_json({"i": i, "placement": [[0.7, 0.0]], "aperture": 1.0, "status": "SUCCESS",
+                                  "failed_at": None, "plan": {} if node is None else {"final_node": node},
+                                  "candidate_group": None, "target": None, "forward": {}, "grasp_check": {},
+                                  "observed": {"grasp": grasp}, "truth": {}, **extra})
+
+
+def test_the_approach_along_is_the_mean_gripper_vector_of_the_grasps_the_agent_saw():
+    """mean_gripper_vector: g at the final node of each trial the agent judged a grasp, on the
+    mean; failures, a sweep's repeats, trials with no final node and nodes with no view left out."""
+    from types import SimpleNamespace
+
+    from plugins.stages.objects import mean_gripper_vector
+
+    g = np.array([[0.0, 4.0, -8.0], [2.0, 6.0, -10.0], [50.0, 0.0, 0.0], [np.nan, 1.0, 1.0], [-40.0, 0.0, 0.0]])
+    graph = SimpleNamespace(g=g.astype(np.float32), has_view=np.array([True, True, True, True, False]))
+    recs = [_trial(0, 0, True), _trial(1, 1, True, phase="practice"), _trial(2, 2, False),
+            _trial(3, 2, True, phase="sweep"), _trial(4, None, True), _trial(5, 3, True), _trial(6, 4, True)]
+    assert np.allclose(mean_gripper_vector(graph, recs), [1.0, 5.0, -9.0])
+    assert mean_gripper_vector(graph, recs[2:4]) is None
+
+
+@pytest.mark.parametrize("per, learned, best", [
+    ({"-1.0": (3, 0, 5), "0.0": (2, 4, 5), "along": (5, 0, 5)}, -1.0, "along"),
+    ({"-1.0": (3, 0, 5), "0.0": (3, 0, 5), "along": (3, 0, 5)}, 0.0, "0.0"),  # a tie: the learned cosine
+    ({"-1.0": (3, 1, 5), "along": (3, 1, 5)}, 0.5, "-1.0"),  # a tie, the learned not compared: a cosine
+    ({"-1.0": (1, 2, 5), "along": (1, 3, 5)}, -1.0, "along"),  # then the Palmar bumps
+])
+def test_the_best_of_the_compared_approaches_goes_furthest_down_the_outcome_order(per, learned, best):
+    from plugins.stages.objects import best_option
+
+    counts = {k: {"grasp": g, "palmar_bump": pb, "trials": n, "miss": 0} for k, (g, pb, n) in per.items()}
+    assert best_option(counts, learned) == best
 
 
 def test_a_scene_swap_puts_the_objects_on_the_table_and_back(body, world):

@@ -497,6 +497,59 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
     assert py_trees.blackboard.Blackboard.storage[b.NS + "plan"]["tie_break"] == "cosine"
 
 
+def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching_furthest_along_it(graph):
+    """A learned ``along`` (the rule's or the shape's) replaces the cosine: of the three
+    candidates, the one whose g_f projects longest on it, whatever C(g_f, o) it makes."""
+    import actions.behaviours as b
+
+    g, nodes, target, situation = _three_candidates(graph)
+    # g_f: node 10 (0, 3, 0), node 20 (2, 6, 0), node 30 (9, 2, 0)
+    for learned, chosen in (({"approach": {"g_f~o": -1.0, "along": [0.0, 1.0, 0.0]}}, 20),
+                            ({"approach": {"g_f~o": -1.0, "along": [1.0, 0.0, 0.0]}}, 30),
+                            ({"approach": {"g_f~o": -1.0, "along": [-1.0, 0.0, 0.0]}}, 10),
+                            ({"approach": {"g_f~o": -1.0},
+                              "approaches_by_shape": [{"name": "lying", "o": [0.0, -10.0, 0.0], "g_f~o": -1.0,
+                                                       "along": [5.0, 0.0, 0.0]},
+                                                      {"name": "upright", "o": [0.0, -10.0, 9.0], "g_f~o": -1.0}]},
+                             30)):
+        _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+        leaf = b.ChooseByCosine("ChooseByCosine")
+        leaf.setup(services=_services(ScriptedAgent(), g, learned))
+        leaf.tick_once()
+        plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+        assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == chosen, learned
+        along = np.asarray((learned["approach"].get("along") or learned["approaches_by_shape"][0]["along"]), float)
+        assert plan["tie_break"] == "along"
+        assert np.isclose(plan["along_reach"], g.g[chosen, :2].astype(float) @ along[:2] / np.linalg.norm(along[:2]))
+    # the shape entry without along keeps its cosine: the upright entry's -1 picks node 10
+    _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "along": [1.0, 0.0, 0.0]},
+                                                       "approaches_by_shape": [{"name": "upright", "o": [0.0, -10.0, 0.0],
+                                                                                "g_f~o": -1.0}]}))
+    leaf.tick_once()
+    assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 10
+    # in the image only: a disparity part however long does not count (node 10's 100 px)
+    g.g[10, 2] = 100.0
+    _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "along": [0.0, 1.0, 1.0]}}))
+    leaf.tick_once()
+    assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 20
+
+
+@pytest.mark.parametrize("bad", [[0.0, 0.0, 0.0], [0.0, 0.0, 5.0], [1.0, 2.0], [1.0, float("nan"), 0.0], "up",
+                                 ["a", "b", "c"]])
+def test_a_learned_along_that_is_not_a_gripper_vector_is_named(bad):
+    from ppsframework.choices import LearnedChoices
+
+    with pytest.raises(ValueError, match=r"learned approach along = .*allowed: a gripper vector \(u, v, d\)"):
+        LearnedChoices.from_dict({"approach": {"g_f~o": -1.0, "along": bad}})
+    with pytest.raises(ValueError, match=r"learned approach of lying: along = .*allowed: a gripper vector"):
+        LearnedChoices.from_dict({"approaches_by_shape": [{"name": "lying", "o": [0, 1, 0], "g_f~o": 0.0,
+                                                           "along": bad}]})
+
+
 def test_an_unknown_tie_break_is_named():
     import actions.behaviours as b
 

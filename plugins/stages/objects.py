@@ -20,9 +20,9 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from plugins.stages import common
-from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, best_approach, check_policy,
-                                  extra_examples, grasp_params, grasp_summary, learned_policy, sweep_rolls,
-                                  wrist_example)
+from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy,
+                                  extra_examples, grasp_params, grasp_summary, learned_policy, outcome_order,
+                                  sweep_rolls, wrist_example)
 from plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
 from plugins.stages.trials import outcome_counts, run_trials
 
@@ -158,6 +158,11 @@ class PracticeObjectsParams(GraspObjectsParams):
     order of ``compare_approaches``; the learned rule's on ties) is then that object's approach,
     for its practice and, learned as ``approaches_by_shape``, for a later grasp's
     ``approach_by_shape_from``.  Empty: the learned rule's for every object."""
+    along_from: list[str] = stage_ref(default_factory=list)
+    """(with ``cosines``; beyond the paper) Finished stages whose grasps (the agent's verdict; a
+    sweep's repeats of one pose left out) give a gripper vector to approach along: the mean g_f
+    of their final nodes, as the agent saw them.  Approaching along it (the candidate whose g_f
+    reaches furthest along it) is then compared beside the cosines.  Empty: not compared."""
 
 
 class PracticeObjectsStage(GraspObjectsStage):
@@ -179,6 +184,9 @@ class PracticeObjectsStage(GraspObjectsStage):
         if params.choose_from:
             raise ValueError(f"practice_objects choose_from = {params.choose_from}; allowed: 0 (each "
                              "object's practice grasps its stream's placements as they come)")
+        if params.along_from and not params.cosines:
+            raise ValueError(f"practice_objects along_from = {params.along_from} needs cosines (approaching "
+                             "along is compared beside them); allowed: cosines set, or along_from empty")
         super().__init__(dataclasses.replace(params, keep_learning=False))
         self.params = params
 
@@ -198,30 +206,38 @@ class PracticeObjectsStage(GraspObjectsStage):
         rule = dict(learned.get("approach") or {})
         shapes: list[dict] = []
         chosen: dict[str, dict] = {}
+        by_shape = list(learned.get("approaches_by_shape") or [])
+        along = approach_along(ctx, self.params.along_from) if self.params.along_from else None
         try:
             for name in self.params.objects:
                 scene = self._scenes[name]
                 ctx.world.use_scene(scene)
                 places = common.placements(ctx, p.placements, n, 1)
-                mine = dict(learned)
+                mine = {**learned, "approaches_by_shape": []}  # this object's approach is chosen here
                 if self.params.cosines:  # compare the approaches on this object first
+                    options = {str(float(c)): {**rule, "g_f~o": float(c)} for c in self.params.cosines}
+                    if along is not None:
+                        options["along"] = {**rule, "along": along}
                     per = {}
-                    for c in self.params.cosines:
-                        run_trials(ctx, places, make, {**learned, "approach": {**rule, "g_f~o": float(c)},
+                    for key, approach in options.items():
+                        run_trials(ctx, places, make, {**mine, "approach": approach,
                                                        "wrist_examples": examples + new}, p,
                                    aperture=_aperture(p, learned), first=offset, scene=scene,
-                                   extra=lambda _i, name=name, c=c: {"object": name, "phase": "compare",
-                                                                     "g_f~o": float(c)})
-                        per[str(float(c))] = grasp_summary(ctx.records.records[offset:offset + n])
+                                   extra=lambda _i, name=name, key=key: {"object": name, "phase": "compare",
+                                                                         **_option_fields(key)})
+                        per[key] = grasp_summary(ctx.records.records[offset:offset + n])
                         offset += n
-                    best = best_approach(per, rule.get("g_f~o", self.params.cosines[0]))
-                    mine["approach"] = {**rule, "g_f~o": best}
-                    axes = [r["target"]["o"] for r in ctx.records.records[offset - n * len(self.params.cosines):offset]
+                    best = best_option(per, rule.get("g_f~o", self.params.cosines[0]))
+                    mine["approach"] = options[best]
+                    axes = [r["target"]["o"] for r in ctx.records.records[offset - n * len(options):offset]
                             if r.get("target")]
                     if axes:
                         shapes.append({"name": name, "o": np.mean(np.asarray(axes, float), axis=0).tolist(),
-                                       "g_f~o": best})
-                    chosen[name] = best
+                                       "g_f~o": options[best]["g_f~o"],
+                                       **({"along": along} if best == "along" else {})})
+                    chosen[name] = best if best == "along" else float(best)
+                elif by_shape:  # the approach a former stage learned on the object seen most like it
+                    mine["approaches_by_shape"] = by_shape
                 start = offset
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
@@ -259,8 +275,46 @@ class PracticeObjectsStage(GraspObjectsStage):
         if self.params.cosines:
             out["approaches"] = chosen
             out["compare_trials"] = sum(r.get("phase") == "compare" for r in ctx.records.records)
-            learned_out["approaches_by_shape"] = shapes
+            mine = {e["name"] for e in shapes}  # a former stage's entries for the objects not compared here
+            learned_out["approaches_by_shape"] = [e for e in by_shape if e.get("name") not in mine] + shapes
+            if along is not None:
+                out["along"] = along
         return {**out, "learned": learned_out}
+
+
+def _option_fields(key: str) -> dict:
+    """What a compare trial's record says of the approach it tried."""
+    return {"approach_along": True} if key == "along" else {"g_f~o": float(key)}
+
+
+def best_option(per: dict, learned: float) -> str:
+    """Of the approaches compared (``per``: {a cosine as str, or "along": outcome counts}), the
+    one whose trials went furthest down the outcome order; the learned cosine on a full tie,
+    then a cosine before "along"."""
+    return max(per, key=lambda k: (*outcome_order(per[k]), k != "along" and float(k) == float(learned),
+                                   k != "along"))
+
+
+def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
+    """``along_from``: the mean gripper vector of the grasps of ``stages``
+    (:func:`mean_gripper_vector`)."""
+    recs = [r for s in stages for r in common.trials_of(ctx, s)]
+    v = mean_gripper_vector(ctx.artifacts.graph, recs)
+    if v is None:
+        raise LookupError(f"practice_objects along_from = {stages}: none of their trials grasped (the agent's "
+                          "verdict) at a node with a gripper vector; allowed: finished stages with such a grasp")
+    return v
+
+
+def mean_gripper_vector(graph, recs: list[TrialRecord]) -> list[float] | None:
+    """The gripper vector g_f (u, v, d) the agent's grasps among ``recs`` reached their target
+    along, on the mean: the graph's g at each grasp's final node (a sweep's repeats of one pose,
+    and nodes with no view, left out); None when there is none."""
+    gs = [graph.g[n].astype(float) for r in recs
+          if r.observed.grasp and r.extra.get("phase") != "sweep"
+          and (n := r.plan.get("final_node")) is not None and graph.has_view[n]]
+    gs = [v for v in gs if np.all(np.isfinite(v))]
+    return np.mean(gs, axis=0).tolist() if gs else None
 
 
 def make_practice_objects(params: PracticeObjectsParams) -> PracticeObjectsStage:
