@@ -89,7 +89,7 @@ def test_the_approach_along_is_the_mean_gripper_vector_of_the_grasps_the_agent_s
     ({"-1.0": (1, 2, 5), "along": (1, 3, 5)}, -1.0, "along"),  # then the Palmar bumps
 ])
 def test_the_best_of_the_compared_approaches_goes_furthest_down_the_outcome_order(per, learned, best):
-    from plugins.stages.objects import best_option
+    from plugins.stages.grasp import best_option
 
     counts = {k: {"grasp": g, "palmar_bump": pb, "trials": n, "miss": 0} for k, (g, pb, n) in per.items()}
     assert best_option(counts, learned) == best

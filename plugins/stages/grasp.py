@@ -511,7 +511,15 @@ def best_approach(per: dict, learned: float) -> float:
     """The value of C(g_f, o) whose trials went furthest down the outcome order
     (``outcome_order``); the learned value on a full tie.  ``per``: {value (str): outcome
     counts with ``trials``}."""
-    return max((float(v) for v in per), key=lambda v: (*outcome_order(per[str(v)]), v == float(learned)))
+    return float(best_option(per, learned))
+
+
+def best_option(per: dict, learned: float) -> str:
+    """Of the approaches compared (``per``: {a cosine as str, or "along": outcome counts}), the
+    one whose trials went furthest down the outcome order; the learned cosine on a full tie,
+    then a cosine before "along"."""
+    return max(per, key=lambda k: (*outcome_order(per[k]), k != "along" and float(k) == float(learned),
+                                   k != "along"))
 
 
 def made_with(rec: TrialRecord, approach: dict) -> bool:

@@ -21,7 +21,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from plugins.stages import common
 from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy,
-                                  extra_examples, grasp_params, grasp_summary, learned_policy, outcome_order,
+                                  best_option, extra_examples, grasp_params, grasp_summary, learned_policy,
                                   sweep_rolls, wrist_example)
 from plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
 from plugins.stages.trials import outcome_counts, run_trials
@@ -213,7 +213,8 @@ class PracticeObjectsStage(GraspObjectsStage):
                 scene = self._scenes[name]
                 ctx.world.use_scene(scene)
                 places = common.placements(ctx, p.placements, n, 1)
-                mine = {**learned, "approaches_by_shape": []}  # this object's approach is chosen here
+                # with cosines this object's approach is chosen here; else a former stage's by shape
+                mine = {**learned, "approaches_by_shape": [] if self.params.cosines else by_shape}
                 if self.params.cosines:  # compare the approaches on this object first
                     options = {str(float(c)): {**rule, "g_f~o": float(c)} for c in self.params.cosines}
                     if along is not None:
@@ -236,8 +237,6 @@ class PracticeObjectsStage(GraspObjectsStage):
                                        "g_f~o": options[best]["g_f~o"],
                                        **({"along": along} if best == "along" else {})})
                     chosen[name] = best if best == "along" else float(best)
-                elif by_shape:  # the approach a former stage learned on the object seen most like it
-                    mine["approaches_by_shape"] = by_shape
                 start = offset
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
@@ -285,14 +284,6 @@ class PracticeObjectsStage(GraspObjectsStage):
 def _option_fields(key: str) -> dict:
     """What a compare trial's record says of the approach it tried."""
     return {"approach_along": True} if key == "along" else {"g_f~o": float(key)}
-
-
-def best_option(per: dict, learned: float) -> str:
-    """Of the approaches compared (``per``: {a cosine as str, or "along": outcome counts}), the
-    one whose trials went furthest down the outcome order; the learned cosine on a full tie,
-    then a cosine before "along"."""
-    return max(per, key=lambda k: (*outcome_order(per[k]), k != "along" and float(k) == float(learned),
-                                   k != "along"))
 
 
 def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
