@@ -116,7 +116,8 @@ class ShapeApproach:
     along: tuple | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "along", gripper_vector(self.along, f"learned approach of {self.name or 'a shape'}: along"))
+        what = f"learned approach of {self.name or 'a shape'}: along"
+        object.__setattr__(self, "along", gripper_vector(self.along, what))
 
 
 DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))

@@ -274,8 +274,8 @@ class PracticeObjectsStage(GraspObjectsStage):
         if self.params.cosines:
             out["approaches"] = chosen
             out["compare_trials"] = sum(r.get("phase") == "compare" for r in ctx.records.records)
-            mine = {e["name"] for e in shapes}  # a former stage's entries for the objects not compared here
-            learned_out["approaches_by_shape"] = [e for e in by_shape if e.get("name") not in mine] + shapes
+            compared = {e["name"] for e in shapes}  # a former stage's entries for the objects not compared here
+            learned_out["approaches_by_shape"] = [e for e in by_shape if e.get("name") not in compared] + shapes
             if along is not None:
                 out["along"] = along
         return {**out, "learned": learned_out}
