@@ -875,22 +875,16 @@ class WristFromExamples(Leaf):
     distance adds ``by_shape`` times the distance between the target's major-axis vector o and
     the one seen at the example (image px and disparity), so that an object seen differently (a
     block lying down) takes its roll from examples on objects seen like it; examples with no o
-    recorded are then left out, unless none has one.  With ``precision`` > 0 (beyond the paper)
-    the distance adds ``precision`` times the example's roll uncertainty
-    (:attr:`WristExample.roll_uncertainty`, rad), so that a roll a fine sweep measured is
-    preferred over a coarse one's, or a success's that was never swept."""
+    recorded are then left out, unless none has one."""
 
     reads = ("q_final", "plan", "target")
     writes = ("wrist", "plan")
 
-    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, precision: float = 0.0, **kwargs):
+    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, **kwargs):
         super().__init__(name, **kwargs)
         if not by_shape >= 0:
             raise ValueError(f"WristFromExamples by_shape = {by_shape}; allowed: >= 0 (0: joints only)")
-        if not precision >= 0:
-            raise ValueError(f"WristFromExamples precision = {precision}; allowed: >= 0 (0: every example alike)")
         self.by_shape = float(by_shape)
-        self.precision = float(precision)
 
     def update(self) -> Status:
         examples = self.services.learned.wrist_examples
@@ -906,12 +900,8 @@ class WristFromExamples(Leaf):
             o = np.asarray(self.get("target").o, float)
             dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
             d = d + self.by_shape * dist_o
-        if self.precision:
-            d = d + self.precision * np.array([e.roll_uncertainty for e in examples])
         k = int(np.argmin(d))
         shaped = {"wrist_shape_distance": float(dist_o[k])} if dist_o is not None else {}
-        if self.precision:
-            shaped["wrist_uncertainty"] = examples[k].roll_uncertainty
         plan = dict(self.get("plan"))
         plan.update({"wrist": examples[k].wrist, "wrist_example": k, **shaped})
         self.set("wrist", float(examples[k].wrist))

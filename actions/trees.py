@@ -104,14 +104,13 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
                       offset: bool = False, retries: int = 12,
                       label: str | None = None, avoid_obstacles: bool = False,
                       near_examples: bool = False, near_band: float = 0.0,
-                      wrist_by_shape: float = 0.0, wrist_precision: float = 0.0) -> py_trees.behaviour.Behaviour:
+                      wrist_by_shape: float = 0.0) -> py_trees.behaviour.Behaviour:
     """Grasp: candidates by the learned criterion; n_f by the learned cosine rule (or the
     nearest, ``approach="nearest"``); optionally an offset aim point; the Jacobian correction;
     optionally the wrist roll of the nearest past success; optionally a pre-shape pose;
     ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the cosine rule
     admits (or within ``near_band`` of it), the pose nearest a past success; ``wrist_by_shape``:
-    the wrist's example chosen by the target's major axis too, ``wrist_precision``: and by how
-    finely its roll was measured (both beyond the paper)."""
+    the wrist's example chosen by the target's major axis too (beyond the paper)."""
     if approach not in ("cosine", "nearest"):
         raise ValueError(f"grasp approach {approach!r}; allowed: cosine, nearest")
     name = "Grasp" + approach.capitalize() + ("Preshape" if preshape else "") + \
@@ -127,8 +126,7 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
         children.append(b.OffsetTarget("OffsetTarget"))
     children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
     if wrist:
-        children.append(b.WristFromExamples("WristFromExamples", by_shape=wrist_by_shape,
-                                             precision=wrist_precision))
+        children.append(b.WristFromExamples("WristFromExamples", by_shape=wrist_by_shape))
     if preshape:
         children.append(b.Preshape("Preshape"))
     children += [b.PlanPath("PlanPath", avoid_target=True, avoid_obstacles=avoid_obstacles),

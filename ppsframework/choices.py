@@ -127,20 +127,11 @@ DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
 @dataclass(frozen=True)
 class WristExample:
     """A past success: q*_f (all joints), the wrist roll it was made with and, where known, the
-    target's major-axis vector o as the agent saw it then (for a choice by shape) and the spacing
-    of the rolls of the sweep that found it (None: not swept, or not asked for)."""
+    target's major-axis vector o as the agent saw it then (for a choice by shape)."""
 
     q: np.ndarray
     wrist: float
     o: np.ndarray | None = None
-    step: float | None = None
-
-    @property
-    def roll_uncertainty(self) -> float:
-        """How far the roll may lie from the middle of the rolls that hold at its pose: half its
-        sweep's spacing; a success not swept, a quarter turn's half (pi / 4: the farthest a
-        roll can lie from a face of a square)."""
-        return float(self.step) / 2 if self.step else float(np.pi / 4)
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
@@ -200,8 +191,7 @@ class LearnedChoices:
         if d.get("push") is not None:
             out["push"] = d["push"]
         out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"],
-                                                   None if e.get("o") is None else np.asarray(e["o"], float),
-                                                   e.get("step"))
+                                                   None if e.get("o") is None else np.asarray(e["o"], float))
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])

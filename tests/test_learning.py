@@ -514,7 +514,7 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     the agent judged a grasp (its corrected pose and the roll it used), nothing from the rest."""
     from types import SimpleNamespace
 
-    from plugins.stages.grasp import GraspParams, extra_examples
+    from plugins.stages.grasp import extra_examples
 
     (tmp_path / "checkpoints").mkdir()
     sweep = [{"q": [0.1] * 7, "wrist": 0.5}]
@@ -528,35 +528,9 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     log.close()
     ctx = SimpleNamespace(artifacts=Artifacts(tmp_path), run_dir=tmp_path,
                           agent=SimpleNamespace(info=SimpleNamespace(wrist_joint=-1)))
-    assert extra_examples(ctx, GraspParams(extra_examples_from=["wrist_practice"])) == sweep
-    assert extra_examples(ctx, GraspParams(extra_examples_from=["grasp_practice"])) == \
-        [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
-    assert extra_examples(ctx, GraspParams()) == []
-
-
-def test_a_swept_example_takes_its_sweeps_spacing_for_wrist_precision(tmp_path):
-    """with wrist_precision, a sweep's example carries the spacing of the rolls its sweep tried
-    at its source trial (from the sweep's records); one whose sweep held at no roll, and a
-    success never swept, carry none; without it nothing is added."""
-    from types import SimpleNamespace
-
-    from plugins.stages.grasp import GraspParams, extra_examples
-
-    (tmp_path / "checkpoints").mkdir()
-    sweep = [{"q": [0.1] * 7, "wrist": 0.25, "source_trial": 0, "range": [0.0, 0.5]},
-             {"q": [0.2] * 7, "wrist": 1.0, "source_trial": 1, "range": None},
-             {"q": [0.3] * 7, "wrist": 2.0}]
-    (tmp_path / "checkpoints" / "wrist_practice.json").write_text(
-        json.dumps({"summary": {}, "learned": {"wrist_examples": sweep}}))
-    log = RecordLog(tmp_path / "records" / "wrist_practice.jsonl")
-    for i, (src, roll) in enumerate([(0, -0.5), (0, 0.0), (0, 0.5), (1, -1.0), (1, 1.0)]):
-        log.append({**trial(i=i, plan={"q_corrected": [0.1] * 7}).to_json(), "source_trial": src, "wrist": roll})
-    log.close()
-    ctx = SimpleNamespace(artifacts=Artifacts(tmp_path), run_dir=tmp_path,
-                          agent=SimpleNamespace(info=SimpleNamespace(wrist_joint=-1)))
-    got = extra_examples(ctx, GraspParams(wrist=True, wrist_precision=0.1, extra_examples_from=["wrist_practice"]))
-    assert [e.get("step") for e in got] == [0.5, None, None]
-    assert extra_examples(ctx, GraspParams(extra_examples_from=["wrist_practice"])) == sweep
+    assert extra_examples(ctx, ["wrist_practice"]) == sweep
+    assert extra_examples(ctx, ["grasp_practice"]) == [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
+    assert extra_examples(ctx, []) == []
 
 
 @pytest.mark.parametrize("params, message", [
@@ -564,7 +538,6 @@ def test_a_swept_example_takes_its_sweeps_spacing_for_wrist_precision(tmp_path):
     ({"near_band": 0.5}, "near_band needs near_examples: true"),
     ({"near_examples": True, "near_band": 3.0}, r"near_band.*3.0"),
     ({"choose_from": 80, "wrist": False}, "choose_from needs wrist: true"),
-    ({"wrist_precision": 0.1, "wrist": False}, "wrist_precision needs wrist: true"),
     ({"choose_from": 20, "trials": 40}, r"choose_from = 20; allowed: 0, or at least trials \(40\)"),
     ({"choose_from": -1}, r"choose_from"),
 ])

@@ -23,11 +23,6 @@ from ppsframework.plugins import build_plugin_manager
     ({"type": "practice_objects", "along_from": ["practice_objects"]},
      r"along_from = \['practice_objects'\] needs cosines"),
     ({"choose_from": 400}, r"grasp_objects choose_from = 400; allowed: 0"),
-    ({"type": "refine_rolls"}, r"refine_rolls revisit = \[\]; allowed: finished practice_objects stages"),
-    ({"type": "refine_rolls", "revisit": ["practice_objects"], "wrist": False}, r"refine_rolls wrist = False"),
-    ({"type": "refine_rolls", "revisit": ["practice_objects"], "span": 0.0}, r"span"),
-    ({"type": "refine_rolls", "revisit": ["practice_objects"], "values": 2}, r"values"),
-    ({"wrist_precision": -0.1}, r"wrist_precision"),
     ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
     ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
     ({"type": "reach_objects", "selection": "closest"}, r"reach selection 'closest'; allowed: random, candidates"),
@@ -231,61 +226,3 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
             assert r["plan"]["approach_shape"] in ("one_block", "block_lying")
             assert r["plan"]["cos_rule"] == summary["approaches"][r["plan"]["approach_shape"]]
     assert list(out["stages"]["grasp_objects"]["generalisation"]) == ["one_block", "block_lying"]
-
-
-@pytest.mark.slow
-def test_refining_the_rolls_sweeps_near_the_chosen_roll_where_it_practised(tiny_run, tmp_path):
-    """Appended to a finished tiny run after a practice: refine_rolls grasps again on each
-    placement practised (a check trial), sweeps rolls evenly about the roll the check chose, on
-    the same placement, and learns examples with that spacing; a grasp with wrist_precision then
-    records the uncertainty of the roll it took.  Stopped partway and resumed, it records what the
-    uninterrupted run did."""
-    from tests.conftest import appended_to_tiny_run
-
-    d = tmp_path / "run"
-    policy = {"approach": "cosine", "preshape": True, "wrist": True, "offset": True, "objects": ["block_5cm"],
-              "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
-              "wrist_from": "wrist_search", "fine_from": "fine_tune"}
-    run = appended_to_tiny_run(tiny_run, d, {
-        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 2, "values": 3}},
-        "refine_rolls": {"type": "refine_rolls", "params": {**policy, "revisit": ["practice_objects"], "span": 20.0,
-                                                            "values": 3, "wrist_precision": 0.5,
-                                                            "extra_examples_from": ["practice_objects"]}},
-        "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 1, "wrist_precision": 0.5,
-                                                              "extra_examples_from": ["practice_objects",
-                                                                                      "refine_rolls"]}}})
-    out = run()
-    path = d / "records" / "refine_rolls.jsonl"
-    full = path.read_text()
-    recs = [json.loads(x) for x in full.splitlines()]
-    practised = [json.loads(x) for x in (d / "records" / "practice_objects.jsonl").read_text().splitlines()]
-    places = [r["placement"] for r in practised if r["phase"] == "practice"]
-    checks = [r for r in recs if r["phase"] == "check"]
-    assert [r["placement"] for r in checks] == places and len(checks) == 2
-    planned = [c for c in checks if c["plan"].get("q_corrected") is not None]
-    assert planned, "a check that planned a pose to sweep"
-    for c in checks:
-        swept = [r for r in recs if r["phase"] == "sweep" and r["source_trial"] == c["i"]]
-        assert len(swept) == (3 if c in planned else 0) and all(r["placement"] == c["placement"] for r in swept)
-        if not swept:
-            continue
-        used = c["plan"].get("wrist", c["plan"]["q_corrected"][-1])  # its example's roll, else its pose's
-        rolls = [r["wrist"] for r in swept]
-        assert np.allclose(np.diff(rolls), np.radians(20.0))
-        assert rolls[0] - 1e-9 <= used <= rolls[-1] + 1e-9, "the sweep covers the roll used"
-        if max(abs(rolls[0]), abs(rolls[-1])) < 2.9:  # centred on it unless moved inside the joint's range
-            assert rolls[1] == pytest.approx(used)
-        assert [r["plan"]["wrist"] for r in swept] == pytest.approx(rolls), "each repeat used its roll"
-    learned = json.loads((d / "checkpoints" / "refine_rolls.json").read_text())["learned"]["wrist_examples"]
-    summary = out["stages"]["refine_rolls"]
-    assert summary["new_examples"] == {"block_5cm": len(learned)} and summary["sweep_trials"] == 3 * len(planned)
-    assert all(e["step"] == pytest.approx(np.radians(20.0)) and len(e["o"]) == 3 and e["range"] for e in learned)
-    graspd = [json.loads(x) for x in (d / "records" / "grasp_objects.jsonl").read_text().splitlines()]
-    assert all("wrist_uncertainty" in r["plan"] for r in graspd if "wrist" in r["plan"])
-    # a crash partway (records kept, no checkpoint): resumed, the same records
-    path.write_text("".join(x + "\n" for x in full.splitlines()[:4]))
-    for stage in ("refine_rolls", "grasp_objects"):
-        (d / "checkpoints" / f"{stage}.json").unlink()
-    (d / "records" / "grasp_objects.jsonl").unlink()
-    run()
-    assert path.read_text() == full

@@ -726,31 +726,6 @@ def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
         b.WristFromExamples("WristFromExamples", by_shape=-1.0)
 
 
-def test_a_wrist_chosen_by_precision_prefers_a_finely_swept_roll(graph):
-    """precision weighs each example's roll uncertainty (half its sweep's spacing; a success
-    never swept pi / 4): a joint-nearer success never swept, and a nearer coarse sweep's example,
-    lose to a farther fine sweep's; precision 0 is the paper's nearest in the joints."""
-    import actions.behaviours as b
-
-    q = graph.q[50].astype(float)
-    examples = [{"q": (q + 0.01).tolist(), "wrist": 1.0},                  # never swept
-                {"q": (q + 0.02).tolist(), "wrist": 2.0, "step": 0.77},    # a sweep 44 degrees apart
-                {"q": (q + 0.05).tolist(), "wrist": 3.0, "step": 0.19}]    # one 11 degrees apart
-    chosen, plans = {}, {}
-    for precision in (0.0, 0.1, 1.0):
-        _write_blackboard({"q_final": q, "plan": {}})
-        leaf = b.WristFromExamples("WristFromExamples", precision=precision)
-        leaf.setup(services=_services(ScriptedAgent(), graph, {"wrist_examples": examples}))
-        leaf.tick_once()
-        chosen[precision] = py_trees.blackboard.Blackboard.storage[b.NS + "wrist"]
-        plans[precision] = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
-    # distances over six joints: 0.0245, 0.049, 0.122; plus 0.1 x (0.785, 0.385, 0.095)
-    assert chosen == {0.0: 1.0, 0.1: 2.0, 1.0: 3.0}
-    assert "wrist_uncertainty" not in plans[0.0] and plans[1.0]["wrist_uncertainty"] == pytest.approx(0.095)
-    with pytest.raises(ValueError, match=r"precision = -0.5; allowed: >= 0"):
-        b.WristFromExamples("WristFromExamples", precision=-0.5)
-
-
 def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
     """With approaches learned per object seen, the cosine sought is the one learned on the
     object whose o is nearest the target's: an entry at C = 0 for a target seen like it picks

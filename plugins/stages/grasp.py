@@ -120,12 +120,6 @@ class GraspParams:
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
     examples' takes its roll from examples of objects seen like it); 0: the joints only (the
     paper)."""
-    wrist_precision: float = bounded(0.0, ge=0.0)
-    """(with ``wrist``) The weight, in rad of the joints per rad of roll, of a wrist example's
-    roll uncertainty in the distance to it: half the spacing of the sweep that found it, a
-    success never swept pi / 4 (beyond the paper: where the roll must be exact, a roll measured
-    finely is worth more than a nearer one measured coarsely); 0: every example alike (the
-    paper)."""
     approach_by_shape_from: str = stage_ref("")
     """(cosine approach) The stage that learned a cosine per object seen (``practice_objects``
     with ``cosines``): each target's C(g_f, o) is the one learned on the object whose o was
@@ -160,8 +154,6 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
             learned.update(common.learned_choices(ctx, {key: stage}))
     if p.wrist_by_shape and learned.get("wrist_examples"):
         learned["wrist_examples"] = with_target_axes(ctx, p.wrist_from, learned["wrist_examples"])
-    if p.wrist_precision and learned.get("wrist_examples"):
-        learned["wrist_examples"] = with_roll_steps(ctx, p.wrist_from, learned["wrist_examples"])
     if p.fine_from:
         fine = ctx.artifacts.learned(p.fine_from)
         for key in ("final_motion_limit", "target_offset", "stop_on_reflex"):
@@ -177,7 +169,7 @@ def _aperture(p, learned) -> float:
 def _tree_factory(p: GraspParams):
     return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
                              p.target or None, p.avoid_obstacles, p.near_examples, p.near_band,
-                             p.wrist_by_shape, p.wrist_precision)
+                             p.wrist_by_shape)
 
 
 # ---------------------------------------------------------------------------- aperture_sweep
@@ -335,7 +327,8 @@ class GraspStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p)
+        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from,
+                                                                             bool(p.wrist_by_shape))
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, max(p.trials, p.choose_from), p.n_blocks)
@@ -422,8 +415,6 @@ def check_policy(params: GraspParams) -> None:
                          "are the wrist's)")
     if params.wrist_by_shape and not params.wrist:
         raise ValueError("grasp wrist_by_shape needs wrist: true (it weighs the wrist example's choice)")
-    if params.wrist_precision and not params.wrist:
-        raise ValueError("grasp wrist_precision needs wrist: true (it weighs the wrist example's choice)")
     if params.near_band and not params.near_examples:
         raise ValueError("grasp near_band needs near_examples: true (the band is that choice's)")
     if params.obstacles_from and not params.avoid_obstacles:
@@ -465,33 +456,15 @@ def with_target_axes(ctx: StageContext, stage: str, examples: list[dict]) -> lis
             else {**e, "o": seen[e["source_trial"]]} for e in examples]
 
 
-def with_roll_steps(ctx: StageContext, stage: str, examples: list[dict]) -> list[dict]:
-    """``stage``'s wrist examples, each one a sweep found with the spacing of the rolls that sweep
-    tried at its source trial (from the sweep's own records; ``step``, for ``wrist_precision``);
-    a success never swept, or a sweep where no roll held, keeps none."""
-    tried: dict[int, set] = {}
-    for r in common.records_of(ctx, stage):
-        if r.get("source_trial") is not None and r.get("wrist") is not None:
-            tried.setdefault(r["source_trial"], set()).add(float(r["wrist"]))
-
-    def step(e: dict) -> float | None:
-        rolls = sorted(tried.get(e.get("source_trial"), ()))
-        return float(np.diff(rolls).min()) if e.get("range") is not None and len(rolls) > 1 else None
-
-    return [e if e.get("step") is not None or step(e) is None else {**e, "step": step(e)} for e in examples]
-
-
-def extra_examples(ctx: StageContext, p: GraspParams) -> list[dict]:
-    """The wrist examples the finished stages of ``p.extra_examples_from`` give: a wrist sweep's
-    (what it learned; with ``wrist_by_shape``, each with the target's axis, see
-    :func:`with_target_axes`; with ``wrist_precision``, with its sweep's spacing, see
-    :func:`with_roll_steps`), a grasp stage's successes (the agent's verdict) otherwise."""
+def extra_examples(ctx: StageContext, stages: list[str], axes: bool = False) -> list[dict]:
+    """The wrist examples that finished ``stages`` give (``extra_examples_from``): a wrist
+    sweep's (what it learned; with ``axes``, each with the target's axis, see
+    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise."""
     out: list[dict] = []
-    for stage in p.extra_examples_from:
+    for stage in stages:
         swept = ctx.artifacts.learned(stage).get("wrist_examples")
         if swept is not None:
-            swept = with_target_axes(ctx, stage, swept) if p.wrist_by_shape else list(swept)
-            out += with_roll_steps(ctx, stage, swept) if p.wrist_precision else swept
+            out += with_target_axes(ctx, stage, swept) if axes else list(swept)
             continue
         for r in common.trials_of(ctx, stage):
             out += _new_example(r, ctx.agent.info.wrist_joint)
@@ -726,22 +699,20 @@ class WristSearchStage(Stage):
 def sweep_rolls(ctx: StageContext, sources: list[TrialRecord], places: list, rolls: np.ndarray, learned: dict,
                 p: GraspParams, *, first: int = 0, extra=None, scene=None) -> list[list[bool]]:
     """Each trial of ``sources`` repeated on its placement (``places``, in the same order) once
-    per wrist roll of ``rolls`` (one list for every source, or one list per source, all of one
-    length), its pose the one example, recorded from index ``first`` (a resumed sweep runs only
-    what is missing); ``extra(j, source, roll)`` adds fields to the record of source ``j`` at
-    ``roll``.  Returns, per source, the agent's grasp verdict at each roll."""
-    per_source = np.ndim(rolls) == 2
-    nv = np.shape(rolls)[-1]
+    per wrist roll of ``rolls``, its pose the one example, recorded from index ``first`` (a
+    resumed sweep runs only what is missing); ``extra(j, source, roll)`` adds fields to the
+    record of source ``j`` at ``roll``.  Returns, per source, the agent's grasp verdict at each
+    roll."""
+    nv = len(rolls)
 
     def at(i: int) -> tuple[int, float]:
-        j, k = divmod(i - first, nv)
-        return j, float(rolls[j][k] if per_source else rolls[k])
+        return (i - first) // nv, float(rolls[(i - first) % nv])
 
     def choices(i: int) -> dict:
         j, roll = at(i)
         return {**learned, "wrist_examples": [{"q": sources[j].plan["q_corrected"], "wrist": roll}]}
 
-    run_trials(ctx, [place for place in places for _ in range(nv)], _tree_factory(p), choices, p,
+    run_trials(ctx, [place for place in places for _ in rolls], _tree_factory(p), choices, p,
                aperture=_aperture(p, learned), first=first, scene=scene,
                extra=None if extra is None else (lambda i: extra(at(i)[0], sources[at(i)[0]], at(i)[1])))
     swept = ctx.records.records[first:first + nv * len(sources)]

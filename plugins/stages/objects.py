@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from actions.trees import write_tree
-from ppsframework.body import Placement
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
@@ -110,7 +109,7 @@ class GraspObjectsStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
         learned["wrist_examples"] = list(learned.get("wrist_examples", [])) + \
-            extra_examples(ctx, p)
+            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
         make = _tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         for_each_object(ctx, self._scenes, self.params.trials, self.params.placements,
@@ -195,7 +194,7 @@ class PracticeObjectsStage(GraspObjectsStage):
         p, learned = learned_policy(ctx, self.params)
         joint = ctx.agent.info.wrist_joint
         examples = list(learned.get("wrist_examples", [])) + \
-            extra_examples(ctx, p)
+            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
         new: list[dict] = []
         per_object: dict[str, int] = {}
         lim = ctx.agent.info.limits[joint]
@@ -262,8 +261,7 @@ class PracticeObjectsStage(GraspObjectsStage):
                 for src, ok in zip(sources, outcomes):
                     example = wrist_example(src, ok, rolls, joint, axis=True)
                     if example is not None:
-                        new.append({**example, "step": float(rolls[1] - rolls[0])} if p.wrist_precision
-                                   and example["range"] is not None else example)
+                        new.append(example)
                 offset += len(rolls) * len(sources)
                 per_object[name] = len(new) - before
         finally:
@@ -281,101 +279,6 @@ class PracticeObjectsStage(GraspObjectsStage):
             if along is not None:
                 out["along"] = along
         return {**out, "learned": learned_out}
-
-
-@dataclass
-class RefineRollsParams(GraspObjectsParams):
-    revisit: list[str] = stage_ref(default_factory=list)
-    """Finished ``practice_objects`` stages whose practice placements of each object of
-    ``objects`` are grasped again (each placement once, in the order first practised)."""
-    placements: str = "practice"
-    """Not used: the placements are the ``revisit`` stages' (kept so a policy's params fit)."""
-    span: float = bounded(30.0, gt=0.0, le=90.0)
-    """Degrees either side of the roll the policy chose at a placement that its sweep covers."""
-    values: int = bounded(7, ge=3)
-    """Rolls in each sweep, evenly over the span (7 over 30 degrees either side: 10 apart)."""
-
-
-class RefineRollsStage(GraspObjectsStage):
-    """Measuring the rolls it has more finely where it practised (beyond the paper): on each
-    placement where the ``revisit`` stages practised an object of ``objects``, the grasp as its
-    params make it (a ``check`` trial), then that grasp repeated over rolls within ``span``
-    degrees of the roll it used (its example's; with none, its pose's own), ``values`` of them.  The centre of the longest run of rolls that
-    held there (the agent's verdict) is a new wrist example at the pose the policy plans there,
-    with its sweep's spacing (``step``, which a grasp with ``wrist_precision`` weighs).  Learns
-    those examples (``wrist_examples``, for a later stage's ``extra_examples_from``); its summary's
-    ``generalisation`` table is the check trials', ``moved_deg`` how far the new examples' rolls
-    lie from the ones the checks used, on the mean."""
-
-    def __init__(self, params: RefineRollsParams):
-        if not params.revisit:
-            raise ValueError("refine_rolls revisit = []; allowed: finished practice_objects stages (the "
-                             "placements to grasp again)")
-        if not params.wrist:
-            raise ValueError("refine_rolls wrist = False; allowed: True (it sweeps the roll the policy chooses)")
-        super().__init__(params)
-
-    def _places(self, ctx: StageContext, name: str) -> list[Placement]:
-        seen: dict[tuple, Placement] = {}
-        for stage in self.params.revisit:
-            for r in common.records_of(ctx, stage):
-                if r.get("object") == name and r.get("phase") == "practice":
-                    xy = tuple(tuple(float(c) for c in b) for b in r["placement"])
-                    seen.setdefault(xy, Placement(xy))
-        if not seen:
-            raise LookupError(f"refine_rolls revisit = {self.params.revisit}: no practice trials of {name!r} "
-                              "there; allowed: stages that practised each object of objects")
-        return list(seen.values())
-
-    def run(self, ctx: StageContext) -> dict:
-        p, learned = learned_policy(ctx, self.params)
-        learned["wrist_examples"] = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p)
-        make, sweep = _tree_factory(p), grasp_params(p, wrist=True)
-        write_tree(make(), ctx.run_dir / "trees", ctx.name)
-        joint = ctx.agent.info.wrist_joint
-        lo, hi = (float(x) for x in ctx.agent.info.limits[joint])
-        span = np.radians(self.params.span)
-        grid = np.linspace(0.0, 2 * span, self.params.values)
-        new, per_object, moved, offset = [], {}, [], 0
-        try:
-            for name in self.params.objects:
-                scene = self._scenes[name]
-                ctx.world.use_scene(scene)
-                places = self._places(ctx, name)
-                start = offset
-                run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned), first=start, scene=scene,
-                           extra=lambda _i, name=name: {"object": name, "phase": "check"})
-                offset += len(places)
-                checks = [TrialRecord.from_json(r) for r in ctx.records.records[start:offset]]
-                sources = [r for r in checks if r.plan.get("q_corrected") is not None]
-                used = [float(r.plan.get("wrist", r.plan["q_corrected"][joint])) for r in sources]
-                # the sweep about the roll used, moved inside the joint's range where it would leave it
-                rolls = [float(np.clip(w - span, lo, hi - 2 * span)) + grid for w in used]
-                outcomes = sweep_rolls(ctx, sources, [places[r.i - start] for r in sources], np.array(rolls),
-                                       learned, sweep, first=offset, scene=scene,
-                                       extra=lambda _j, src, roll, name=name: {
-                                           "object": name, "phase": "sweep", "source_trial": src.i, "wrist": roll})
-                offset += len(grid) * len(sources)
-                before = len(new)
-                for src, ok, values, w in zip(sources, outcomes, rolls, used):
-                    example = wrist_example(src, ok, values, joint, axis=True)
-                    if example is not None and example["range"] is not None:
-                        new.append({**example, "step": float(grid[1] - grid[0])})
-                        moved.append(abs(example["wrist"] - w))
-                per_object[name] = len(new) - before
-        finally:
-            ctx.world.use_scene(None)
-        out = self.summarise([r for r in ctx.records.records if r.get("phase") == "check"])
-        return {**out, "sweep_trials": sum(r.get("phase") == "sweep" for r in ctx.records.records),
-                "new_examples": per_object,
-                "moved_deg": round(float(np.degrees(np.mean(moved))), 2) if moved else None,
-                "learned": {"wrist_examples": new}}
-
-
-def make_refine_rolls(params: RefineRollsParams) -> RefineRollsStage:
-    """Grasps again where practice was, each swept over rolls near the one chosen -> finer wrist
-    examples."""
-    return RefineRollsStage(params)
 
 
 def _option_fields(key: str) -> dict:
@@ -481,4 +384,3 @@ def pps_register_stages(registry) -> None:
     registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
     registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams)
     registry.add("reach_objects", make_reach_objects, params=ReachObjectsParams)
-    registry.add("refine_rolls", make_refine_rolls, params=RefineRollsParams)
