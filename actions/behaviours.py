@@ -767,9 +767,7 @@ class ChooseByCosine(Leaf):
     the target (nearest major-axis vector o) instead of the rule's.  A learned ``along`` (the
     rule's, or the shape's; beyond the paper) replaces the cosine: the candidate whose gripper
     vector reaches furthest along it in the image (g_f's (u, v) projected on along's; the
-    disparity part is left out for the reason ``longest_g`` leaves it out).  With a learned
-    ``along_band`` it only breaks the tie among the candidates within that band of the cosine
-    sought; when none lies inside, the cosine's nearest is chosen."""
+    disparity part is left out for the reason ``longest_g`` leaves it out)."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
@@ -795,12 +793,11 @@ class ChooseByCosine(Leaf):
             cand = near if len(near) else cand
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
-        wanted, along, along_band, shaped = rule.cosine, rule.along, rule.along_band, {}
+        wanted, along, shaped = rule.cosine, rule.along, {}
         by_shape = self.services.learned.approaches_by_shape
         if by_shape:  # the approach learned on the object seen most like this one (beyond the paper)
             e = min(by_shape, key=lambda a: float(np.linalg.norm(a.o - np.asarray(o, float))))
-            wanted, along, along_band = e.cosine, e.along, e.along_band
-            shaped = {"cos_rule": e.cosine, "approach_shape": e.name}
+            wanted, along, shaped = e.cosine, e.along, {"cos_rule": e.cosine, "approach_shape": e.name}
         score = np.abs(cos - wanted)
         k = int(np.argmin(score))
         tie = rule.tie_break
@@ -809,14 +806,8 @@ class ChooseByCosine(Leaf):
         if along is not None:  # the gripper vector reaching furthest along the learned one, in (u, v)
             uv = np.asarray(along, float)[:2]
             reach = g.g[cand, :2].astype(float) @ (uv / np.linalg.norm(uv))
-            inside = np.ones(len(cand), bool) if along_band is None else score <= along_band
-            if inside.any():  # with along_band: a tie-break among the cosine's band
-                k = int(np.argmax(np.where(inside & np.isfinite(reach), reach, -np.inf)))
-                tie = "along" if along_band is None else "along_in_band"
-            else:
-                tie = "cosine"
-            shaped = {**shaped, "along_reach": float(reach[k]),
-                      **({} if along_band is None else {"along_band_size": int(inside.sum())})}
+            k = int(np.argmax(np.where(np.isfinite(reach), reach, -np.inf)))
+            tie, shaped = "along", {**shaped, "along_reach": float(reach[k])}
         elif tie == "longest_g":
             inside = np.nonzero(score <= rule.band)[0]
             if len(inside):

@@ -49,16 +49,6 @@ def gripper_vector(value, what: str) -> tuple | None:
     return tuple(float(x) for x in v)
 
 
-def check_along_band(band, along, what: str) -> None:
-    """An ``along_band`` is a cosine band (> 0, at most 2) and needs an ``along`` to break ties by."""
-    if band is None:
-        return
-    if isinstance(band, bool) or not isinstance(band, (int, float)) or not 0 < band <= 2:
-        raise ValueError(f"{what} = {band!r}; allowed: a cosine band in (0, 2], or none")
-    if along is None:
-        raise ValueError(f"{what} = {band!r} with no along; allowed: an along gripper vector with it, or none")
-
-
 @dataclass(frozen=True)
 class ApproachRule:
     """How a grasp approaches (learn_cosine, compare_approaches): the cosine C(g_f, o) the
@@ -66,9 +56,7 @@ class ApproachRule:
     final motion (``"g_f~m_pf"``), whether to pre-shape and by how long a move back along g_f
     (image px), the tie-break among near-equal candidates and the cosine band it applies in;
     ``along`` (beyond the paper), a gripper vector (u, v, d) to approach along instead of the
-    cosine: the candidate whose g_f reaches furthest along it in the image; with ``along_band``
-    only among the candidates whose cosine lies within that band of the rule's (a tie-break
-    inside the band; none inside: the cosine's nearest)."""
+    cosine: the candidate whose g_f reaches furthest along it in the image."""
 
     cosine: float
     cosine_to_motion: float | None = None
@@ -77,11 +65,9 @@ class ApproachRule:
     tie_break: str = "cosine"
     band: float | None = None
     along: tuple | None = None
-    along_band: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "along", gripper_vector(self.along, "learned approach along"))
-        check_along_band(self.along_band, self.along, "learned approach along_band")
 
     _KEYS = {"cosine": "g_f~o", "cosine_to_motion": "g_f~m_pf"}
 
@@ -121,19 +107,17 @@ class ShapeApproach:
     """An approach learned for objects seen one way (practice_objects, beyond the paper): the
     mean major-axis vector o of the object it was learned on, as the agent saw it, and the
     cosine C(g_f, o) that grasped it most, or, where approaching along a gripper vector grasped
-    it more (``along``, and ``along_band``: see :class:`ApproachRule`), that vector; a target
-    takes the approach of the entry whose o is nearest its own."""
+    it more (``along``, see :class:`ApproachRule`), that vector; a target takes the approach of
+    the entry whose o is nearest its own."""
 
     o: np.ndarray
     cosine: float
     name: str = ""
     along: tuple | None = None
-    along_band: float | None = None
 
     def __post_init__(self):
         what = f"learned approach of {self.name or 'a shape'}: along"
         object.__setattr__(self, "along", gripper_vector(self.along, what))
-        check_along_band(self.along_band, self.along, f"{what}_band")
 
 
 DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
@@ -212,7 +196,7 @@ class LearnedChoices:
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
         out["approaches_by_shape"] = tuple(ShapeApproach(np.asarray(e["o"], float), float(e["g_f~o"]), e.get("name", ""),
-                                                         e.get("along"), e.get("along_band"))
+                                                         e.get("along"))
                                            for e in d.get("approaches_by_shape") or ())
         if d.get("obstacles"):
             r = d["obstacles"]

@@ -22,12 +22,6 @@ from ppsframework.plugins import build_plugin_manager
     ({"type": "practice_objects", "choose_from": 400}, r"practice_objects choose_from = 400; allowed: 0"),
     ({"type": "practice_objects", "along_from": ["practice_objects"]},
      r"along_from = \['practice_objects'\] needs cosines"),
-    ({"type": "practice_objects", "cosines": [-1.0], "along_within": [-1.0]},
-     r"along_within = \[-1.0\] needs along_from"),
-    ({"type": "practice_objects", "cosines": [-1.0], "along_from": ["practice_objects"], "along_within": [-1.0, -1.0]},
-     r"along_within = \[-1.0, -1.0\]; allowed: distinct cosines"),
-    ({"type": "practice_objects", "cosines": [-1.0], "along_from": ["practice_objects"], "along_within": [-1.5]},
-     r"along_within"),
     ({"choose_from": 400}, r"grasp_objects choose_from = 400; allowed: 0"),
     ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
     ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
@@ -93,24 +87,12 @@ def test_the_approach_along_is_the_mean_gripper_vector_of_the_grasps_the_agent_s
     ({"-1.0": (3, 0, 5), "0.0": (3, 0, 5), "along": (3, 0, 5)}, 0.0, "0.0"),  # a tie: the learned cosine
     ({"-1.0": (3, 1, 5), "along": (3, 1, 5)}, 0.5, "-1.0"),  # a tie, the learned not compared: a cosine
     ({"-1.0": (1, 2, 5), "along": (1, 3, 5)}, -1.0, "along"),  # then the Palmar bumps
-    ({"-1.0": (3, 0, 5), "along": (2, 0, 5), "along@-1.0": (4, 0, 5)}, -1.0, "along@-1.0"),
-    ({"-1.0": (3, 0, 5), "along@-1.0": (3, 0, 5)}, -1.0, "-1.0"),  # a tie: the cosine
-    ({"0.0": (1, 0, 5), "along": (3, 0, 5), "along@-1.0": (3, 0, 5)}, -1.0, "along"),  # then the order compared
 ])
 def test_the_best_of_the_compared_approaches_goes_furthest_down_the_outcome_order(per, learned, best):
     from plugins.stages.grasp import best_option
 
     counts = {k: {"grasp": g, "palmar_bump": pb, "trials": n, "miss": 0} for k, (g, pb, n) in per.items()}
     assert best_option(counts, learned) == best
-
-
-def test_a_compare_trial_says_which_approach_it_tried():
-    from plugins.stages.objects import _option_fields, along_key
-
-    assert along_key(-1) == "along@-1.0"
-    assert _option_fields("-1.0") == {"g_f~o": -1.0}
-    assert _option_fields("along") == {"approach_along": True}
-    assert _option_fields(along_key(0.0)) == {"approach_along": "in_band", "g_f~o": 0.0}
 
 
 def test_a_scene_swap_puts_the_objects_on_the_table_and_back(body, world):

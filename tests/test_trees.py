@@ -538,55 +538,6 @@ def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching
     assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 20
 
 
-def test_an_along_band_makes_the_approach_along_a_tie_break_inside_the_cosines_band(graph):
-    """With ``along_band`` the learned ``along`` only chooses among the candidates within that
-    band of the cosine sought (the rule's, or the shape's); when none is inside, the cosine's
-    nearest is kept.  Candidates: node 10 (0, 3, 0) at C = -1, node 20 (2, 6, 0) at C = -0.95,
-    node 30 (9, 2, 0) at C = -0.21, for a target whose axis points up the image."""
-    import actions.behaviours as b
-
-    g, nodes, target, situation = _three_candidates(graph)
-    right, left = [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]
-    for learned, chosen, tie, size in (
-            # along alone would take node 30; within 0.25 of -1 it takes the furthest of 10 and 20
-            ({"approach": {"g_f~o": -1.0, "along": right, "along_band": 0.25}}, 20, "along_in_band", 2),
-            ({"approach": {"g_f~o": -1.0, "along": left, "along_band": 0.25}}, 10, "along_in_band", 2),
-            ({"approach": {"g_f~o": -1.0, "along": right, "along_band": 0.01}}, 10, "along_in_band", 1),
-            ({"approach": {"g_f~o": -1.0, "along": right, "along_band": 0.9}}, 30, "along_in_band", 3),
-            # C = 1 sought: no candidate within 0.25, so the nearest (node 30) whatever along says
-            ({"approach": {"g_f~o": 1.0, "along": left, "along_band": 0.25}}, 30, "cosine", 0),
-            ({"approach": {"g_f~o": 0.0},
-              "approaches_by_shape": [{"name": "upright", "o": [0.0, -10.0, 0.0], "g_f~o": -1.0,
-                                       "along": right, "along_band": 0.25}]}, 20, "along_in_band", 2)):
-        _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-        leaf = b.ChooseByCosine("ChooseByCosine")
-        leaf.setup(services=_services(ScriptedAgent(), g, learned))
-        leaf.tick_once()
-        plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
-        assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == chosen, learned
-        assert plan["tie_break"] == tie and plan["along_band_size"] == size, learned
-
-
-@pytest.mark.parametrize("band, message", [(0.0, r"in \(0, 2\]"), (-0.1, r"in \(0, 2\]"), (3.0, r"in \(0, 2\]"),
-                                           ("wide", r"in \(0, 2\]"), (True, r"in \(0, 2\]")])
-def test_a_bad_along_band_is_named(band, message):
-    from ppsframework.choices import LearnedChoices
-
-    with pytest.raises(ValueError, match=r"learned approach along_band = .*allowed: a cosine band " + message):
-        LearnedChoices.from_dict({"approach": {"g_f~o": -1.0, "along": [0.0, 1.0, 0.0], "along_band": band}})
-    with pytest.raises(ValueError, match=r"learned approach of lying: along_band = .*allowed: a cosine band"):
-        LearnedChoices.from_dict({"approach": {"g_f~o": -1.0},
-                                  "approaches_by_shape": [{"name": "lying", "o": [0.0, 1.0, 0.0], "g_f~o": -1.0,
-                                                           "along": [0.0, 1.0, 0.0], "along_band": band}]})
-
-
-def test_an_along_band_without_along_is_refused():
-    from ppsframework.choices import LearnedChoices
-
-    with pytest.raises(ValueError, match=r"along_band = 0.25 with no along; allowed: an along gripper vector"):
-        LearnedChoices.from_dict({"approach": {"g_f~o": -1.0, "along_band": 0.25}})
-
-
 @pytest.mark.parametrize("bad", [[0.0, 0.0, 0.0], [0.0, 0.0, 5.0], [1.0, 2.0], [1.0, float("nan"), 0.0], "up",
                                  ["a", "b", "c"]])
 def test_a_learned_along_that_is_not_a_gripper_vector_is_named(bad):

@@ -515,12 +515,11 @@ def best_approach(per: dict, learned: float) -> float:
 
 
 def best_option(per: dict, learned: float) -> str:
-    """Of the approaches compared (``per``: {a cosine as str, or "along", or "along@<cosine>":
-    outcome counts}), the one whose trials went furthest down the outcome order; the learned
-    cosine on a full tie, then a cosine before an approach along, then the order compared."""
-    def plain(k):
-        return not k.startswith("along")
-    return max(per, key=lambda k: (*outcome_order(per[k]), plain(k) and float(k) == float(learned), plain(k)))
+    """Of the approaches compared (``per``: {a cosine as str, or "along": outcome counts}), the
+    one whose trials went furthest down the outcome order; the learned cosine on a full tie,
+    then a cosine before "along"."""
+    return max(per, key=lambda k: (*outcome_order(per[k]), k != "along" and float(k) == float(learned),
+                                   k != "along"))
 
 
 def made_with(rec: TrialRecord, approach: dict) -> bool:

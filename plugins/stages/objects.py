@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from actions.behaviours import COSINE_BAND
 from actions.trees import write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
@@ -164,11 +163,6 @@ class PracticeObjectsParams(GraspObjectsParams):
     sweep's repeats of one pose left out) give a gripper vector to approach along: the mean g_f
     of their final nodes, as the agent saw them.  Approaching along it (the candidate whose g_f
     reaches furthest along it) is then compared beside the cosines.  Empty: not compared."""
-    along_within: list[float] = bounded(default_factory=list, ge=-1.0, le=1.0)
-    """(with ``along_from``; beyond the paper) Cosines within whose band approaching along is
-    also compared, each as a tie-break: among the candidates whose C(g_f, o) lies within the
-    learned rule's band of the value (``COSINE_BAND`` when it has none), the one reaching
-    furthest along; none inside, the one nearest the value.  Empty: not compared."""
 
 
 class PracticeObjectsStage(GraspObjectsStage):
@@ -193,11 +187,6 @@ class PracticeObjectsStage(GraspObjectsStage):
         if params.along_from and not params.cosines:
             raise ValueError(f"practice_objects along_from = {params.along_from} needs cosines (approaching "
                              "along is compared beside them); allowed: cosines set, or along_from empty")
-        if params.along_within and not params.along_from:
-            raise ValueError(f"practice_objects along_within = {params.along_within} needs along_from (the "
-                             "vector to approach along); allowed: along_from set, or along_within empty")
-        if len(set(params.along_within)) != len(params.along_within):
-            raise ValueError(f"practice_objects along_within = {params.along_within}; allowed: distinct cosines")
         super().__init__(dataclasses.replace(params, keep_learning=False))
         self.params = params
 
@@ -230,9 +219,6 @@ class PracticeObjectsStage(GraspObjectsStage):
                     options = {str(float(c)): {**rule, "g_f~o": float(c)} for c in self.params.cosines}
                     if along is not None:
                         options["along"] = {**rule, "along": along}
-                        band = rule.get("band") or COSINE_BAND
-                        for c in self.params.along_within:
-                            options[along_key(c)] = {**rule, "g_f~o": float(c), "along": along, "along_band": band}
                     per = {}
                     for key, approach in options.items():
                         run_trials(ctx, places, make, {**mine, "approach": approach,
@@ -249,10 +235,8 @@ class PracticeObjectsStage(GraspObjectsStage):
                     if axes:
                         shapes.append({"name": name, "o": np.mean(np.asarray(axes, float), axis=0).tolist(),
                                        "g_f~o": options[best]["g_f~o"],
-                                       **({"along": along} if best.startswith("along") else {}),
-                                       **({"along_band": options[best]["along_band"]}
-                                          if best.startswith("along@") else {})})
-                    chosen[name] = best if best.startswith("along") else float(best)
+                                       **({"along": along} if best == "along" else {})})
+                    chosen[name] = best if best == "along" else float(best)
                 start = offset
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
@@ -297,18 +281,9 @@ class PracticeObjectsStage(GraspObjectsStage):
         return {**out, "learned": learned_out}
 
 
-def along_key(cosine: float) -> str:
-    """The compared option of approaching along within the band of ``cosine`` (``along_within``)."""
-    return f"along@{float(cosine)}"
-
-
 def _option_fields(key: str) -> dict:
     """What a compare trial's record says of the approach it tried."""
-    if key == "along":
-        return {"approach_along": True}
-    if key.startswith("along@"):
-        return {"approach_along": "in_band", "g_f~o": float(key.removeprefix("along@"))}
-    return {"g_f~o": float(key)}
+    return {"approach_along": True} if key == "along" else {"g_f~o": float(key)}
 
 
 def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
