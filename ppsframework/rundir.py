@@ -116,7 +116,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
 
     Everything outside the curriculum must be as it was.  In the curriculum, every stage that has
     begun must stand where it stood with the same type and params; stages that have not begun may
-    change, and stages may be appended (``run.json`` then records the new curriculum).  Library
+    change, and stages may be appended (``run.json`` then records the new curriculum, and under
+    ``edits`` when, at which commit and with which overrides).  Library
     versions other than those the run started with are refused while stages remain to run, unless
     ``allow_version_change``.
     """
@@ -160,7 +161,7 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
         started["config"] = fp
         started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": _commit(),
-                                                "stages": changed})
+                                                "stages": changed, "overrides": list(overrides or [])})
         write_json_atomic(path, started)
 
 

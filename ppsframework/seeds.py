@@ -25,10 +25,25 @@ def load_run(run_dir: Path) -> dict:
         raise ValueError(f"{run_dir}/run.json has no curriculum in its config")
     add_paper_numbers(cfg)
     summary = json.loads((run_dir / "summary.json").read_text())
-    overrides = [o for o in started.get("overrides", []) if not o.startswith("seed=")]
     return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
             "stages": summary.get("stages", {}), "commit": started.get("commit", "?"),
-            "overrides": overrides}
+            "overrides": _no_seed(started.get("overrides", [])),
+            "edits": [{"commit": e.get("commit", "?"), "overrides": _no_seed(e.get("overrides", []))}
+                      for e in started.get("edits", [])]}
+
+
+def _no_seed(overrides: list[str]) -> list[str]:
+    """The overrides a run directory was made with but its seed (the report names that apart)."""
+    return [o for o in overrides if not o.startswith("seed=")]
+
+
+def provenance(run: dict) -> str:
+    """How a run directory was made: its commit and overrides, then each resume that changed its
+    curriculum (the commit, and the overrides where the run recorded them)."""
+    out = f"commit {run['commit']}" + (f"; overrides: {' '.join(run['overrides'])}" if run.get("overrides") else "")
+    for e in run.get("edits", []):
+        out += f"; then at {e['commit']}" + (f": {' '.join(e['overrides'])}" if e["overrides"] else "")
+    return out
 
 
 def find_runs(paths: list[Path]) -> list[Path]:
@@ -268,8 +283,7 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | 
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plot(runs, rows, out_dir / "figures" / "seeds.png")
     lines = ["# ppsframework: runs side by side", "",
-             *[f"- seed {r['seed']}: `{r['dir']}` (commit {r['commit']}"
-               + (f"; overrides: {' '.join(r['overrides'])}" if r.get("overrides") else "") + ")" for r in runs], "",
+             *[f"- seed {r['seed']}: `{r['dir']}` ({provenance(r)})" for r in runs], "",
              *table(runs, rows), "", *unseen_table(runs, unseen),
              *generalisation_tables(runs), *obstacle_table(runs)]
     if fig is not None:

@@ -95,6 +95,25 @@ def test_stages_not_begun_may_change_and_be_appended(tmp_path):
     assert started["edits"][0]["stages"] == ["c", "d"]
 
 
+def test_a_resume_that_edits_the_curriculum_records_its_overrides_and_pps_seeds_names_them(tmp_path):
+    """run.json keeps the overrides the run began with and, per edit, those of the resume that
+    made it, so a directory continued with another experiment says how; pps-seeds names both."""
+    from ppsframework.seeds import write_seeds_report
+
+    run_curriculum(_cfg([_count("a")]), tmp_path, _plugins(), FakeWorld, overrides=["seed=0", "x=1"], **QUIET)
+    run_curriculum(_cfg([_count("a")]), tmp_path, _plugins(), FakeWorld, overrides=["seed=0", "x=2"], **QUIET)
+    started = json.loads((tmp_path / "run.json").read_text())
+    assert "edits" not in started, "a resume that changes nothing is not an edit"
+    run_curriculum(_cfg([_count("a"), _count("b", 2)]), tmp_path, _plugins(), FakeWorld,
+                   overrides=["seed=0", "experiment=more"], **QUIET)
+    started = json.loads((tmp_path / "run.json").read_text())
+    assert started["overrides"] == ["seed=0", "x=1"]
+    assert [(e["stages"], e["overrides"]) for e in started["edits"]] == [(["b"], ["seed=0", "experiment=more"])]
+    commit = started["edits"][0]["commit"]
+    text = write_seeds_report([tmp_path], tmp_path / "seeds").read_text()
+    assert f"; overrides: x=1; then at {commit}: experiment=more)" in text
+
+
 def test_a_run_recorded_before_the_object_fields_resumes_and_a_changed_object_is_refused(tmp_path):
     """run.json of a run made before blocks had ``shape`` and ``yaw_deg``: it resumes (their
     defaults mean what their absence meant); a block of another shape is another configuration."""
