@@ -271,6 +271,8 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     show = sys.stderr.isatty() if show_progress is None else show_progress
     summary_path = run_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {"stages": {}}
+    names = {step.name for step in planned}  # a stage left out whose files were removed by hand: its figures too
+    summary["stages"] = {k: v for k, v in summary["stages"].items() if k in names}
     artifacts = Artifacts(run_dir)
     world = None
     for step in planned:

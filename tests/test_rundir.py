@@ -114,6 +114,18 @@ def test_a_resume_that_edits_the_curriculum_records_its_overrides_and_pps_seeds_
     assert f"; overrides: x=1; then at {commit}: experiment=more)" in text
 
 
+def test_a_stage_whose_files_were_removed_and_that_left_the_curriculum_leaves_the_summary(tmp_path):
+    """Its records and checkpoint gone, a finished stage may leave the curriculum (it has not
+    begun as far as the directory shows); summary.json then drops its old figures."""
+    _run([_count("a"), _count("b"), _count("c")], tmp_path)
+    assert list(json.loads((tmp_path / "summary.json").read_text())["stages"]) == ["a", "b", "c"]
+    for f in ("records/c.jsonl", "checkpoints/c.json"):
+        (tmp_path / f).unlink()
+    summary = _run([_count("a"), _count("b")], tmp_path)
+    assert list(summary["stages"]) == ["a", "b"]
+    assert list(json.loads((tmp_path / "summary.json").read_text())["stages"]) == ["a", "b"]
+
+
 def test_a_run_recorded_before_the_object_fields_resumes_and_a_changed_object_is_refused(tmp_path):
     """run.json of a run made before blocks had ``shape`` and ``yaw_deg``: it resumes (their
     defaults mean what their absence meant); a block of another shape is another configuration."""
