@@ -597,3 +597,64 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
     (d / "checkpoints" / "grasp_thin.json").unlink()
     run()
     assert recs_path.read_text() == full
+
+
+def _grasp_rec(i, placement, cos, obj="block_5cm", phase="practice", centre=(50.0, 60.0, 120.0), **plan):
+    return {"i": i, "placement": [list(placement)], "object": obj, "phase": phase,
+            "plan": {"cos_gf_o": cos, **plan},
+            "target": {"centre": list(centre), "o": [0.0, -10.0, 5.0], "d_range": [115.0, 125.0]}}
+
+
+def _target_ctx(tmp_path, recs):
+    from types import SimpleNamespace
+
+    (tmp_path / "records").mkdir(parents=True, exist_ok=True)
+    (tmp_path / "records" / "practice_x.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    return SimpleNamespace(run_dir=tmp_path, name="target_babble",
+                           artifacts=SimpleNamespace(learned=lambda stage: {"approach": {"g_f~o": -1.0}}))
+
+
+def test_target_babble_aims_at_the_targets_whose_plan_lacked_a_node_in_the_band(tmp_path):
+    """One aim per placement, of the named object, from practice grasps (not sweeps, compares
+    or approaching along) whose chosen cosine lay outside the band of the one sought."""
+    from plugins.stages.babble import TargetBabbleParams, TargetBabbleStage
+
+    recs = [_grasp_rec(0, (0.5, 0.2), -0.5, centre=(10.0, 10.0, 100.0)),       # unmet: aimed at
+            _grasp_rec(1, (0.5, 0.2), -0.5, phase="sweep"),                    # the same placement
+            _grasp_rec(2, (0.6, 0.2), -0.9),                                  # within the band
+            _grasp_rec(3, (0.7, 0.2), -0.5, obj="block_lying"),               # another object
+            _grasp_rec(4, (0.8, 0.2), 0.6, cos_rule=0.0),                     # sought 0: unmet
+            _grasp_rec(5, (0.9, 0.2), -0.5, phase="compare"),
+            _grasp_rec(6, (0.4, 0.2), 0.9, tie_break="along")]
+    ctx = _target_ctx(tmp_path, recs)
+    stage = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], objects=["block_5cm"]))
+    aimed = stage._targets(ctx)
+    assert [(c.tolist(), s) for c, _, s in aimed] == [([10.0, 10.0, 100.0], -1.0), ([50.0, 60.0, 120.0], 0.0)]
+    every = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], unmet_only=False))._targets(ctx)
+    assert len(every) == 4, "each practice placement once, of every object, approaching along left out"
+    met = _target_ctx(tmp_path / "met", [_grasp_rec(0, (0.5, 0.2), -0.95)])
+    with pytest.raises(LookupError, match="no target of practice_x .*within the band; nothing to aim at"):
+        stage._targets(met)
+
+
+def test_target_babble_seeds_approach_the_nearest_aim_as_its_rule_says(tmp_path):
+    from plugins.stages.babble import TargetBabbleParams, TargetBabbleStage
+
+    ctx = _target_ctx(tmp_path, [_grasp_rec(0, (0.5, 0.2), -0.5, centre=(50.0, 60.0, 120.0))])
+    stage = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], radius_px=10.0, tolerance=0.25))
+    is_seed = stage._seed_rule(ctx, None, None)
+    down = np.array([0.0, 10.0, -5.0])  # along -o: C = -1
+    assert is_seed((55.0, 60.0, 118.0), down)
+    assert not is_seed((65.0, 60.0, 120.0), down), "15 px from the aim: beyond the radius"
+    assert not is_seed((55.0, 60.0, 118.0), np.array([10.0, 0.0, 0.0])), "C = 0, outside the band of -1"
+    assert not is_seed((np.nan, 60.0, 118.0), down), "a palm not seen"
+
+
+@pytest.mark.parametrize("field,value,match", [("targets_from", [], r"targets_from = \[\]; allowed: one or more"),
+                                               ("steer_px", 0.0, "steer_px = 0.0; allowed: > 0"),
+                                               ("radius_px", 0.0, "radius_px = 0.0; allowed: > 0")])
+def test_target_babble_rejects_bad_params_by_name(field, value, match):
+    from plugins.stages.babble import TargetBabbleParams, TargetBabbleStage
+
+    with pytest.raises(ValueError, match=match):
+        TargetBabbleStage(TargetBabbleParams(**{"targets_from": ["practice_x"], field: value}))
