@@ -791,6 +791,11 @@ class ChooseByCosine(Leaf):
         if limit:
             near = cand[g.centre_distances(t.centre)[cand] < limit]
             cand = near if len(near) else cand
+        shortest, short = self.services.learned.min_gripper_length, {}
+        if shortest:  # a gripper seen foreshortened: its cosine says little (beyond the paper)
+            long = cand[np.linalg.norm(g.g[cand].astype(float), axis=1) >= shortest]
+            short = {"short_g_dropped": int(len(cand) - len(long)) if len(long) else 0}
+            cand = long if len(long) else cand
         o = t.o
         cos = np.array([cosine(g.g[n], o) for n in cand])
         wanted, along, shaped = rule.cosine, rule.along, {}
@@ -826,6 +831,7 @@ class ChooseByCosine(Leaf):
                 tie, near = "near_examples", {"example_distance": float(d.min())}
         nf = int(cand[k])
         plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie, **near, **shaped,
+                **short,
                 "g_f_image_length": float(np.linalg.norm(g.g[nf, :2])),
                 "centre_features": {name: float(f(g, self.get("situation"))[nf])
                                     for name, f in self.services.features.items() if f.kind == "centre"}}

@@ -136,7 +136,7 @@ class WristExample:
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
           "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles",
-          "approaches_by_shape", "speed")
+          "approaches_by_shape", "speed", "min_gripper_length")
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,9 @@ class LearnedChoices:
     speed: float | None = None
     """The fraction of the body's pace a reach's motions go at (speed_sweep, beyond the paper);
     None: the body's own."""
+    min_gripper_length: float | None = None
+    """Candidates whose gripper vector is seen shorter than this (px, in (u, v, d)) are not
+    chosen while a longer one remains (learn_gripper_length, beyond the paper); None: any."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Choices of other keys (a third party's own), as their stages wrote them."""
 
@@ -201,7 +204,7 @@ class LearnedChoices:
         if d.get("obstacles"):
             r = d["obstacles"]
             out["obstacles"] = ObstacleRule(tuple(int(g) for g in r["exclude"]), tuple(r.get("names", ())))
-        for key in ("final_motion_limit", "stop_on_reflex", "aperture", "speed"):
+        for key in ("final_motion_limit", "stop_on_reflex", "aperture", "speed", "min_gripper_length"):
             if d.get(key) is not None:
                 out[key] = d[key]
         return cls(**out)

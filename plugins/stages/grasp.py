@@ -127,6 +127,10 @@ class GraspParams:
     near_band: float = bounded(0.0, ge=0.0, le=2.0)
     """With ``near_examples``: the band about the rule's cosine it chooses in (0: the rule's
     own, the cosine table's bin)."""
+    gripper_length_from: str = stage_ref("")
+    """(cosine approach) The stage that learned the shortest gripper vector worth choosing
+    (``learn_gripper_length``): candidates seen shorter are left out while a longer one remains
+    (beyond the paper); empty: every candidate."""
     obstacles_from: str = stage_ref("")
     """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
     (``learn_obstacles``); empty: what meets one in mask and depth."""
@@ -149,7 +153,8 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
                                            "selection": p.selection_from})
     for key, stage in (("aperture", p.aperture_from), ("approach", p.approach_from),
                        ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from),
-                       ("approaches_by_shape", p.approach_by_shape_from)):
+                       ("approaches_by_shape", p.approach_by_shape_from),
+                       ("min_gripper_length", p.gripper_length_from)):
         if stage:
             learned.update(common.learned_choices(ctx, {key: stage}))
     if p.wrist_by_shape and learned.get("wrist_examples"):
@@ -427,6 +432,8 @@ def check_policy(params: GraspParams) -> None:
                          f"({params.trials}): the placements it chooses the trials from")
     if params.approach_by_shape_from and params.approach != "cosine":
         raise ValueError("grasp approach_by_shape_from needs approach: cosine (it chooses the cosine)")
+    if params.gripper_length_from and params.approach != "cosine":
+        raise ValueError("grasp gripper_length_from needs approach: cosine (it narrows the cosine's candidates)")
 
 
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:

@@ -308,6 +308,111 @@ def mean_gripper_vector(graph, recs: list[TrialRecord]) -> list[float] | None:
     return np.mean(gs, axis=0).tolist() if gs else None
 
 
+@dataclass
+class LearnGripperLengthParams:
+    from_stages: list[str] = stage_ref(default_factory=list)
+    """Finished grasp stages whose grasps that bumped their target (the agent's verdict; a
+    sweep's repeats of one pose left out) are the evidence."""
+    max_rate: float = bounded(0.05, ge=0.0, le=1.0)
+    """The shortest length kept: the longest L such that the grasps whose final node's gripper
+    vector was seen shorter than L held at most this fraction of the time ..."""
+    min_trials: int = bounded(20, ge=1)
+    """... over at least this many grasps; none such: no length is learned (0)."""
+
+
+def gripper_lengths(graph, recs: list[TrialRecord]) -> tuple[np.ndarray, np.ndarray]:
+    """(|g_f| in (u, v, d) at each grasp's final node, held by the agent's verdict) over the
+    grasps of ``recs`` that bumped their target (a sweep's repeats and nodes with no view left
+    out)."""
+    rows = [(float(np.linalg.norm(graph.g[n].astype(float))), bool(r.observed.grasp)) for r in recs
+            if r.observed.bump_any and r.extra.get("phase") != "sweep"
+            and (n := r.plan.get("final_node")) is not None and graph.has_view[n]]
+    rows = [(x, h) for x, h in rows if np.isfinite(x)]
+    return np.array([x for x, _ in rows], float), np.array([h for _, h in rows], bool)
+
+
+def shortest_worth(lengths: np.ndarray, held: np.ndarray, max_rate: float, min_trials: int) -> float:
+    """The longest L among ``lengths`` such that the grasps shorter than L number at least
+    ``min_trials`` and held at most ``max_rate`` of the time; 0 when there is none.
+
+    >>> shortest_worth(np.array([1., 2., 3., 4., 5.]), np.array([0, 0, 0, 1, 1], bool), 0.0, 2)
+    4.0
+    """
+    order = np.argsort(lengths, kind="stable")
+    x, h = lengths[order], held[order].astype(int)
+    below = np.concatenate([[0], np.cumsum(h)])  # held among the first k
+    best = 0.0
+    for k in range(min_trials, len(x)):
+        if x[k] > x[k - 1] and below[k] <= max_rate * k:
+            best = float(x[k])
+    return best
+
+
+class LearnGripperLengthStage(Stage):
+    """How long a gripper vector must be seen for its cosine to mean what the rule says (beyond
+    the paper): a gripper pointing along the line of sight is seen short, its palm and hand
+    centres close in (u, v, d), and a cosine between so short a vector and o is noise.  From the
+    agent's own grasps that reached their target, the longest length below which they (almost)
+    never held; a grasp with ``gripper_length_from`` then leaves shorter candidates out."""
+
+    needs_world = False
+    params: LearnGripperLengthParams
+
+    def __init__(self, params: LearnGripperLengthParams):
+        super().__init__(params)
+        if not params.from_stages:
+            raise ValueError("learn_gripper_length from_stages = []; allowed: one or more finished grasp stages")
+
+    def run(self, ctx: StageContext) -> dict:
+        p = self.params
+        recs = [r for s in p.from_stages for r in common.trials_of(ctx, s)]
+        lengths, held = gripper_lengths(ctx.artifacts.graph, recs)
+        if not len(lengths):
+            raise LookupError(f"learn_gripper_length: no grasp of {', '.join(p.from_stages)} bumped its target "
+                              "at a node with a view; allowed: finished grasp stages with such grasps")
+        shortest = shortest_worth(lengths, held, p.max_rate, p.min_trials)
+        short = lengths < shortest
+        edges = np.arange(0.0, 14.0, 1.0)
+        bins = [{"from": float(a), "to": float(b), "trials": int(m.sum()), "held": int(held[m].sum())}
+                for a, b in zip(edges, [*edges[1:], np.inf]) if (m := (lengths >= a) & (lengths < b)).any()]
+        return {"grasps": int(len(lengths)), "held": int(held.sum()),
+                "min_gripper_length": round(shortest, 3), "shorter": int(short.sum()),
+                "shorter_held": int(held[short].sum()), "longer_held_rate": round(float(held[~short].mean()), 4)
+                if (~short).any() else None, "bins": bins,
+                "learned": {"min_gripper_length": shortest}}
+
+    def report(self, run_dir, name, summary, records):
+        from plugins.stages.reach_figures import _plt, _save
+
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6, 3.4))
+        b = summary["bins"]
+        x = [r["from"] for r in b]
+        ax.bar(x, [r["held"] / r["trials"] for r in b], width=0.9, align="edge", color="tab:green")
+        for xi, r in zip(x, b):
+            ax.text(xi + 0.45, 0.02, str(r["trials"]), ha="center", fontsize=7)
+        ax.axvline(summary["min_gripper_length"], color="k", ls="--", label="shortest kept")
+        ax.set_xlabel("|g_f| seen at the final node, (u, v, d) px (numbers: grasps)")
+        ax.set_ylabel("held (the agent's verdict)")
+        ax.set_ylim(0, 1)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{name}: the grasps that reached their target")
+        rel = _save(fig, run_dir, f"{name}_lengths")
+        return [f"## {name}: the shortest gripper vector worth choosing", "",
+                f"Of {summary['grasps']} grasps that bumped their target, {summary['shorter']} ended at a node "
+                f"whose gripper vector was seen shorter than {summary['min_gripper_length']} px; they held "
+                f"{summary['shorter_held']} times"
+                + (f" (the longer: {summary['longer_held_rate']:.0%})." if summary["longer_held_rate"] is not None else "."),
+                "",
+                f"![held by gripper length]({rel})", ""]
+
+
+def make_learn_gripper_length(params: LearnGripperLengthParams) -> LearnGripperLengthStage:
+    """The agent's grasps, by the length of the gripper vector seen at their final node -> the
+    shortest worth choosing."""
+    return LearnGripperLengthStage(params)
+
+
 def make_practice_objects(params: PracticeObjectsParams) -> PracticeObjectsStage:
     """Practice, and wrist sweeps where it failed, on each of several objects -> wrist examples
     keyed by the target's major axis."""
@@ -384,3 +489,4 @@ def pps_register_stages(registry) -> None:
     registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
     registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams)
     registry.add("reach_objects", make_reach_objects, params=ReachObjectsParams)
+    registry.add("learn_gripper_length", make_learn_gripper_length, params=LearnGripperLengthParams)
