@@ -632,18 +632,6 @@ def test_target_babble_aims_at_the_targets_whose_plan_lacked_a_node_in_the_band(
     assert [(c.tolist(), s) for c, _, s in aimed] == [([10.0, 10.0, 100.0], -1.0), ([50.0, 60.0, 120.0], 0.0)]
     every = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], unmet_only=False))._targets(ctx)
     assert len(every) == 4, "each practice placement once, of every object, approaching along left out"
-    # with a learned shortest gripper, a plan within the band whose final node was seen shorter is unmet too
-    g, _ = linear_graph(10, seed=1)
-    g.g = np.zeros_like(g.g)
-    g.g[:, 1] = np.arange(10)  # node k seen k px long
-    ctx.artifacts.graph = g
-    ctx.artifacts.learned = lambda stage: {"approach": {"g_f~o": -1.0}, "min_gripper_length": 5.0}
-    (tmp_path / "records" / "practice_x.jsonl").write_text("".join(json.dumps(r) + "\n" for r in (
-        _grasp_rec(0, (0.5, 0.2), -0.9, final_node=3), _grasp_rec(1, (0.6, 0.2), -0.9, final_node=7))))
-    short = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], gripper_length_from="learn_gripper_length"))
-    assert [c.tolist() for c, _, _ in short._targets(ctx)] == [[50.0, 60.0, 120.0]]
-    with pytest.raises(LookupError, match="nothing to aim at"):
-        stage._targets(ctx)  # without the learned length both plans met the band
     met = _target_ctx(tmp_path / "met", [_grasp_rec(0, (0.5, 0.2), -0.95)])
     with pytest.raises(LookupError, match="no target of practice_x .*within the band; nothing to aim at"):
         stage._targets(met)
@@ -660,11 +648,6 @@ def test_target_babble_seeds_approach_the_nearest_aim_as_its_rule_says(tmp_path)
     assert not is_seed((65.0, 60.0, 120.0), down), "15 px from the aim: beyond the radius"
     assert not is_seed((55.0, 60.0, 118.0), np.array([10.0, 0.0, 0.0])), "C = 0, outside the band of -1"
     assert not is_seed((np.nan, 60.0, 118.0), down), "a palm not seen"
-    ctx.artifacts.learned = lambda stage: {"approach": {"g_f~o": -1.0}, "min_gripper_length": 12.0}
-    longer = TargetBabbleStage(TargetBabbleParams(targets_from=["practice_x"], radius_px=10.0,
-                                                  gripper_length_from="learn_gripper_length"))._seed_rule(ctx, None, None)
-    assert not longer((55.0, 60.0, 118.0), down), "11.2 px: shorter than the learned 12"
-    assert longer((55.0, 60.0, 118.0), 2 * down)
 
 
 @pytest.mark.parametrize("field,value,match", [("targets_from", [], r"targets_from = \[\]; allowed: one or more"),
@@ -675,55 +658,3 @@ def test_target_babble_rejects_bad_params_by_name(field, value, match):
 
     with pytest.raises(ValueError, match=match):
         TargetBabbleStage(TargetBabbleParams(**{"targets_from": ["practice_x"], field: value}))
-
-
-def test_the_shortest_gripper_worth_choosing_is_where_the_shorter_grasps_stopped_holding():
-    from plugins.stages.objects import shortest_worth
-
-    lengths = np.arange(1.0, 11.0)
-    held = np.array([0, 0, 0, 0, 1, 1, 0, 1, 1, 1], bool)
-    # below 5: 4 grasps, none held; below 8: 7 grasps, 2 held (29%); below 9: 3 of 8 (38%)
-    assert shortest_worth(lengths, held, 0.0, 2) == 5.0
-    assert shortest_worth(lengths, held, 0.0, 5) == 0.0, "too few grasps below any length that held none"
-    assert shortest_worth(lengths, held, 0.34, 2) == 8.0
-    # equal lengths are one step: no length splits the two grasps seen 2 px long
-    assert shortest_worth(np.array([1.0, 2.0, 2.0, 3.0]), np.array([0, 0, 1, 1], bool), 0.0, 1) == 2.0
-
-
-def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_path):
-    """Grasps that bumped, by |g_f| in (u, v, d) at their final node; sweeps and misses left
-    out; the learned length goes to a grasp through gripper_length_from."""
-    from types import SimpleNamespace
-
-    from plugins.stages.grasp import GraspParams, _learned
-    from plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
-
-    g, _ = linear_graph(30, seed=2)
-    g.g = np.zeros_like(g.g)
-    g.g[:, 2] = np.arange(30)  # node k's gripper vector is k px long, all in disparity
-    recs = []
-    for k in range(1, 30):
-        recs.append(trial(i=len(recs), plan={"final_node": k}, observed=Observed(bump_any=True, grasp=k >= 12)))
-    recs.append(trial(i=len(recs), plan={"final_node": 2}, observed=Observed(bump_any=True, grasp=True),
-                      extra={"phase": "sweep"}))      # a sweep's repeat: left out
-    recs.append(trial(i=len(recs), plan={"final_node": 3}, observed=Observed(bump_any=False, grasp=False)))
-    (tmp_path / "records").mkdir()
-    (tmp_path / "records" / "practice_x.jsonl").write_text("".join(json.dumps(r.to_json()) + "\n" for r in recs))
-    ctx = SimpleNamespace(run_dir=tmp_path, artifacts=SimpleNamespace(graph=g), name="learn_gripper_length")
-    out = LearnGripperLengthStage(LearnGripperLengthParams(from_stages=["practice_x"], max_rate=0.0,
-                                                           min_trials=5)).run(ctx)
-    assert out["grasps"] == 29 and out["min_gripper_length"] == 12.0 and out["shorter"] == 11
-    assert out["shorter_held"] == 0 and out["learned"] == {"min_gripper_length": 12.0}
-    assert sum(b["trials"] for b in out["bins"]) == 29
-    lines = LearnGripperLengthStage(LearnGripperLengthParams(from_stages=["practice_x"])).report(
-        tmp_path, "learn_gripper_length", out, [])
-    assert (tmp_path / "figures" / "learn_gripper_length_lengths.png").stat().st_size > 0
-    assert "shorter than 12.0 px; they held 0 times" in "\n".join(lines)
-    (tmp_path / "checkpoints").mkdir()
-    (tmp_path / "checkpoints" / "learn_gripper_length.json").write_text(json.dumps({"learned": out["learned"]}))
-    got = _learned(SimpleNamespace(run_dir=tmp_path, artifacts=Artifacts(tmp_path)),
-                   GraspParams(detector_from="", intersection_from="", selection_from="",
-                               gripper_length_from="learn_gripper_length"))
-    assert got["min_gripper_length"] == 12.0
-    with pytest.raises(ValueError, match=r"from_stages = \[\]; allowed: one or more"):
-        LearnGripperLengthStage(LearnGripperLengthParams())

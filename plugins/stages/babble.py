@@ -442,16 +442,11 @@ class TargetBabbleParams(ApproachBabbleParams):
     """Only the targets of these objects (a record's ``object``); empty: every target."""
     unmet_only: bool = True
     """Only the targets whose grasp found no candidate within ``tolerance`` of the cosine its plan
-    sought (the plan's ``cos_gf_o`` against its ``cos_rule``, else ``approach_from``'s rule), or,
-    with ``gripper_length_from``, chose a node whose gripper vector was seen shorter than that."""
+    sought (the plan's ``cos_gf_o`` against its ``cos_rule``, else ``approach_from``'s rule)."""
     radius_px: float = 24.0
     """A seed: a node whose palm is seen within this distance in (u, v, d) of an aimed target's
     centre, the nearest one, and whose gripper vector meets that target's o within ``tolerance``
     of the cosine sought there."""
-    gripper_length_from: str = stage_ref("")
-    """The stage that learned the shortest gripper vector worth choosing (``learn_gripper_length``):
-    a seed's must be seen at least that long, as the grasp's candidates must; empty: any length.
-    (A short vector's cosine is noise: without it the steps select for that noise.)"""
 
 
 class TargetBabbleStage(ApproachBabbleStage):
@@ -494,8 +489,7 @@ class TargetBabbleStage(ApproachBabbleStage):
                     continue
                 seen.add(key)
                 sought = float(plan.get("cos_rule", rule))
-                if p.unmet_only and abs(float(plan["cos_gf_o"]) - sought) <= p.tolerance \
-                        and self._long_enough(ctx, plan.get("final_node")):
+                if p.unmet_only and abs(float(plan["cos_gf_o"]) - sought) <= p.tolerance:
                     continue
                 out.append((floats(t["centre"]), floats(t["o"]), sought))
         if not out:
@@ -504,18 +498,6 @@ class TargetBabbleStage(ApproachBabbleStage):
                               + (" whose plan lacked a node within the band" if p.unmet_only else "")
                               + "; nothing to aim at")
         return out
-
-    def _shortest(self, ctx: StageContext) -> float:
-        """The learned shortest gripper vector worth choosing (0: no ``gripper_length_from``)."""
-        stage = self.params.gripper_length_from
-        return float(ctx.artifacts.learned(stage)["min_gripper_length"]) if stage else 0.0
-
-    def _long_enough(self, ctx: StageContext, node) -> bool:
-        """Was a plan's final node's gripper vector seen at least the shortest worth choosing?"""
-        shortest = self._shortest(ctx)
-        if not shortest or node is None:
-            return True
-        return float(np.linalg.norm(ctx.artifacts.graph.g[int(node)].astype(float))) >= shortest
 
     def _aims(self, ctx: StageContext) -> np.ndarray:
         return np.array([c for c, _, _ in self._targets(ctx)])
@@ -526,7 +508,6 @@ class TargetBabbleStage(ApproachBabbleStage):
         targets = self._targets(ctx)
         centres = np.array([c for c, _, _ in targets])
         tol, radius = self.params.tolerance, self.params.radius_px
-        shortest = self._shortest(ctx)
 
         def is_seed(c, g) -> bool:
             c = np.asarray(c, float)
@@ -535,8 +516,7 @@ class TargetBabbleStage(ApproachBabbleStage):
             d = np.linalg.norm(centres - c, axis=1)
             k = int(np.argmin(d))
             _, o, sought = targets[k]
-            return bool(d[k] <= radius) and abs(cosine(g, o) - sought) <= tol \
-                and float(np.linalg.norm(np.asarray(g, float))) >= shortest
+            return bool(d[k] <= radius) and abs(cosine(g, o) - sought) <= tol
 
         return is_seed
 
@@ -547,9 +527,7 @@ class TargetBabbleStage(ApproachBabbleStage):
         return (f"within {p.radius_px} px of a target{objects} seen in {', '.join(p.targets_from)}{which}, "
                 f"whose gripper vector meets its major axis at the cosine sought (within {p.tolerance}); "
                 f"each step aimed at such a target from the seed nearest it, its palm moved toward it "
-                f"by up to {p.steer_px} px"
-                + (f"; its gripper vector seen at least as long as {p.gripper_length_from} learned"
-                   if p.gripper_length_from else ""))
+                f"by up to {p.steer_px} px")
 
     def run(self, ctx: StageContext) -> dict:
         out = super().run(ctx)
