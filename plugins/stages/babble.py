@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import collections
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -354,11 +354,10 @@ class FocusedBabbleStage(BabbleStage):
     def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
         from plugins.stages.babble_figures import graph_figures
 
-        region = "" if "targets" in summary else \
-            f" ({summary['region_px']} px, disparity {summary['region_depth'][0]}–{summary['region_depth'][1]})"
         lines = [f"## {name}: {self.heading}", "",
                  f"{summary['added']} nodes added in steps of σ = {self.params.sigma_fraction} · range "
-                 f"from nodes {self._seed_text()}{region}; such nodes: "
+                 f"from nodes {self._seed_text()} ({summary['region_px']} px, "
+                 f"disparity {summary['region_depth'][0]}–{summary['region_depth'][1]}); such nodes: "
                  f"{summary['nodes_in_region_before']} before, {summary['nodes_in_region']} after. "
                  f"The graph now has {summary['nodes']} nodes and {summary['edges']} edges."
                  + (f" **{summary['note']}.**" if summary.get("note") else ""), ""]
@@ -428,110 +427,6 @@ class ApproachBabbleStage(FocusedBabbleStage):
             return abs(cosine(g, o) - rule) <= self.params.tolerance
 
         return is_seed
-
-
-@dataclass
-class TargetBabbleParams(ApproachBabbleParams):
-    steer_px: float = 8.0
-    """Each step aims at one of the targets (drawn at random) from the seed whose palm is seen
-    nearest its centre, the palm moved toward it by at most this many px (> 0)."""
-    targets_from: list[str] = stage_ref(default_factory=list)
-    """Finished grasp stages whose targets, as the agent saw them (mask, disparities, centre,
-    major axis o; one per placement, their first grasp), the steps aim at."""
-    objects: list[str] = field(default_factory=list)
-    """Only the targets of these objects (a record's ``object``); empty: every target."""
-    unmet_only: bool = True
-    """Only the targets whose grasp found no candidate within ``tolerance`` of the cosine its plan
-    sought (the plan's ``cos_gf_o`` against its ``cos_rule``, else ``approach_from``'s rule)."""
-    radius_px: float = 24.0
-    """A seed: a node whose palm is seen within this distance in (u, v, d) of an aimed target's
-    centre, the nearest one, and whose gripper vector meets that target's o within ``tolerance``
-    of the cosine sought there."""
-
-
-class TargetBabbleStage(ApproachBabbleStage):
-    """Babbling toward the placements where the agent's own plans found no pose to approach by
-    (beyond the paper): the targets its grasps saw in ``targets_from`` where the chosen node's
-    C(g_f, o) lay outside the rule's band.  Steps start from nodes that do approach such a target
-    as the rule says, within ``radius_px`` of it, and steer their palm toward it; the new nodes
-    that still approach as the rule says become seeds in turn, so the poses the plans lacked grow
-    toward where they were needed.  Only the agent's records serve: the targets as seen, its
-    plans' cosines, its hand as seen at each new node."""
-
-    params: TargetBabbleParams
-    heading = "babbling toward the targets the plans could not approach"
-
-    def __init__(self, params: TargetBabbleParams):
-        super().__init__(params)
-        if not params.targets_from:
-            raise ValueError("target_babble targets_from = []; allowed: one or more finished grasp stages "
-                             "(their targets are the aims)")
-        if not params.steer_px > 0:
-            raise ValueError(f"target_babble steer_px = {params.steer_px}; allowed: > 0 (steps aim at targets)")
-        if not params.radius_px > 0:
-            raise ValueError(f"target_babble radius_px = {params.radius_px}; allowed: > 0")
-
-    def _targets(self, ctx: StageContext) -> list[tuple[np.ndarray, np.ndarray, float]]:
-        """(centre, o, cosine sought) of each aimed target, in the order of ``targets_from``."""
-        p = self.params
-        rule = float(ctx.artifacts.learned(p.approach_from)["approach"]["g_f~o"])
-        out, seen = [], set()
-        for stage in p.targets_from:
-            for rec in records_of(ctx, stage):
-                plan, t = rec.get("plan") or {}, rec.get("target")
-                if rec.get("phase") not in (None, "practice") or not t or "cos_gf_o" not in plan \
-                        or plan.get("tie_break") == "along":  # approaching along seeks no cosine
-                    continue
-                if p.objects and rec.get("object") not in p.objects:
-                    continue
-                key = (stage, repr(rec.get("placement")))
-                if key in seen:
-                    continue
-                seen.add(key)
-                sought = float(plan.get("cos_rule", rule))
-                if p.unmet_only and abs(float(plan["cos_gf_o"]) - sought) <= p.tolerance:
-                    continue
-                out.append((floats(t["centre"]), floats(t["o"]), sought))
-        if not out:
-            raise LookupError(f"{ctx.name}: no target of {', '.join(p.targets_from)}"
-                              + (f" (objects {', '.join(p.objects)})" if p.objects else "")
-                              + (" whose plan lacked a node within the band" if p.unmet_only else "")
-                              + "; nothing to aim at")
-        return out
-
-    def _aims(self, ctx: StageContext) -> np.ndarray:
-        return np.array([c for c, _, _ in self._targets(ctx)])
-
-    def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
-        from actions.behaviours import cosine
-
-        targets = self._targets(ctx)
-        centres = np.array([c for c, _, _ in targets])
-        tol, radius = self.params.tolerance, self.params.radius_px
-
-        def is_seed(c, g) -> bool:
-            c = np.asarray(c, float)
-            if not np.all(np.isfinite(c)):
-                return False
-            d = np.linalg.norm(centres - c, axis=1)
-            k = int(np.argmin(d))
-            _, o, sought = targets[k]
-            return bool(d[k] <= radius) and abs(cosine(g, o) - sought) <= tol
-
-        return is_seed
-
-    def _seed_text(self) -> str:
-        p = self.params
-        which = " whose plan lacked a node within the band" if p.unmet_only else ""
-        objects = f" of {', '.join(p.objects)}" if p.objects else ""
-        return (f"within {p.radius_px} px of a target{objects} seen in {', '.join(p.targets_from)}{which}, "
-                f"whose gripper vector meets its major axis at the cosine sought (within {p.tolerance}); "
-                f"each step aimed at such a target from the seed nearest it, its palm moved toward it "
-                f"by up to {p.steer_px} px")
-
-    def run(self, ctx: StageContext) -> dict:
-        out = super().run(ctx)
-        return {**out, "targets": len(self._targets(ctx))}  # (the region of region_from is not used)
 
 
 @dataclass
@@ -636,11 +531,6 @@ def make_approach_babble(params: ApproachBabbleParams) -> ApproachBabbleStage:
     return ApproachBabbleStage(params)
 
 
-def make_target_babble(params: TargetBabbleParams) -> TargetBabbleStage:
-    """More babbling toward the targets the grasp's plans found no pose to approach by."""
-    return TargetBabbleStage(params)
-
-
 def make_babble(params: BabbleParams) -> BabbleStage:
     """Motor babbling into the PPS graph (rejection-sampled Gaussian steps), then densify."""
     return BabbleStage(params)
@@ -651,5 +541,4 @@ def pps_register_stages(registry) -> None:
     registry.add("babble", make_babble, params=BabbleParams)
     registry.add("focused_babble", make_focused_babble, params=FocusedBabbleParams)
     registry.add("approach_babble", make_approach_babble, params=ApproachBabbleParams)
-    registry.add("target_babble", make_target_babble, params=TargetBabbleParams)
     registry.add("measure_jacobians", make_measure_jacobians, params=MeasureJacobiansParams)

@@ -13,10 +13,10 @@ from ppsframework.representation import ObjectRep
 
 PLACEMENT_STREAMS = {"train": 1001, "test": 1002, "eval": 1003, "practice": 1004, "practice2": 1005,
                      "practice3": 1006, "practice4": 1007, "practice5": 1008, "practice6": 1009,
-                     "practice7": 1010, "practice8": 1011}
+                     "practice7": 1010}
 """The seed's placement streams: the paper's 40 training and 40 test placements, "eval",
 further unseen placements for estimates tighter than 40 trials give, and "practice" to
-"practice8", fresh placements the agent may learn on after training, a round each (beyond the
+"practice7", fresh placements the agent may learn on after training, a round each (beyond the
 paper)."""
 
 
