@@ -597,3 +597,55 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
     (d / "checkpoints" / "grasp_thin.json").unlink()
     run()
     assert recs_path.read_text() == full
+
+
+def test_the_shortest_gripper_worth_choosing_is_where_the_shorter_grasps_stopped_holding():
+    from plugins.stages.objects import shortest_worth
+
+    lengths = np.arange(1.0, 11.0)
+    held = np.array([0, 0, 0, 0, 1, 1, 0, 1, 1, 1], bool)
+    # below 5: 4 grasps, none held; below 8: 7 grasps, 2 held (29%); below 9: 3 of 8 (38%)
+    assert shortest_worth(lengths, held, 0.0, 2) == 5.0
+    assert shortest_worth(lengths, held, 0.0, 5) == 0.0, "too few grasps below any length that held none"
+    assert shortest_worth(lengths, held, 0.34, 2) == 8.0
+    # equal lengths are one step: no length splits the two grasps seen 2 px long
+    assert shortest_worth(np.array([1.0, 2.0, 2.0, 3.0]), np.array([0, 0, 1, 1], bool), 0.0, 1) == 2.0
+
+
+def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_path):
+    """Grasps that bumped, by |g_f| in (u, v, d) at their final node; sweeps and misses left
+    out; the learned length goes to a grasp through gripper_length_from."""
+    from types import SimpleNamespace
+
+    from plugins.stages.grasp import GraspParams, _learned
+    from plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
+
+    g, _ = linear_graph(30, seed=2)
+    g.g = np.zeros_like(g.g)
+    g.g[:, 2] = np.arange(30)  # node k's gripper vector is k px long, all in disparity
+    recs = []
+    for k in range(1, 30):
+        recs.append(trial(i=len(recs), plan={"final_node": k}, observed=Observed(bump_any=True, grasp=k >= 12)))
+    recs.append(trial(i=len(recs), plan={"final_node": 2}, observed=Observed(bump_any=True, grasp=True),
+                      extra={"phase": "sweep"}))      # a sweep's repeat: left out
+    recs.append(trial(i=len(recs), plan={"final_node": 3}, observed=Observed(bump_any=False, grasp=False)))
+    (tmp_path / "records").mkdir()
+    (tmp_path / "records" / "practice_x.jsonl").write_text("".join(json.dumps(r.to_json()) + "\n" for r in recs))
+    ctx = SimpleNamespace(run_dir=tmp_path, artifacts=SimpleNamespace(graph=g), name="learn_gripper_length")
+    out = LearnGripperLengthStage(LearnGripperLengthParams(from_stages=["practice_x"], max_rate=0.0,
+                                                           min_trials=5)).run(ctx)
+    assert out["grasps"] == 29 and out["min_gripper_length"] == 12.0 and out["shorter"] == 11
+    assert out["shorter_held"] == 0 and out["learned"] == {"min_gripper_length": 12.0}
+    assert sum(b["trials"] for b in out["bins"]) == 29
+    lines = LearnGripperLengthStage(LearnGripperLengthParams(from_stages=["practice_x"])).report(
+        tmp_path, "learn_gripper_length", out, [])
+    assert (tmp_path / "figures" / "learn_gripper_length_lengths.png").stat().st_size > 0
+    assert "shorter than 12.0 px; they held 0 times" in "\n".join(lines)
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "learn_gripper_length.json").write_text(json.dumps({"learned": out["learned"]}))
+    got = _learned(SimpleNamespace(run_dir=tmp_path, artifacts=Artifacts(tmp_path)),
+                   GraspParams(detector_from="", intersection_from="", selection_from="",
+                               gripper_length_from="learn_gripper_length"))
+    assert got["min_gripper_length"] == 12.0
+    with pytest.raises(ValueError, match=r"from_stages = \[\]; allowed: one or more"):
+        LearnGripperLengthStage(LearnGripperLengthParams())

@@ -460,6 +460,23 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     assert plan["tie_break"] == tie and np.isclose(plan["g_f_image_length"], np.hypot(*g.g[nodes[chosen], :2]))
 
 
+@pytest.mark.parametrize("shortest, chosen", [(None, 10), (4.0, 20), (50.0, 10)])
+def test_a_learned_shortest_gripper_leaves_the_shorter_candidates_out_while_a_longer_remains(graph, shortest, chosen):
+    # node 10 is exactly anti-parallel to o but seen 3 px long; node 20 (C = -0.95) 6.3 px.
+    # Learned 4 px, node 10 is left out; learned longer than every candidate, none is.
+    import actions.behaviours as b
+
+    g, nodes, target, situation = _three_candidates(graph)
+    _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
+    learned = {"approach": {"g_f~o": -1.0}, **({"min_gripper_length": shortest} if shortest else {})}
+    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf.setup(services=_services(ScriptedAgent(), g, learned))
+    leaf.tick_once()
+    plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
+    assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == chosen
+    assert plan.get("short_g_dropped") == {None: None, 4.0: 1, 50.0: 0}[shortest]
+
+
 def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(graph):
     # the same three candidates; a past success at node 20's pose with another wrist roll: the
     # candidate nearest it in every joint but the roll is node 20 (C = -0.95, in the band); with
