@@ -767,7 +767,9 @@ class ChooseByCosine(Leaf):
     the target (nearest major-axis vector o) instead of the rule's.  A learned ``along`` (the
     rule's, or the shape's; beyond the paper) replaces the cosine: the candidate whose gripper
     vector reaches furthest along it in the image (g_f's (u, v) projected on along's; the
-    disparity part is left out for the reason ``longest_g`` leaves it out)."""
+    disparity part is left out for the reason ``longest_g`` leaves it out).  A learned
+    ``min_gripper_length`` (beyond the paper) first leaves out the candidates whose gripper
+    vector is seen shorter than it in (u, v, d), while a longer one remains."""
 
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
