@@ -297,7 +297,7 @@ def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
     return v
 
 
-def final_gripper_vectors(graph, recs: list[TrialRecord]) -> list[tuple[TrialRecord, np.ndarray]]:
+def vectors_at_final_nodes(graph, recs: list[TrialRecord]) -> list[tuple[TrialRecord, np.ndarray]]:
     """(record, the graph's finite g at its final node) for each trial of ``recs`` but a sweep's
     repeats of one pose, trials with no final node and final nodes with no view."""
     out = [(r, graph.g[n].astype(float)) for r in recs
@@ -310,7 +310,7 @@ def mean_gripper_vector(graph, recs: list[TrialRecord]) -> list[float] | None:
     """The gripper vector g_f (u, v, d) the agent's grasps among ``recs`` reached their target
     along, on the mean: the graph's g at each grasp's final node (a sweep's repeats of one pose,
     and nodes with no view, left out); None when there is none."""
-    gs = [g for r, g in final_gripper_vectors(graph, recs) if r.observed.grasp]
+    gs = [g for r, g in vectors_at_final_nodes(graph, recs) if r.observed.grasp]
     return np.mean(gs, axis=0).tolist() if gs else None
 
 
@@ -330,7 +330,7 @@ def gripper_lengths(graph, recs: list[TrialRecord]) -> tuple[np.ndarray, np.ndar
     """(|g_f| in (u, v, d) at each grasp's final node, held by the agent's verdict) over the
     grasps of ``recs`` that bumped their target (a sweep's repeats and nodes with no view left
     out)."""
-    rows = [(float(np.linalg.norm(g)), bool(r.observed.grasp)) for r, g in final_gripper_vectors(graph, recs)
+    rows = [(float(np.linalg.norm(g)), bool(r.observed.grasp)) for r, g in vectors_at_final_nodes(graph, recs)
             if r.observed.bump_any]
     return np.array([x for x, _ in rows], float), np.array([h for _, h in rows], bool)
 
