@@ -42,10 +42,26 @@ def _user_errors() -> tuple[type, ...]:
     return ConfigError, PluginError, ResumeMismatchError, RunDirectoryError
 
 
+#: The run directories of this process's multirun jobs that another process was writing (each
+#: refused with a line; the sweep goes on with its other jobs and then exits 2).
+_REFUSED: list[Path] = []
+
+
+def _multirun() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+
+
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     """``pps-run``: the configured curriculum into ``run_dir`` (resuming what is there)."""
+    from hydra.core.hydra_config import HydraConfig
+
     from ppsframework.curriculum import run_curriculum
+    from ppsframework.errors import WorkerLost
     from ppsframework.plugins import build_plugin_manager
+    from ppsframework.rundir import RunDirectoryInUse, writing
     from ppsframework.world import build_world
 
     plugins = build_plugin_manager()
@@ -55,16 +71,28 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
         holder["world"] = build_world(cfg, plugins)
         return holder["world"]
 
-    from hydra.core.hydra_config import HydraConfig
-
     overrides = list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
     try:
-        summary = run_curriculum(cfg, run_dir, plugins, make_world, overrides=overrides)
+        with writing(run_dir, allow_unlocked=bool(cfg.resume.allow_unlocked)):  # the report too
+            summary = run_curriculum(cfg, run_dir, plugins, make_world, overrides=overrides)
+            if "world" in holder:
+                holder.pop("world").body.close()
+            report = write_report(run_dir, plugins)
     except KeyboardInterrupt:
         print(f"\ninterrupted: every finished trial is saved in {run_dir}/records.\n"
               f"resume with: pps-run hydra.run.dir={run_dir} (and the same overrides)",
               file=sys.stderr)
         raise SystemExit(130)
+    except RunDirectoryInUse as exc:
+        print(f"pps-run: {exc}", file=sys.stderr)
+        if _multirun():  # this job is refused; the sweep's other jobs go on
+            _REFUSED.append(run_dir)
+            return {}
+        raise SystemExit(2)
+    except WorkerLost as exc:
+        print(f"pps-run: {exc}; every finished trial is saved: run the same command again to resume",
+              file=sys.stderr)
+        raise SystemExit(1)
     except _user_errors() as exc:
         print(f"pps-run: {exc}", file=sys.stderr)
         raise SystemExit(2)
@@ -76,7 +104,6 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     finally:
         if "world" in holder:
             holder["world"].body.close()
-    report = write_report(run_dir, plugins)
     print(f"report: {report}")
     return summary
 
@@ -86,7 +113,10 @@ def look(cfg: DictConfig, run_dir: Path) -> dict:
     from ppsframework.look import write_look
     from ppsframework.world import build_world
 
+    from ppsframework.rundir import lock_run_dir
+
     try:
+        lock_run_dir(run_dir, allow_unlocked=bool(cfg.resume.allow_unlocked))
         world = build_world(cfg)
     except _user_errors() as exc:
         print(f"pps-look: {exc}", file=sys.stderr)
@@ -117,7 +147,11 @@ def validate(argv: list[str]) -> None:
 
     register_configs()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=argv, return_hydra_config=True)
+        try:
+            cfg = compose(config_name="config", overrides=argv, return_hydra_config=True)
+        except Exception as exc:
+            _exit_on_hydra_error("pps-run", exc)
+            raise
     run_dir = Path(str(cfg.hydra.run.dir))
     with open_dict(cfg):
         del cfg["hydra"]  # what a job sees: the run's own configuration
@@ -129,11 +163,65 @@ def validate(argv: list[str]) -> None:
     print("\n".join(lines))
 
 
-def run_main() -> None:
-    if "--validate" in sys.argv[1:]:
-        validate([a for a in sys.argv[1:] if a != "--validate"])
+def _exit_on_hydra_error(prog: str, exc: Exception) -> None:
+    """A Hydra or OmegaConf error of composition (an unknown option or key, a wrong type, an
+    override that does not parse) as Hydra's own message, exit 2; anything else returns (a bug:
+    its traceback is kept).  ``HYDRA_FULL_ERROR=1`` keeps every traceback, as Hydra does."""
+    import os
+
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if not isinstance(exc, (HydraException, OmegaConfBaseException)) or os.environ.get("HYDRA_FULL_ERROR") == "1":
         return
+    lines = [str(exc)]
+    if isinstance(exc.__cause__, OmegaConfBaseException):
+        lines.append(str(exc.__cause__))
+    print(f"{prog}: " + "\n".join(lines), file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _named_run_dir(argv: list[str]) -> Path | None:
+    """The run directory a plain single run names (``hydra.run.dir=D``, no interpolation), or None
+    (a sweep, a Hydra flag, a directory Hydra makes up)."""
+    if any(a.startswith("-") for a in argv):
+        return None
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        overrides = OverridesParser.create().parse_overrides(argv)
+    except Exception:  # Hydra itself says what is wrong with it
+        return None
+    for o in overrides:
+        if o.key_or_group == "hydra.run.dir" and not o.is_sweep_override():
+            value = o.value()
+            if isinstance(value, str) and "${" not in value:
+                return Path(value)
+    return None
+
+
+def run_main() -> None:
+    argv = sys.argv[1:]
+    if "--validate" in argv:
+        validate([a for a in argv if a != "--validate"])
+        return
+    from ppsframework.rundir import LockUnsupported, RunDirectoryInUse, lock_run_dir
+
+    named = _named_run_dir(argv)
+    if named is not None and named.is_dir():
+        # refused before Hydra writes its files there (.hydra/, the log); the run keeps this lock
+        try:
+            lock_run_dir(named)
+        except RunDirectoryInUse as exc:
+            print(f"pps-run: {exc}", file=sys.stderr)
+            raise SystemExit(2)
+        except LockUnsupported:
+            pass  # the run decides, with its configuration (resume.allow_unlocked)
     _hydra(run)
+    if _REFUSED:
+        print(f"pps-run: {len(_REFUSED)} job(s) of this sweep refused, their run directories in use: "
+              + ", ".join(map(str, _REFUSED)), file=sys.stderr)
+        raise SystemExit(2)
 
 
 def look_main() -> None:
@@ -145,14 +233,24 @@ def report_main(argv: list[str] | None = None) -> None:
     if len(argv) != 1 or argv[0].startswith("-"):
         print("usage: pps-report RUN_DIR   (rebuilds RUN_DIR/report.md from its records)", file=sys.stderr)
         raise SystemExit(2)
+    from ppsframework.rundir import RunDirectoryError, read_run_file, writer
+
     run_dir = Path(argv[0])
     if not (run_dir / "summary.json").exists():
         print(f"pps-report: {run_dir}/summary.json not found; is {run_dir} a run directory?",
               file=sys.stderr)
         raise SystemExit(2)
-    started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else None
-    damages = report_damages(run_dir, OmegaConf.create(started["config"]) if started else None)
-    print(write_report(run_dir, damages=damages))
+    who = writer(run_dir)
+    if who:
+        print(f"pps-report: {run_dir} is being written now by {who}; the report shows the stages "
+              "finished so far", file=sys.stderr)
+    try:
+        started = read_run_file(run_dir / "run.json", ("config",)) if (run_dir / "run.json").exists() else None
+        damages = report_damages(run_dir, OmegaConf.create(started["config"]) if started else None)
+        print(write_report(run_dir, damages=damages))
+    except RunDirectoryError as exc:
+        print(f"pps-report: {exc}", file=sys.stderr)
+        raise SystemExit(2)
     for d in damages:
         print(f"pps-report: damaged: {d}", file=sys.stderr)
     if damages:
@@ -210,9 +308,17 @@ def seeds_main(argv: list[str] | None = None) -> None:
             raise SystemExit(2)
         parents = {d.resolve().parent for d in found}
         out = parents.pop() if len(parents) == 1 else Path(".")
+    from ppsframework.rundir import RunDirectoryError, writer
+    from ppsframework.seeds import find_runs
+
     try:
+        for d in find_runs(args.runs):
+            who = writer(d)
+            if who:
+                print(f"pps-seeds: {d} is being written now by {who}; its figures are those of the "
+                      "stages finished so far", file=sys.stderr)
         path = write_seeds_report(args.runs, out, unseen)
-    except (FileNotFoundError, ValueError) as e:
+    except (FileNotFoundError, ValueError, RunDirectoryError) as e:
         print(f"pps-seeds: {e}", file=sys.stderr)
         raise SystemExit(2)
     print(path.read_text())

@@ -184,6 +184,9 @@ class ResumeConfig:
     allow_version_change: bool = False
     """Resume a run although the installed library versions differ from its run.json's (the
     records of the stages still to run may then differ from an uninterrupted run's)."""
+    allow_unlocked: bool = False
+    """Write the run directory although its filesystem has no file locks (some NFS set-ups), so
+    that a second run into it cannot be refused: make sure yourself that no other run writes there."""
 
 
 @dataclass

@@ -33,8 +33,8 @@ from ppsframework.graph import PPSGraph
 from ppsframework.plugins import Plugins
 from ppsframework.records import RecordLog, read_records, write_json_atomic
 from ppsframework.rundir import (  # noqa: F401  (ResumeMismatchError, RunDirectoryError: public here too)
-    ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, checkpoint_path, records_path,
-    repair_or_refuse)
+    ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, checkpoint_path, read_run_file,
+    records_path, repair_or_refuse, writer, writing)
 from ppsframework.rundir import inspect as inspect_run_dir
 from ppsframework.representation import Perception
 
@@ -232,6 +232,10 @@ def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
     lines = [f"valid: {len(planned)} stages ({', '.join(names)}); body {cfg.body.name}, "
              f"perception {cfg.perception.name}, seed {cfg.seed}"]
     run_dir = Path(run_dir)
+    who = writer(run_dir)
+    if who:
+        lines.append(f"{run_dir} is being written now by {who}: a run started there now is refused, "
+                     "and what follows is the directory as it stands")
     if not (run_dir / "run.json").exists():
         return lines + [f"{run_dir}: a new run"]
     damages = inspect_run_dir(run_dir, names)
@@ -259,10 +263,17 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     """
     run_dir = Path(run_dir)
     planned = plan_run(cfg, plugins)
+    resume = cfg.get("resume") or {}
+    with writing(run_dir, allow_unlocked=bool(resume.get("allow_unlocked", False)), log=log):
+        return _run_planned(cfg, run_dir, planned, plugins, make_world, show_progress, log, overrides)
+
+
+def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugins, make_world, show_progress,
+                 log, overrides) -> dict:
+    """:func:`run_curriculum` once the run is checked and the run directory is this process's."""
     names = [p.name for p in planned]
-    damages = inspect_run_dir(run_dir, names) if run_dir.exists() else []
+    damages = inspect_run_dir(run_dir, names)
     to_run = damages or [p for p in planned if not checkpoint_path(run_dir, p.name).exists()]
-    run_dir.mkdir(parents=True, exist_ok=True)
     resume = cfg.get("resume") or {}
     check_resume(cfg, run_dir, plugins, stages_to_run=bool(to_run),
                  allow_version_change=bool(resume.get("allow_version_change", False)), log=log,
@@ -270,7 +281,7 @@ def run_curriculum(cfg: DictConfig, run_dir: Path, plugins: Plugins, make_world:
     repair_or_refuse(run_dir, damages, log)
     show = sys.stderr.isatty() if show_progress is None else show_progress
     summary_path = run_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {"stages": {}}
+    summary = read_run_file(summary_path, ("stages",)) if summary_path.exists() else {"stages": {}}
     names = {step.name for step in planned}  # a stage left out whose files were removed by hand: its figures too
     summary["stages"] = {k: v for k, v in summary["stages"].items() if k in names}
     artifacts = Artifacts(run_dir)

@@ -24,3 +24,19 @@ class UnknownPluginError(PluginError, LookupError):
 
 class RenderingUnavailableError(RuntimeError):
     """No usable Vulkan device: says what to install."""
+
+
+class WorkerLost(RuntimeError):
+    """A worker process running a stage's trials died (killed, out of memory, its node gone).
+    Every trial that had finished is recorded; running the same command again resumes."""
+
+
+#: The exceptions by which joblib's backends say that a worker died rather than that a trial
+#: failed: loky's (``processes``), Ray's and Dask's, matched by name so that the core imports none.
+WORKER_LOST_ERRORS = ("TerminatedWorkerError", "BrokenProcessPool", "RayActorError", "WorkerCrashedError",
+                      "NodeDiedError", "ActorUnavailableError", "KilledWorker")
+
+
+def is_worker_lost(exc: BaseException) -> bool:
+    """Does ``exc`` say that a worker process died (:data:`WORKER_LOST_ERRORS`)?"""
+    return any(cls.__name__ in WORKER_LOST_ERRORS for cls in type(exc).__mro__)

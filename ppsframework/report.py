@@ -2,7 +2,6 @@
 paper's figures beside the run's and every rate's 95% interval (``pps-report``, ``pps-seeds``)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from omegaconf import ListConfig, OmegaConf
@@ -13,11 +12,12 @@ def write_report(run_dir: Path, plugins=None, damages: list | None = None) -> Pa
     ``damages``: what :func:`report_damages` found, when the caller already asked."""
     from ppsframework.curriculum import _stage_specs, stage_reports
     from ppsframework.plugins import build_plugin_manager
+    from ppsframework.rundir import read_run_file
 
     run_dir = Path(run_dir)
     plugins = plugins or build_plugin_manager()
-    summary = json.loads((run_dir / "summary.json").read_text())
-    started = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
+    summary = read_run_file(run_dir / "summary.json", ("stages",))
+    started = read_run_file(run_dir / "run.json", ("config",)) if (run_dir / "run.json").exists() else {}
     cfg = OmegaConf.create(started.get("config", {}))
     if "curriculum" in started.get("config", {}):
         add_paper_numbers(cfg)

@@ -4,11 +4,22 @@ stage's checkpoint (how many records, how many bytes, the graph's digest) and th
 
 Nothing here runs a stage; the curriculum manager asks :func:`check_resume` and :func:`inspect`
 before it builds a world, and ``pps-report`` asks :func:`inspect` before it draws.
+
+One writer at a time: a command that writes a run directory first takes :func:`lock_run_dir`, an
+exclusive ``flock`` on ``run.lock`` there (it dies with its holder, so a killed run leaves no stale
+lock) whose file names the holder; readers ask :func:`writer` and never take it.
 """
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
 import hashlib
 import json
+import os
+import re
+import socket
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +39,139 @@ class RunDirectoryError(RuntimeError):
     """A finished stage's files are not what its checkpoint says, and cannot be repaired here."""
 
 
+class RunDirectoryInUse(RunDirectoryError):
+    """Another process holds the run directory's lock: it is writing there now."""
+
+
+class LockUnsupported(RunDirectoryError):
+    """The run directory's filesystem refuses file locks (some NFS set-ups)."""
+
+
+#: The lock file in a run directory: held (``flock``, exclusive) by the process writing there, and
+#: holding a line of JSON that names it (host, pid, start time, command).
+LOCK_NAME = "run.lock"
+
+#: How long a writer tries again before it refuses: a reader (:func:`writer`) holds a shared lock
+#: for a moment, which must not turn a writer away.
+_READER_GRACE_S = 0.25
+
+_HELD: dict[str, int] = {}  # run directory (resolved) -> the open, locked file of this process
+
+
+def _holder_text(info: dict | None) -> str:
+    if not info:
+        return "another process (it has not yet written its name)"
+    since = str(info.get("started", "?"))
+    if since[:10] == time.strftime("%Y-%m-%d"):
+        since = since[11:]
+    return (f"pid {info.get('pid', '?')} on host {info.get('host', '?')} since {since} "
+            f"({info.get('command', '?')})")
+
+
+def _read_holder(fd: int) -> dict | None:
+    try:
+        raw = os.pread(fd, 1 << 16, 0)
+        return json.loads(raw) if raw.strip() else None
+    except (OSError, ValueError):
+        return None
+
+
+def lock_run_dir(run_dir: Path, command: str | None = None, *, allow_unlocked: bool = False,
+                 log: Callable[[str], None] = print) -> None:
+    """Take the exclusive lock of ``run_dir`` (made if missing) for this process, or refuse.
+
+    The lock is ``flock`` on ``run_dir/run.lock``: the operating system lets it go when this
+    process ends, however it ends.  Taken again by the process that holds it, it is a no-op.
+    Raises :class:`RunDirectoryInUse` naming the holder when another process writes there, and
+    :class:`LockUnsupported` when the filesystem has no locks (unless ``allow_unlocked``: then the
+    run goes on unlocked and says so through ``log``).
+    """
+    run_dir = Path(run_dir)
+    key = str(run_dir.resolve())
+    if key in _HELD:
+        return
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    deadline = time.monotonic() + _READER_GRACE_S
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except BlockingIOError:
+            if time.monotonic() < deadline:
+                time.sleep(0.01)
+                continue
+            info = _read_holder(fd)
+            os.close(fd)
+            raise RunDirectoryInUse(f"{run_dir} is in use by {_holder_text(info)}; wait for it, or "
+                                    "choose another hydra.run.dir") from None
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+                raise
+            if not allow_unlocked:
+                raise LockUnsupported(
+                    f"{run_dir}: its filesystem does not support file locks (flock: "
+                    f"{os.strerror(exc.errno)}), so a second run into it could not be refused. Use a "
+                    "run directory on a local disk or on a filesystem with locking (NFS: mount without "
+                    "'nolock', with a lock daemon), or go on unlocked with resume.allow_unlocked=true "
+                    "(then make sure that no other run writes there)") from None
+            log(f"{run_dir}: its filesystem does not support file locks; going on UNLOCKED as told "
+                "(resume.allow_unlocked=true): no other run may write there meanwhile")
+            return
+    info = {"host": socket.gethostname(), "pid": os.getpid(), "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "command": command or " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])}
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+    _HELD[key] = fd
+
+
+@contextlib.contextmanager
+def writing(run_dir: Path, command: str | None = None, *, allow_unlocked: bool = False,
+            log: Callable[[str], None] = print):
+    """Hold ``run_dir``'s lock for the ``with`` block (:func:`lock_run_dir`); a lock this process
+    already held before it stays held after it."""
+    held = str(Path(run_dir).resolve()) in _HELD
+    lock_run_dir(run_dir, command, allow_unlocked=allow_unlocked, log=log)
+    try:
+        yield
+    finally:
+        if not held:
+            unlock_run_dir(run_dir)
+
+
+def unlock_run_dir(run_dir: Path) -> None:
+    """Let go of ``run_dir``'s lock if this process holds it (the holder's name stays in the file,
+    for the record; it no longer counts)."""
+    fd = _HELD.pop(str(Path(run_dir).resolve()), None)
+    if fd is not None:
+        os.close(fd)
+
+
+def writer(run_dir: Path) -> str | None:
+    """Who is writing ``run_dir`` now ("pid 1234 on host X since 15:40:02 (pps-run ...)"), or None:
+    for the commands that only read it.  Asks with a shared lock held for a moment, never waits."""
+    path = Path(run_dir) / LOCK_NAME
+    if str(Path(run_dir).resolve()) in _HELD:
+        return None  # this process is the writer
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return _holder_text(_read_holder(fd))
+        except OSError:
+            return None  # no locks on this filesystem: nobody can be seen holding one
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
 #: The libraries whose versions can change what a run records (simulation, rendering, numerics,
 #: perception) or how it is configured and composed.
 CORE_DISTRIBUTIONS = ("sapien", "numpy", "scipy", "open3d", "opencv-python-headless", "py_trees",
@@ -35,6 +179,22 @@ CORE_DISTRIBUTIONS = ("sapien", "numpy", "scipy", "open3d", "opencv-python-headl
 
 #: Top-level config keys that do not change what a run records.
 UNRECORDED_KEYS = ("hydra", "look", "parallel", "resume")
+
+
+def read_run_file(path: Path, keys: tuple[str, ...] = ()) -> dict:
+    """A run directory's JSON file (``run.json``, ``summary.json``, a checkpoint) as a dict with
+    ``keys``; one that does not parse or lacks them is a :class:`RunDirectoryError` naming it."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except ValueError as exc:
+        raise RunDirectoryError(f"{path} is not a ppsframework run file (it is not JSON: {exc}); "
+                                "is its directory a run directory?") from None
+    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+    if missing:
+        raise RunDirectoryError(f"{path} is not a ppsframework run file (it has no "
+                                f"{', '.join(map(repr, missing))}); is its directory a run directory?")
+    return data
 
 
 def installed_versions(plugins: Any = None) -> dict[str, str]:
@@ -130,7 +290,7 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
                                      "versions": installed_versions(plugins),
                                      "overrides": list(overrides or [])})
         return
-    started = json.loads(path.read_text())
+    started = read_run_file(path, ("config",))
     old = started["config"]
     a, b = _comparable(old), _comparable(fp)
     diff = sorted(k for k in set(a) | set(b) if k != "curriculum" and a.get(k) != b.get(k))
@@ -205,30 +365,72 @@ def checkpoint_claims(run_dir: Path, name: str, n_records: int) -> dict:
     return claims
 
 
+_NUMBER = re.compile(rb'\{"i":(-?\d+)[,}]')
+
+
+def numbering_problem(raw: bytes) -> str | None:
+    """What is wrong with the numbering of a stage's records (each numbered by its ``i``, the first
+    key, one more than the record before), or None.  Two processes appending to one file, or a
+    file edited by hand, show here; a file whose records are not numbered so is not judged."""
+    previous = None
+    complete = raw[:raw.rfind(b"\n") + 1]  # a last line cut short is the trial in flight at a crash
+    for k, line in enumerate(complete.splitlines()):
+        m = _NUMBER.match(line)
+        if m is None:
+            return None if k == 0 else None if previous is None else \
+                f"record {k} (line {k + 1}) has no number where record {k - 1} had i={previous}"
+        i = int(m.group(1))
+        if previous is not None and i != previous + 1:
+            return (f"record {k} (line {k + 1}) has i={i} where {previous + 1} follows {previous}: "
+                    "two runs wrote this file at once, or it was edited")
+        previous = i
+    return None
+
+
 def inspect(run_dir: Path, names: list[str]) -> list[Damage]:
-    """Every finished stage's records against its checkpoint, and the graph against the digest of
-    the last finished stage when no later stage has begun (a later one may be rewriting it)."""
+    """Every finished stage's records against its checkpoint (bytes, how many, their numbering),
+    the records of a stage begun and not finished (their numbering), and the graph against the
+    digest of the last finished stage when no later stage has begun (a later one may be rewriting
+    it).  Records of two writers mixed in one file cannot be told apart: that damage is fatal."""
     run_dir = Path(run_dir)
     damages: list[Damage] = []
     states = [begun(run_dir, n) for n in names]
     finished = [k for k, s in enumerate(states) if s == "finished"]
+    for k, state in enumerate(states):
+        if state != "started":
+            continue
+        rec = records_path(run_dir, names[k])
+        problem = numbering_problem(rec.read_bytes())
+        if problem:
+            later = "" if not any(states[k + 1:]) else " (and those of every later stage)"
+            damages.append(Damage(names[k], rec, f"{problem}; stage {names[k]!r} has not finished, so "
+                                  f"removing this file{later} runs it again", repairable=False))
     for k in finished:
         name = names[k]
-        ckpt = json.loads(checkpoint_path(run_dir, name).read_text())
+        ckpt = read_run_file(checkpoint_path(run_dir, name))
         claims = ckpt.get("files")
         if not claims:
             continue  # a checkpoint written before these claims were recorded
         later_begun = any(states[k + 1:])
         rec = records_path(run_dir, name)
         size = rec.stat().st_size if rec.exists() else None
-        if size != claims["records_bytes"]:
+        raw = rec.read_bytes() if size is not None else b""
+        lines = raw.count(b"\n")
+        problem = numbering_problem(raw)
+        if problem:
+            damages.append(Damage(name, rec, f"{problem}; the finished stage wrote {claims['records']} "
+                                  "records", repairable=False))
+        elif size != claims["records_bytes"] or lines != claims["records"]:
             if size is None:
                 what = f"missing; the finished stage wrote {claims['records']} records"
             else:
-                n = len(complete_records(rec.read_bytes())[0])
+                n = len(complete_records(raw)[0])
                 what = (f"holds {n} complete records in {size} bytes; the finished stage wrote "
                         f"{claims['records']} in {claims['records_bytes']} bytes")
-            damages.append(Damage(name, rec, what, repairable=not later_begun and size is not None))
+                if n > claims["records"] or size > claims["records_bytes"]:
+                    what += " (more than it wrote: another run appended to it)"
+            shorter = size is not None and size < claims["records_bytes"] and lines <= claims["records"]
+            damages.append(Damage(name, rec, what, repairable=not later_begun and shorter))
         if "graph" in claims and k == finished[-1] and not later_begun:
             graph = run_dir / "graph.npz"
             if not graph.exists():

@@ -3,7 +3,6 @@ them): every headline figure per run, its mean and range, and the paper's, as a 
 figure.  Reads only what the runs wrote (``run.json``, ``summary.json``)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -14,17 +13,18 @@ def load_run(run_dir: Path) -> dict:
     """A finished or partial run: its seed, stage specs (with the paper's numbers) and figures."""
     from ppsframework.report import add_paper_numbers
     from ppsframework.curriculum import _stage_specs
+    from ppsframework.rundir import read_run_file
 
     run_dir = Path(run_dir)
     missing = [f for f in ("run.json", "summary.json") if not (run_dir / f).exists()]
     if missing:
         raise FileNotFoundError(f"{run_dir} is not a run directory (no {', '.join(missing)})")
-    started = json.loads((run_dir / "run.json").read_text())
+    started = read_run_file(run_dir / "run.json", ("config",))
     cfg = OmegaConf.create(started.get("config", {}))
     if "curriculum" not in cfg:
         raise ValueError(f"{run_dir}/run.json has no curriculum in its config")
     add_paper_numbers(cfg)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_run_file(run_dir / "summary.json", ("stages",))
     return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
             "stages": summary.get("stages", {}), "commit": started.get("commit", "?"),
             "overrides": _no_seed(started.get("overrides", [])),

@@ -21,6 +21,7 @@ from joblib import Parallel, delayed, parallel_config
 
 from actions.trees import run_tree
 from ppsframework.curriculum import StageContext
+from ppsframework.errors import WorkerLost, is_worker_lost
 from ppsframework.records import Observed, TrialRecord, Truth, encode_rep, jsonable, trial_records
 from plugins.stages import common
 from plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
@@ -213,8 +214,21 @@ def parallel_calls(ctx: StageContext, fn, arg_lists):
     calls = [delayed(_call)(*args, fn, tuple(a)) for a in arg_lists]
     with parallel_config(backend=cluster_backend(backend, address, ctx.workers)):
         if backend != "ray":
-            return Parallel(n_jobs=ctx.workers, return_as="generator")(calls)
-    return _in_batches(calls, ctx.workers, backend)
+            return _naming_lost_workers(Parallel(n_jobs=ctx.workers, return_as="generator")(calls), ctx, backend)
+    return _naming_lost_workers(_in_batches(calls, ctx.workers, backend), ctx, backend)
+
+
+def _naming_lost_workers(results, ctx: StageContext, backend: str):
+    """``results`` as they come; a worker's death (``ppsframework.errors.is_worker_lost``) becomes
+    a :class:`~ppsframework.errors.WorkerLost` that names the stage and how far its records go."""
+    try:
+        yield from results
+    except Exception as exc:
+        if not is_worker_lost(exc):
+            raise
+        _CLUSTERS.pop(("pool", backend, ctx.workers), None)  # a broken pool is not used again
+        raise WorkerLost(f"a worker died during {ctx.name} ({backend} backend: {type(exc).__name__}; "
+                         f"{len(ctx.records)} of its trials are recorded)") from exc
 
 
 def parallel_trials(ctx, jobs, make_tree, p, aperture, scene=None):
