@@ -11,13 +11,15 @@ Leaves read and write the blackboard under ``/trial/``; the shared services (age
 perception, features, learned choices) arrive in ``setup(services=...)``.  No leaf sees ground
 truth.
 """
+import difflib
 import inspect
 import typing
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
-from py_trees.ports import PortsMixin
 
 from actions.services import Services
 from ppsframework.body import Motion, MotionEvent, speed_kwargs
@@ -27,41 +29,175 @@ from ppsframework.senses import MoveResult
 
 NS = "/trial/"
 
+#: What each key of the trial's blackboard (``/trial/KEY``) holds.  A leaf declares the keys it
+#: reads and writes (``Leaf.reads``, ``Leaf.writes``); ``pps-plugins LEAF`` lists them with these.
+BLACKBOARD = {
+    "home_senses": "the percept at home before the motion (Senses)",
+    "objects": "every foreground object seen at home, by label (ObjectRep)",
+    "target": "the object to reach (ObjectRep; OffsetTarget may shift its centre)",
+    "situation": "the target as the graph's features see it (Situation)",
+    "candidates": "the candidate final nodes (node indices)",
+    "candidate_group": "the intersection group the candidates came from, and whether it is a fallback",
+    "obstacles": "the other objects' masks and depth ranges the path keeps off",
+    "final_node": "n_f, the chosen final node",
+    "q_final": "q*_f, the final pose (corrected, pushed, pre-shaped, ...)",
+    "approach": "the pre-shape's approach: the node before the final one and its pose",
+    "path_goal": "the node the path is planned to (the pre-shape's, else n_f)",
+    "path": "the planned path home -> n_f (node indices)",
+    "wrist": "the wrist roll chosen for the whole trajectory",
+    "plan": "what the leaves chose, for the record (a dict each adds to)",
+    "motion": "the running motion, where a guard or monitor finds it (Motion)",
+    "forward": "what the forward motion did: reached_final, change_at, reflex, passes, stopped_by, ...",
+    "forward_frames": "the RGB percepts of the forward motion (grasp trials)",
+    "returned": "what the return did, with the percepts P'' at each node when watched",
+    "outcome": "each object's IOU at home after the motion, and the learned detector's bumps",
+    "grasp_check": "the grasp check: did the target move with the hand all the way home (held)",
+    "result": "the agent's verdict: bump_any, bump_final, iou, palmar_bump, grasp, outcome",
+}
 
-class Leaf(PortsMixin, py_trees.behaviour.Behaviour):
-    """A behaviour with blackboard keys declared up front (so the data flow can be printed).
 
-    Leaves talk through the trial's blackboard (``/trial/``: ``reads`` and ``writes``), whose
-    keys the trial's record is made from, not through py_trees ports, so they declare no ports.
-    They derive from py_trees' ``PortsMixin`` so that its XML parser can build them: an XML
-    element's attributes other than ``name`` are the constructor's keyword arguments (see
-    :meth:`attributes`).  A leaf class reaches XML trees by being registered
-    (``pps_register_leaves``), not through py_trees' global registry.
+def _did_you_mean(name: str, known) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+_CPP_TYPES = {str: "std::string", bool: "bool", int: "int", float: "double"}
+
+
+class PortError(ValueError):
+    """A leaf parameter (an input port) of the wrong name, type or value: names the leaf, the
+    port and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Port:
+    """One parameter of a leaf: a typed input port of its BehaviorTree.CPP node, given in a tree
+    file as the element's attribute of that name (``<ChooseFinalNode mode="feature"/>``) and in
+    Python as the constructor's keyword argument.  ``choices``: the values allowed (none: any of
+    the type); ``minimum``: the smallest; ``optional``: the port may be left out (None)."""
+
+    type: type
+    default: Any
+    doc: str = ""
+    choices: tuple = ()
+    minimum: float | None = None
+    optional: bool = False
+
+    @property
+    def cpp_type(self) -> str:
+        """The port's type as BehaviorTree.CPP (and Groot2) name it."""
+        return _CPP_TYPES.get(self.type, self.type.__name__)
+
+    def allowed(self) -> str:
+        if self.choices:
+            text = ", ".join(map(str, self.choices))
+        elif self.type is bool:
+            text = "true, false"
+        elif self.minimum is not None:
+            text = f">= {self.minimum:g}" + (" (an integer)" if self.type is int else "")
+        else:
+            text = "an integer" if self.type is int else "a number" if self.type is float else "text"
+        return text + (" (or left out)" if self.optional else "")
+
+    def check(self, where: str, value: Any) -> Any:
+        """``value`` as this port holds it, or a :class:`PortError` naming ``where``."""
+        if value is None and (self.optional or self.default is None):
+            return None
+        ok = isinstance(value, bool) if self.type is bool else \
+            isinstance(value, (int, float)) and not isinstance(value, bool) if self.type is float else \
+            isinstance(value, int) and not isinstance(value, bool) if self.type is int else isinstance(value, self.type)
+        if ok:
+            value = self.type(value)
+            if (self.choices and value not in self.choices) or \
+                    (self.minimum is not None and not value >= self.minimum):
+                ok = False
+        if not ok:
+            raise PortError(f"{where} = {value!r}; allowed: {self.allowed()}")
+        return value
+
+    def parse(self, where: str, text: str) -> Any:
+        """An XML attribute's text as this port's value (BT.CPP's spelling: ``true``/``false``)."""
+        try:
+            if self.type is bool:
+                if text.lower() not in ("true", "false"):
+                    raise ValueError
+                value = text.lower() == "true"
+            else:
+                value = self.type(text)
+        except ValueError:
+            raise PortError(f"{where} = {text!r}; allowed: {self.allowed()}") from None
+        return self.check(where, value)
+
+
+class Leaf(py_trees.behaviour.Behaviour):
+    """A behaviour with typed parameters and blackboard keys declared up front.
+
+    Parameters are input ports (:class:`Port`, in ``ports``): the constructor's keyword
+    arguments, checked on construction, and the element's attributes in a tree file.  A leaf that
+    writes its own ``__init__`` with named, annotated parameters gets its ports from that
+    signature instead.  The leaves talk through the trial's blackboard (``/trial/``), each key it
+    reads and writes declared in ``reads`` and ``writes`` and registered with py_trees' own
+    blackboard client (READ / WRITE access), so that a leaf touching a key it did not declare
+    fails; ``BLACKBOARD`` says what each key holds.  ``kind`` is the node's BT.CPP kind (Action,
+    or Condition for a leaf that only checks and never runs for long).  A leaf class reaches tree
+    files by being registered (``pps_register_leaves``).
     """
 
-    INPUT_PORTS: dict = {}
-    OUTPUT_PORTS: dict = {}
+    ports: dict[str, Port] = {}
+    kind: str = "Action"
     reads: tuple[str, ...] = ()
     writes: tuple[str, ...] = ()
 
     def __init_subclass__(cls, **kwargs):
-        kwargs.setdefault("register", False)
         super().__init_subclass__(**kwargs)
         init = cls.__dict__.get("__init__")
-        if init is not None:  # the XML parser converts attributes by these hints, so resolve
-            try:              # postponed (string) annotations to the types they name
+        if init is not None:  # ports read from a signature: resolve postponed (string) annotations
+            try:
                 init.__annotations__ = typing.get_type_hints(init)
             except (NameError, TypeError):
                 pass
 
-    def __init__(self, name: str, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.bb = self.attach_blackboard_client(name=name)
+    def __init__(self, name: str | None = None, *args, **params):
+        super().__init__(name=name or type(self).__name__)
+        specs = type(self).ports_of() if params or args or type(self).ports else {}
+        if len(args) > len(specs):
+            raise PortError(f"{type(self).__name__} takes {len(specs)} parameter(s) besides its name "
+                            f"({', '.join(specs) or 'none'}), {len(args)} given")
+        params.update(zip(specs, args))  # positional: in the order the ports are declared
+        unknown = sorted(set(params) - set(specs))
+        if unknown:
+            raise PortError(f"{type(self).__name__}: unknown parameter(s) {', '.join(unknown)}"
+                            f"{_did_you_mean(unknown[0], specs)}; allowed: {', '.join(sorted(specs)) or 'none'}")
+        for key, spec in specs.items():
+            setattr(self, key, spec.check(f"{type(self).__name__}.{key}", params.get(key, spec.default)))
+        self.bb = self.attach_blackboard_client(name=self.name)
         for k in self.reads:
             self.bb.register_key(key=NS + k, access=Access.READ)
         for k in self.writes:
             self.bb.register_key(key=NS + k, access=Access.WRITE)
         self.services: Services | None = None
+
+    @classmethod
+    def ports_of(cls) -> dict[str, Port]:
+        """The leaf's input ports by name: ``ports`` (with its bases'), or, for a leaf whose own
+        ``__init__`` names its parameters, those parameters (type from the annotation)."""
+        named = {k: v for k, v in inspect.signature(cls.__init__).parameters.items()
+                 if k not in ("self", "name") and v.kind in (v.POSITIONAL_OR_KEYWORD, v.KEYWORD_ONLY)}
+        if not named:
+            out: dict[str, Port] = {}
+            for klass in reversed(cls.__mro__):
+                out.update(klass.__dict__.get("ports", {}))
+            return out
+        hints = getattr(cls.__init__, "__annotations__", {})
+        out = {}
+        for k, v in named.items():
+            hint = hints.get(k, type(v.default) if v.default is not v.empty else str)
+            args = [a for a in typing.get_args(hint) if a is not type(None)]
+            optional = len(args) < len(typing.get_args(hint)) or v.default is None
+            kind = args[0] if args else hint
+            out[k] = Port(kind if kind in _CPP_TYPES else str, None if v.default is v.empty else v.default,
+                          optional=optional)
+        return out
 
     def setup(self, **kwargs) -> None:
         services = kwargs.get("services")
@@ -69,12 +205,26 @@ class Leaf(PortsMixin, py_trees.behaviour.Behaviour):
             raise KeyError(f"{self.name}: setup needs services=Services(...), got {type(services).__name__}")
         self.services = services
 
+    @classmethod
+    def describe(cls) -> list[str]:
+        """``pps-plugins LEAF``: the node's kind, its ports and its blackboard keys."""
+        lines = [f"  {cls.kind} node (BehaviorTree.CPP); in a tree file: <{cls.__name__} name=\"...\""
+                 + "".join(f' {k}="..."' for k in cls.ports_of()) + "/>"]
+        ports = cls.ports_of()
+        lines.append("  ports (the element's attributes):" if ports else "  ports: none")
+        for k, port in ports.items():
+            default = "(left out)" if port.default is None else repr(port.default)
+            lines.append(f"    {k}: {port.type.__name__} = {default}   [allowed: {port.allowed()}]")
+            if port.doc:
+                lines.append(f"        {port.doc}")
+        for what, keys in (("reads", cls.reads), ("writes", cls.writes)):
+            lines.append(f"  blackboard {what}:" + ("" if keys else " none"))
+            lines += [f"    /trial/{k}: {BLACKBOARD.get(k, '(not described)')}" for k in keys]
+        return lines
+
     def attributes(self) -> dict:
-        """The constructor's arguments besides ``name``, as this leaf holds them (an XML
-        element's attributes)."""
-        params = inspect.signature(type(self).__init__).parameters
-        return {k: getattr(self, k) for k, v in params.items()
-                if k not in ("self", "name") and v.kind is v.POSITIONAL_OR_KEYWORD}
+        """The leaf's parameters as it holds them, by port name (an XML element's attributes)."""
+        return {k: getattr(self, k) for k in type(self).ports_of()}
 
     def get(self, key):
         return self.bb.get(NS + key)
@@ -113,9 +263,8 @@ class SelectTarget(Leaf):
     reads = ("objects",)
     writes = ("target", "situation")
 
-    def __init__(self, name: str = "SelectTarget", label: str | None = None, **kwargs):
-        super().__init__(name, **kwargs)
-        self.label = label
+    ports = {"label": Port(str, None, "the label of the object to reach (left out: the largest "
+                           "object in view)", optional=True)}
 
     def update(self) -> Status:
         objs = self.get("objects")
@@ -231,11 +380,9 @@ class ChooseFinalNode(Leaf):
     reads = ("candidates", "candidate_group", "situation")
     writes = ("final_node", "q_final", "plan")
 
-    def __init__(self, name: str = "ChooseFinalNode", mode: str = "random", **kwargs):
-        super().__init__(name, **kwargs)
-        if mode not in ("random", "random_candidate", "feature"):
-            raise ValueError(f"ChooseFinalNode mode {mode!r}; allowed: random, random_candidate, feature")
-        self.mode = mode
+    ports = {"mode": Port(str, "random", "random: any node of the graph; random_candidate: any "
+                          "candidate; feature: the candidate the learned centre feature ranks first",
+                          choices=("random", "random_candidate", "feature"))}
 
     def update(self) -> Status:
         g, rng = self.services.graph, self.services.rng
@@ -312,11 +459,10 @@ class PlanPath(Leaf):
     reads = ("final_node", "path_goal", "approach", "situation", "plan", "obstacles")
     writes = ("path", "plan")
 
-    def __init__(self, name: str = "PlanPath", avoid_target: bool = False, avoid_obstacles: bool = False,
-                 **kwargs):
-        super().__init__(name, **kwargs)
-        self.avoid_target = avoid_target
-        self.avoid_obstacles = avoid_obstacles
+    ports = {"avoid_target": Port(bool, False, "leave out the non-final edges whose swept hand meets "
+                                  "the target"),
+             "avoid_obstacles": Port(bool, False, "leave out the edges whose swept hand meets another "
+                                     "object seen at home (beyond the paper)")}
 
     def _obstacle_levels(self, g) -> list:
         """(name, edges to leave out) for each step of giving up the learned rule's groups: every
@@ -437,8 +583,8 @@ class MotionLeaf(Leaf):
     the leaf still writes what its motion did, with ``stopped_by`` the halt's reason
     (``preempted`` unless the guard gave one)."""
 
-    def __init__(self, name: str, **kwargs):
-        super().__init__(name, **kwargs)
+    def __init__(self, name: str | None = None, *args, **params):
+        super().__init__(name, *args, **params)
         self.motion: Motion | None = None
         self._written = True
 
@@ -495,11 +641,8 @@ class StopArmOnReflex(Leaf):
 
     reads = ("motion",)
 
-    def __init__(self, name: str = "StopArmOnReflex", policy: str = "learned", **kwargs):
-        super().__init__(name, **kwargs)
-        if policy not in REFLEX_POLICIES:
-            raise ValueError(f"StopArmOnReflex policy {policy!r}; allowed: {', '.join(REFLEX_POLICIES)}")
-        self.policy = policy
+    ports = {"policy": Port(str, "learned", "learned: stop as the agent learned to (none learned: as "
+                            "the body does); innate: as the body's reflex arc does", choices=REFLEX_POLICIES)}
 
     def update(self) -> Status:
         motion = self.get("motion") if self.has("motion") else None
@@ -524,9 +667,8 @@ class MoveForwardWatching(MotionLeaf):
     reads = ("path", "q_final", "approach", "wrist", "home_senses", "objects", "forward")
     writes = ("forward", "forward_frames", "motion")
 
-    def __init__(self, name: str = "MoveForwardWatching", resume: bool = False, **kwargs):
-        super().__init__(name, **kwargs)
-        self.resume = resume
+    ports = {"resume": Port(bool, False, "first repeat the motion up to where the last pass stopped, "
+                            "ignoring changes")}
 
     def start(self) -> Motion:
         g = self.services.graph
@@ -578,9 +720,8 @@ class ReturnHome(MotionLeaf):
     reads = ("path", "forward", "wrist")
     writes = ("returned", "motion")
 
-    def __init__(self, name: str = "ReturnHome", watch: bool = False, **kwargs):
-        super().__init__(name, **kwargs)
-        self.watch = watch
+    ports = {"watch": Port(bool, False, "keep the percept P'' at every node of the return (for the "
+                           "grasp check)")}
 
     def start(self) -> Motion:
         g = self.services.graph
@@ -697,6 +838,7 @@ class NeedsRetry(Leaf):
     """True when the pass stopped early on a change but the target's IOU is usual: the hand
     only occluded the block, so the rest of the trajectory has not been tried."""
 
+    kind = "Condition"
     reads = ("forward", "outcome", "target")
 
     def update(self) -> Status:
@@ -707,6 +849,41 @@ class NeedsRetry(Leaf):
         if fwd["passes"] > self.services.max_retries:
             return Status.FAILURE
         return Status.SUCCESS
+
+
+class TargetBumped(Leaf):
+    """SUCCESS when the agent saw the target bumped: its IOU at home after the motion fell in the
+    learned detector's rare cluster (after ObserveOutcome); FAILURE otherwise."""
+
+    kind = "Condition"
+    reads = ("outcome", "target")
+
+    def update(self) -> Status:
+        bumped = bool(self.get("outcome")["bumps"].get(self.get("target").label, False))
+        return Status.SUCCESS if bumped else Status.FAILURE
+
+
+class PalmarBumped(Leaf):
+    """SUCCESS when the target was bumped and the Palmar reflex fired on the way (after
+    ObserveOutcome); FAILURE otherwise."""
+
+    kind = "Condition"
+    reads = ("forward", "outcome", "target")
+
+    def update(self) -> Status:
+        bumped = bool(self.get("outcome")["bumps"].get(self.get("target").label, False))
+        return Status.SUCCESS if bumped and bool(self.get("forward")["reflex"]) else Status.FAILURE
+
+
+class Grasped(Leaf):
+    """SUCCESS when the agent's verdict is a grasp: a Palmar bump whose target moved with the
+    hand all the way home (after ClassifyReach); FAILURE otherwise."""
+
+    kind = "Condition"
+    reads = ("result",)
+
+    def update(self) -> Status:
+        return Status.SUCCESS if self.has("result") and self.get("result")["grasp"] else Status.FAILURE
 
 
 class ClassifyReach(Leaf):
@@ -774,13 +951,9 @@ class ChooseByCosine(Leaf):
     reads = ("candidates", "target", "situation")
     writes = ("final_node", "q_final", "plan")
 
-    def __init__(self, name: str = "ChooseByCosine", near_examples: bool = False, near_band: float = 0.0,
-                 **kwargs):
-        super().__init__(name, **kwargs)
-        if not near_band >= 0:
-            raise ValueError(f"ChooseByCosine near_band = {near_band}; allowed: >= 0 (0: the rule's band)")
-        self.near_examples = near_examples
-        self.near_band = float(near_band)
+    ports = {"near_examples": Port(bool, False, "within the band, the candidate whose pose is nearest a "
+                                   "past success's (beyond the paper)"),
+             "near_band": Port(float, 0.0, "the band of near_examples' choice (0: the rule's own)", minimum=0.0)}
 
     def update(self) -> Status:
         g = self.services.graph
@@ -888,11 +1061,8 @@ class WristFromExamples(Leaf):
     reads = ("q_final", "plan", "target")
     writes = ("wrist", "plan")
 
-    def __init__(self, name: str = "WristFromExamples", by_shape: float = 0.0, **kwargs):
-        super().__init__(name, **kwargs)
-        if not by_shape >= 0:
-            raise ValueError(f"WristFromExamples by_shape = {by_shape}; allowed: >= 0 (0: joints only)")
-        self.by_shape = float(by_shape)
+    ports = {"by_shape": Port(float, 0.0, "the weight of the distance between major-axis vectors o "
+                              "beside the joints' (0: joints only; beyond the paper)", minimum=0.0)}
 
     def update(self) -> Status:
         examples = self.services.learned.wrist_examples

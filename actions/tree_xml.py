@@ -1,199 +1,350 @@
-"""Trees as files in the BehaviorTree.CPP XML format (the format Groot edits), read by py_trees'
-own parser (``py_trees.parsers.behaviour_tree_xml``) and written from any tree built of
-registered leaves and py_trees' composites.
+"""Trees as BehaviorTree.CPP v4 XML files, the files BT.CPP loads and Groot2 edits: read into
+py_trees trees with BT.CPP's semantics, and written from any tree built of registered leaves and
+the control nodes below, each file with a ``<TreeNodesModel>`` that declares every leaf and its
+typed ports.
 
-Elements: ``Sequence`` and ``Fallback`` (a py_trees Selector), each with ``memory="true|false"``
-(false: re-evaluated from the first child every tick, as BT.CPP's reactive ones are);
-``Parallel`` with ``policy="success_on_one|success_on_all"``; py_trees' decorators by class name
-(``Repeat num_success="12"``, ``Inverter``, ...); ``SubTree ID="..."``; and every registered
-leaf (``pps-plugins`` lists them) with its constructor's arguments as attributes::
+The control nodes, and what each is in py_trees (``docs/extending.md`` has the table):
 
-    <root BTCPP_format="4" main_tree_to_execute="MyReach">
-      <BehaviorTree ID="MyReach">
-        <Sequence name="MyReach" memory="true">
-          <ObserveScene name="ObserveScene"/>
-          <SelectTarget name="SelectTarget"/>
-          <ChooseFinalNode name="RandomFinalNode" mode="random"/>
-          ...
-        </Sequence>
-      </BehaviorTree>
-    </root>
+=====================================================  ===============================================
+BehaviorTree.CPP v4                                    py_trees
+=====================================================  ===============================================
+``Sequence``                                           ``Sequence(memory=True)``
+``ReactiveSequence``                                   ``Sequence(memory=False)``
+``SequenceWithMemory``                                 :class:`actions.control.SequenceWithMemory`
+``Fallback``                                           ``Selector(memory=True)``
+``ReactiveFallback``                                   ``Selector(memory=False)``
+``Parallel success_count= failure_count=``             :class:`actions.control.Parallel` (written from
+                                                       py_trees' ``Parallel``: SuccessOnOne is 1 / 1,
+                                                       SuccessOnAll -1 / 1)
+``Inverter``                                           ``decorators.Inverter``
+``ForceSuccess``, ``ForceFailure``                     ``FailureIsSuccess``, ``SuccessIsFailure``
+``RetryUntilSuccessful num_attempts=``                 ``Retry(num_failures=num_attempts)``
+``Repeat num_cycles=``                                 ``Repeat(num_success=num_cycles)``
+``KeepRunningUntilFailure``                            ``SuccessIsRunning``
+``AlwaysSuccess``, ``AlwaysFailure``                   ``behaviours.Success``, ``behaviours.Failure``
+``SubTree ID=``                                        the tree of that ID, in place
+=====================================================  ===============================================
 
-The leaves exchange data through the trial's blackboard (``/trial/``), not through ports, so an
-element takes no ``{key}`` remappings.  A node keeps the ``name`` the file gives it (the parser's
-dotted parent prefix is taken off again, so a record's ``failed_at`` reads as it does for the
-same tree built in Python); a node without a name gets its tag (numbered when repeated), never
-the parser's random one, so that records stay deterministic.
+Every other element is a registered leaf (``pps-plugins`` lists them), its attributes other than
+``name`` its input ports (:class:`actions.behaviours.Port`): checked by type, range and choice
+when the file is read, before any trial, and an error names the file, line, node path,
+attribute and what is allowed, with the nearest known name for a misspelt one.  The leaves
+exchange data through the trial's blackboard (``/trial/``), not through ``{key}`` remappings.
+A node keeps the ``name`` the file gives it; one without gets its tag (numbered when repeated),
+so that records stay deterministic.  Files in py_trees' own dialect (``Sequence memory=``,
+``Parallel policy=``, ``Repeat num_success=``, ...) are refused naming the BT.CPP form.
 """
 from __future__ import annotations
 
-import os
-import tempfile
+import difflib
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
+from xml.parsers import expat
 
 import py_trees
+from py_trees import decorators as dec
 
-from actions.behaviours import Leaf
+from actions import control
+from actions.behaviours import Leaf, Port, PortError
 
-COMPOSITES = ("Sequence", "Fallback", "Selector", "Parallel")
-STRUCTURE = ("root", "BehaviorTree", "SubTree", "Import", "Include", "TreeNodesModel")
-PARALLEL_POLICIES = {py_trees.common.ParallelPolicy.SuccessOnOne: "success_on_one",
-                     py_trees.common.ParallelPolicy.SuccessOnAll: "success_on_all"}
+STRUCTURE = ("root", "BehaviorTree", "TreeNodesModel", "include")
 
 
 class TreeFileError(ValueError):
-    """An XML tree that cannot be built: names the file, the element and what is allowed."""
+    """An XML tree that cannot be built: names the file, the line, the node and what is allowed."""
 
 
-#: py_trees' decorators whose constructor arguments an XML attribute can give (the others take a
-#: Python callable or a blackboard client; Timeout reads the wall clock, which would make a run's
-#: records depend on the machine's speed).
-XML_DECORATORS = ("Repeat", "Retry", "Inverter", "PassThrough", "FailureIsRunning",
-                  "FailureIsSuccess", "RunningIsFailure", "RunningIsSuccess", "SuccessIsFailure",
-                  "SuccessIsRunning")
+@dataclass(frozen=True)
+class Control:
+    """A BT.CPP control node: its ports, how many children, and the py_trees node it builds."""
+
+    build: Callable
+    ports: dict = field(default_factory=dict)
+    children: str = "many"  # many | one
+    required: tuple = ()
 
 
-def _decorators() -> dict[str, type]:
-    return {name: getattr(py_trees.decorators, name) for name in XML_DECORATORS}
+def _count(doc: str, default=None) -> Port:
+    return Port(int, default, doc)
 
 
-def _where(path, elem: ET.Element, trail: str) -> str:
-    return f"{path}: <{elem.tag}> at {trail}"
+CONTROLS: dict[str, Control] = {
+    "Sequence": Control(lambda name, kids, _: py_trees.composites.Sequence(name, memory=True, children=kids)),
+    "ReactiveSequence": Control(lambda name, kids, _: py_trees.composites.Sequence(name, memory=False, children=kids)),
+    "SequenceWithMemory": Control(lambda name, kids, _: control.SequenceWithMemory(name, children=kids)),
+    "Fallback": Control(lambda name, kids, _: py_trees.composites.Selector(name, memory=True, children=kids)),
+    "ReactiveFallback": Control(lambda name, kids, _: py_trees.composites.Selector(name, memory=False, children=kids)),
+    "Parallel": Control(lambda name, kids, a: control.Parallel(name, a["success_count"], a["failure_count"], kids),
+                        {"success_count": _count("children that must succeed (-1: all)", -1),
+                         "failure_count": _count("children whose failure fails it (-1: all)", 1)}),
+    "Inverter": Control(lambda name, kids, _: dec.Inverter(name, kids[0]), children="one"),
+    "ForceSuccess": Control(lambda name, kids, _: dec.FailureIsSuccess(name, kids[0]), children="one"),
+    "ForceFailure": Control(lambda name, kids, _: dec.SuccessIsFailure(name, kids[0]), children="one"),
+    "KeepRunningUntilFailure": Control(lambda name, kids, _: dec.SuccessIsRunning(name, kids[0]), children="one"),
+    "RetryUntilSuccessful": Control(lambda name, kids, a: dec.Retry(name, kids[0], a["num_attempts"]),
+                                    {"num_attempts": _count("attempts before it fails (-1: no limit)")},
+                                    children="one", required=("num_attempts",)),
+    "Repeat": Control(lambda name, kids, a: dec.Repeat(name, kids[0], a["num_cycles"]),
+                      {"num_cycles": _count("successes before it succeeds (-1: no limit)")},
+                      children="one", required=("num_cycles",)),
+    "AlwaysSuccess": Control(lambda name, kids, _: py_trees.behaviours.Success(name), children="none"),
+    "AlwaysFailure": Control(lambda name, kids, _: py_trees.behaviours.Failure(name), children="none"),
+}
+
+#: py_trees' dialect, as files written before BT.CPP v4's vocabulary have it: (tag, attribute) ->
+#: what to write instead, by the attribute's value (None: whatever it is).
+PY_TREES_DIALECT = {
+    ("Sequence", "memory"): {"true": "<Sequence>", "false": "<ReactiveSequence>"},
+    ("Fallback", "memory"): {"true": "<Fallback>", "false": "<ReactiveFallback>"},
+    ("Selector", None): {"true": "<Fallback>", "false": "<ReactiveFallback>"},
+    ("Parallel", "policy"): {"success_on_one": '<Parallel success_count="1" failure_count="1">',
+                             "success_on_all": '<Parallel success_count="-1" failure_count="1">'},
+    ("Repeat", "num_success"): {None: '<Repeat num_cycles="N">'},
+    ("Retry", None): {None: '<RetryUntilSuccessful num_attempts="N"> (for num_failures="N")'},
+    ("FailureIsSuccess", None): {None: "<ForceSuccess>"},
+    ("SuccessIsFailure", None): {None: "<ForceFailure>"},
+    ("SuccessIsRunning", None): {None: "<KeepRunningUntilFailure>"},
+}
 
 
-def check_tree_file(path: str | Path, leaves: dict[str, type], tree_id: str | None = None) -> ET.ElementTree:
-    """Parse ``path`` and check every element against what can be built (before any trial runs);
-    returns the document with every unnamed node named deterministically."""
-    path = Path(path)
-    if not path.is_file():
-        raise TreeFileError(f"tree file {path} does not exist")
+def _dialect(el: ET.Element) -> str | None:
+    """What BT.CPP v4 writes for an element in py_trees' dialect, or None."""
+    for (tag, attr), forms in PY_TREES_DIALECT.items():
+        if el.tag == tag and (attr is None or attr in el.attrib):
+            value = el.get(attr or "memory", "").lower()
+            what = f'attribute {attr}="{el.get(attr)}"' if attr else "the node"
+            instead = forms.get(value) or forms.get(None) or " or ".join(forms.values())
+            return f"{what} is py_trees' dialect, not BehaviorTree.CPP v4's; write {instead}"
+    return None
+
+
+def _parse(path: Path) -> tuple[ET.Element, dict[int, int]]:
+    """The document and the line of each element (by ``id``), read with expat."""
+    parser = expat.ParserCreate()
+    stack: list[ET.Element] = []
+    top: list[ET.Element] = []
+    lines: dict[int, int] = {}
+
+    def start(tag, attrs):
+        el = ET.Element(tag, attrs)
+        lines[id(el)] = parser.CurrentLineNumber
+        (stack[-1].append(el) if stack else top.append(el))
+        stack.append(el)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda tag: stack.pop()
     try:
-        doc = ET.parse(path)
-    except ET.ParseError as exc:
+        with open(path, "rb") as f:
+            parser.ParseFile(f)
+    except expat.ExpatError as exc:
         raise TreeFileError(f"tree file {path} is not well-formed XML: {exc}") from None
-    root = doc.getroot()
-    trees = {bt.get("ID"): bt for bt in root.iter("BehaviorTree")}
-    main = tree_id or root.get("main_tree_to_execute") or (next(iter(trees)) if len(trees) == 1 else None)
-    if main not in trees:
-        raise TreeFileError(f"tree file {path}: no BehaviorTree with ID {main!r}; it has: "
-                            f"{', '.join(map(str, trees)) or 'none'} (choose with main_tree_to_execute "
-                            "or the stage's tree_id)")
-    root.set("main_tree_to_execute", main)
-    allowed = sorted(leaves) + list(COMPOSITES) + sorted(_decorators()) + ["SubTree"]
-    used: dict[str, int] = {}
-
-    def visit(elem: ET.Element, trail: str) -> None:
-        tag = elem.tag
-        here = f"{trail}/{elem.get('name', tag)}"
-        if tag == "SubTree" and elem.get("ID") not in trees:
-            raise TreeFileError(f"{_where(path, elem, here)}: no BehaviorTree with ID {elem.get('ID')!r}")
-        if tag not in STRUCTURE:
-            if tag not in allowed:
-                raise TreeFileError(f"{_where(path, elem, here)} is not a known node; allowed: "
-                                    f"{', '.join(allowed)}")
-            for key, value in elem.attrib.items():
-                if "{" in value:
-                    raise TreeFileError(f"{_where(path, elem, here)}: attribute {key}={value!r}: the "
-                                        "leaves exchange data on the trial's blackboard, not through "
-                                        "port remappings")
-            if tag in leaves:
-                _check_leaf_attributes(path, elem, here, leaves[tag])
-            if "name" not in elem.attrib:
-                used[tag] = used.get(tag, 0) + 1
-                elem.set("name", tag if used[tag] == 1 else f"{tag}{used[tag]}")
-        for child in elem:
-            visit(child, here)
-
-    for bt in trees.values():
-        for child in bt:
-            visit(child, bt.get("ID"))
-    return doc
+    return top[0], lines
 
 
-def _check_leaf_attributes(path, elem: ET.Element, trail: str, cls: type) -> None:
-    import inspect
+def _did_you_mean(name: str, known) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
-    params = {k for k, v in inspect.signature(cls.__init__).parameters.items()
-              if k not in ("self", "name") and v.kind is v.POSITIONAL_OR_KEYWORD}
-    unknown = set(elem.attrib) - params - {"name"}
-    if unknown:
-        raise TreeFileError(f"{_where(path, elem, trail)}: unknown attribute(s) {', '.join(sorted(unknown))}; "
-                            f"allowed: {', '.join(sorted(params)) or 'none (only name)'}")
+
+class _Reader:
+    """One file's trees, built with every element checked and named as it goes."""
+
+    def __init__(self, path: Path, leaves: dict[str, type]):
+        self.path, self.leaves = path, leaves
+        self.root, self.lines = _parse(path)
+        if self.root.tag != "root":
+            raise TreeFileError(f"tree file {path}: the document element is <{self.root.tag}>; a BehaviorTree.CPP "
+                                'file is <root BTCPP_format="4"> holding <BehaviorTree ID="..."> elements')
+        fmt = self.root.get("BTCPP_format")
+        if fmt != "4":
+            raise TreeFileError(f"tree file {path}: <root BTCPP_format={fmt!r}>; allowed: \"4\" "
+                                "(BehaviorTree.CPP v4's format)")
+        self.trees = {bt.get("ID"): bt for bt in self.root.findall("BehaviorTree")}
+        self._name_unnamed()
+
+    def _name_unnamed(self) -> None:
+        used: dict[str, int] = {}
+
+        def visit(el):
+            if el.tag not in STRUCTURE and el.tag != "SubTree" and "name" not in el.attrib:
+                used[el.tag] = used.get(el.tag, 0) + 1
+                el.set("name", el.tag if used[el.tag] == 1 else f"{el.tag}{used[el.tag]}")
+            for child in el:
+                visit(child)
+
+        for bt in self.trees.values():
+            for child in bt:
+                visit(child)
+
+    def where(self, el: ET.Element, trail: str) -> str:
+        return f"{self.path}:{self.lines.get(id(el), '?')}: <{el.tag}> at {trail}"
+
+    def build(self, tree_id: str | None) -> py_trees.behaviour.Behaviour:
+        main = tree_id or self.root.get("main_tree_to_execute") or (next(iter(self.trees)) if len(self.trees) == 1 else None)
+        if main not in self.trees:
+            raise TreeFileError(f"tree file {self.path}: no BehaviorTree with ID {main!r}; it has: "
+                                f"{', '.join(map(str, self.trees)) or 'none'} (choose with main_tree_to_execute "
+                                "or the stage's tree_id)")
+        return self._tree(main, (), str(main))
+
+    def _tree(self, tree_id: str, active: tuple, trail: str):
+        bt = self.trees[tree_id]
+        kids = list(bt)
+        if len(kids) != 1:
+            raise TreeFileError(f"{self.where(bt, trail)}: a BehaviorTree holds exactly one node, this one {len(kids)}")
+        return self._node(kids[0], (*active, tree_id), trail)
+
+    def _node(self, el: ET.Element, active: tuple, trail: str):
+        tag = el.tag
+        here = f"{trail}/{el.get('name', tag)}"
+        if tag == "SubTree":
+            target = el.get("ID")
+            if target not in self.trees:
+                raise TreeFileError(f"{self.where(el, here)}: no BehaviorTree with ID {target!r}; it has: "
+                                    f"{', '.join(map(str, self.trees))}{_did_you_mean(str(target), self.trees)}")
+            if target in active:
+                raise TreeFileError(f"{self.where(el, here)}: SubTree {target!r} includes itself")
+            return self._tree(target, active, f"{here}[{target}]")
+        for key, value in el.attrib.items():
+            if "{" in value:
+                raise TreeFileError(f"{self.where(el, here)}: attribute {key}={value!r}: the leaves exchange data "
+                                    "on the trial's blackboard, not through port remappings")
+        old = None if tag in self.leaves else _dialect(el)
+        if old:
+            raise TreeFileError(f"{self.where(el, here)}: {old}")
+        if tag in self.leaves:
+            if len(el):
+                raise TreeFileError(f"{self.where(el, here)}: a leaf has no children")
+            return self._leaf(el, here, self.leaves[tag])
+        if tag not in CONTROLS:
+            known = sorted(self.leaves) + sorted(CONTROLS) + ["SubTree"]
+            raise TreeFileError(f"{self.where(el, here)} is not a known node{_did_you_mean(tag, known)}; allowed: "
+                                f"{', '.join(known)}")
+        spec = CONTROLS[tag]
+        values = self._ports(el, here, spec.ports, spec.required)
+        kids = [self._node(child, active, here) for child in el]
+        wanted = {"one": 1, "none": 0}.get(spec.children)
+        if wanted is not None and len(kids) != wanted or spec.children == "many" and not kids:
+            need = {"one": "exactly one child", "none": "no children", "many": "one child or more"}[spec.children]
+            raise TreeFileError(f"{self.where(el, here)}: {tag} takes {need}, this one has {len(kids)}")
+        return spec.build(el.get("name"), kids, values)
+
+    def _ports(self, el: ET.Element, here: str, ports: dict[str, Port], required=()) -> dict:
+        given = {k: v for k, v in el.attrib.items() if k != "name"}
+        unknown = sorted(set(given) - set(ports))
+        if unknown:
+            raise TreeFileError(f"{self.where(el, here)}: unknown attribute(s) {', '.join(unknown)}"
+                                f"{_did_you_mean(unknown[0], ports)}; allowed: "
+                                f"{', '.join(sorted(ports)) or 'none (only name)'}")
+        missing = [k for k in required if k not in given]
+        if missing:
+            raise TreeFileError(f"{self.where(el, here)}: attribute {missing[0]} is required "
+                                f"({ports[missing[0]].doc}; {ports[missing[0]].allowed()})")
+        out = {}
+        for key, spec in ports.items():
+            try:
+                out[key] = spec.parse(f"attribute {key}", given[key]) if key in given else spec.default
+            except PortError as exc:
+                raise TreeFileError(f"{self.where(el, here)}: {exc}") from None
+        return out
+
+    def _leaf(self, el: ET.Element, here: str, cls: type):
+        values = self._ports(el, here, cls.ports_of())
+        try:
+            return cls(name=el.get("name"), **{k: v for k, v in values.items() if k in el.attrib})
+        except (ValueError, TypeError) as exc:
+            raise TreeFileError(f"{self.where(el, here)}: {exc}") from None
 
 
 def load_tree(path: str | Path, leaves: dict[str, type], tree_id: str | None = None) -> py_trees.behaviour.Behaviour:
-    """Build the tree ``tree_id`` (default: the file's ``main_tree_to_execute``) of the XML file
-    ``path`` from the registered ``leaves`` ({tag: leaf class})."""
-    from py_trees.parsers.behaviour_tree_xml import XMLParserError, parse_behaviour_tree_xml
-
-    doc = check_tree_file(path, leaves, tree_id)
-    fd, tmp = tempfile.mkstemp(suffix=".xml", dir=str(Path(path).resolve().parent))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            doc.write(f, encoding="utf-8", xml_declaration=True)
-        try:
-            tree = parse_behaviour_tree_xml(tmp, node_registry=dict(leaves))
-        except (XMLParserError, ValueError, TypeError, NotImplementedError) as exc:
-            raise TreeFileError(f"tree file {path}: {exc}") from None
-    finally:
-        os.unlink(tmp)
-    _drop_parent_prefixes(tree)
-    return tree
+    """Build the tree ``tree_id`` (default: the file's ``main_tree_to_execute``) of the BT.CPP v4
+    file ``path`` from the registered ``leaves`` ({tag: leaf class}); a :class:`TreeFileError`
+    names whatever is wrong (file, line, node path, attribute, what is allowed)."""
+    path = Path(path)
+    if not path.is_file():
+        raise TreeFileError(f"tree file {path} does not exist")
+    return _Reader(path, leaves).build(tree_id)
 
 
-def _drop_parent_prefixes(tree: py_trees.behaviour.Behaviour) -> None:
-    """Give every node the name its element has ("Reach.PlanPath" -> "PlanPath") unless that
-    would make two nodes' names the same (a subtree used twice keeps the parser's names)."""
-    nodes = list(tree.iterate())
-    short = [n.name.rsplit(".", 1)[-1] for n in nodes]
-    for node, name in zip(nodes, short):
-        if short.count(name) == 1:
-            node.name = name
+def _xml_value(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def _control_element(node) -> tuple[str, dict]:
+    """The BT.CPP tag and attributes of a py_trees control node, or a TreeFileError."""
+    if isinstance(node, control.SequenceWithMemory):
+        return "SequenceWithMemory", {}
+    if isinstance(node, py_trees.composites.Sequence):
+        return ("Sequence" if node.memory else "ReactiveSequence"), {}
+    if isinstance(node, py_trees.composites.Selector):
+        return ("Fallback" if node.memory else "ReactiveFallback"), {}
+    if isinstance(node, control.Parallel):
+        return "Parallel", {"success_count": str(node.success_count), "failure_count": str(node.failure_count)}
+    if isinstance(node, py_trees.composites.Parallel):
+        policy = node.policy
+        if isinstance(policy, py_trees.common.ParallelPolicy.SuccessOnOne):
+            return "Parallel", {"success_count": "1", "failure_count": "1"}
+        if isinstance(policy, py_trees.common.ParallelPolicy.SuccessOnAll):
+            return "Parallel", {"success_count": "-1", "failure_count": "1"}
+        raise TreeFileError(f"{node.name}: parallel policy {type(policy).__name__} has no BehaviorTree.CPP form; "
+                            "allowed: SuccessOnOne, SuccessOnAll (or actions.control.Parallel)")
+    exact = {dec.Inverter: "Inverter", dec.FailureIsSuccess: "ForceSuccess", dec.SuccessIsFailure: "ForceFailure",
+             dec.SuccessIsRunning: "KeepRunningUntilFailure", py_trees.behaviours.Success: "AlwaysSuccess",
+             py_trees.behaviours.Failure: "AlwaysFailure"}
+    if type(node) in exact:
+        return exact[type(node)], {}
+    if type(node) is dec.Repeat:
+        return "Repeat", {"num_cycles": str(node.num_success)}
+    if type(node) is dec.Retry:
+        return "RetryUntilSuccessful", {"num_attempts": str(node.num_failures)}
+    raise TreeFileError(f"{node.name}: a {type(node).__module__}.{type(node).__name__} has no BehaviorTree.CPP "
+                        "form (only leaves derived from actions.behaviours.Leaf and the control nodes of "
+                        "actions.tree_xml.CONTROLS)")
 
 
 def tree_to_xml(root: py_trees.behaviour.Behaviour, tree_id: str | None = None) -> str:
-    """The tree in the BehaviorTree.CPP format, loadable again by :func:`load_tree`; an error
-    names any node that has no XML form (a behaviour that is not a registered-style leaf)."""
+    """The tree as a BehaviorTree.CPP v4 file, with a ``<TreeNodesModel>`` declaring each leaf
+    and its ports (what Groot2 reads), loadable again by :func:`load_tree`; an error names any
+    node that has no BT.CPP form."""
     tree_id = tree_id or root.name
     doc = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree_id})
     bt = ET.SubElement(doc, "BehaviorTree", {"ID": tree_id})
-    decorators = _decorators()
+    models: dict[str, type] = {}
 
     def element(node, parent):
         attrs = {"name": node.name}
         if isinstance(node, Leaf):
-            for k, v in node.attributes().items():
-                if v is not None:
-                    attrs[k] = str(v).lower() if isinstance(v, bool) else str(v)
             tag = type(node).__name__
-        elif isinstance(node, py_trees.composites.Sequence):
-            tag, attrs["memory"] = "Sequence", str(node.memory).lower()
-        elif isinstance(node, py_trees.composites.Selector):
-            tag, attrs["memory"] = "Fallback", str(node.memory).lower()
-        elif isinstance(node, py_trees.composites.Parallel):
-            policy = PARALLEL_POLICIES.get(type(node.policy))
-            if policy is None:
-                raise TreeFileError(f"{node.name}: parallel policy {type(node.policy).__name__} has no "
-                                    f"XML form; allowed: {', '.join(PARALLEL_POLICIES.values())}")
-            tag, attrs["policy"] = "Parallel", policy
-        elif type(node).__name__ in decorators and isinstance(node, py_trees.decorators.Decorator):
-            tag = type(node).__name__
-            if isinstance(node, py_trees.decorators.Repeat):
-                attrs["num_success"] = str(node.num_success)
-            elif isinstance(node, py_trees.decorators.Retry):
-                attrs["num_failures"] = str(node.num_failures)
+            models[tag] = type(node)
+            attrs.update({k: _xml_value(v) for k, v in node.attributes().items() if v is not None})
         else:
-            raise TreeFileError(f"{node.name}: a {type(node).__module__}.{type(node).__name__} has no "
-                                "XML form (only leaves derived from actions.behaviours.Leaf, "
-                                "py_trees' composites and its decorators)")
+            tag, more = _control_element(node)
+            attrs.update(more)
         el = ET.SubElement(parent, tag, attrs)
         for child in node.children:
             element(child, el)
 
     element(root, bt)
+    model = ET.SubElement(doc, "TreeNodesModel")
+    for tag in sorted(models):
+        model.append(node_model(tag, models[tag]))
     ET.indent(doc)
     return ET.tostring(doc, encoding="unicode") + "\n"
+
+
+def node_model(tag: str, cls: type) -> ET.Element:
+    """A leaf's ``<TreeNodesModel>`` entry: ``<Action ID=...>`` (or ``Condition``) with an
+    ``<input_port name= type= default=>description</input_port>`` per port."""
+    el = ET.Element(getattr(cls, "kind", "Action"), {"ID": tag})
+    for name, port in cls.ports_of().items():
+        attrs = {"name": name, "type": port.cpp_type}
+        if port.default is not None:
+            attrs["default"] = _xml_value(port.default)
+        p = ET.SubElement(el, "input_port", attrs)
+        p.text = "; ".join(x for x in (port.doc, f"allowed: {port.allowed()}") if x)
+    return el
 
 
 def tree_text(root: py_trees.behaviour.Behaviour) -> str:

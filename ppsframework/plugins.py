@@ -129,6 +129,9 @@ def describe_plugin(plugins: Plugins, name: str) -> str:
     lines = []
     for e in entries:
         lines += [f"{e.kind} {e.name}: {e.doc}", f"  from plugin {e.plugin!r} ({e.distribution})"]
+        if callable(getattr(e.obj, "describe", None)):  # a leaf says its own ports and blackboard keys
+            lines += [*e.obj.describe(), ""]
+            continue
         if e.params is None:
             lines += ["  parameters: none", ""]
             continue

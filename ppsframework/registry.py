@@ -127,11 +127,10 @@ def _check_contract(kind: str, obj: Any, where: str) -> None:
                              f"{', '.join(FEATURE_KINDS)} (a feature of no known kind would never be evaluated)")
     if kind == "leaf":
         from py_trees.behaviour import Behaviour
-        from py_trees.ports import PortsMixin
 
-        if not (inspect.isclass(obj) and issubclass(obj, PortsMixin) and issubclass(obj, Behaviour)):
-            raise TypeError(f"{where}: a leaf is a class deriving actions.behaviours.Leaf (py_trees' "
-                            f"PortsMixin and Behaviour, so that XML trees can build it), got {obj!r}")
+        if not (inspect.isclass(obj) and issubclass(obj, Behaviour) and callable(getattr(obj, "ports_of", None))):
+            raise TypeError(f"{where}: a leaf is a class deriving actions.behaviours.Leaf (a py_trees "
+                            f"Behaviour that declares its ports, so that tree files can build it), got {obj!r}")
     try:
         signature = inspect.signature(obj)
     except (TypeError, ValueError):  # a builtin without a signature: nothing to check

@@ -51,7 +51,7 @@ def test_the_loaded_tree_runs_the_same_trial(tmp_path, graph):  # noqa: F811
 
 MINIMAL = """<root BTCPP_format="4" main_tree_to_execute="Look">
   <BehaviorTree ID="Look">
-    <Sequence memory="true">
+    <Sequence>
       <ObserveScene/>
       <SelectTarget/>
       <ObserveScene/>
@@ -69,10 +69,26 @@ def test_unnamed_nodes_are_named_by_their_tag_not_at_random(tmp_path):
 
 
 @pytest.mark.parametrize("extra, message", [
-    ("<Teleport/>", r"<Teleport> at Look/Sequence/Teleport is not a known node; allowed: AvoidObstacles, CheckGrasp, "),
+    ("<Teleport/>", r"tree\.xml:7: <Teleport> at Look/Sequence/Teleport is not a known node; allowed: AvoidObstacles, "),
+    ("<PlanPth/>", r"<PlanPth> at Look/Sequence/PlanPth is not a known node; did you mean 'PlanPath'\?"),
     ('<PlanPath avoid="true"/>', r"unknown attribute\(s\) avoid; allowed: avoid_obstacles, avoid_target"),
+    ('<PlanPath avoid_targt="true"/>', r"unknown attribute\(s\) avoid_targt; did you mean 'avoid_target'\?"),
     ('<SelectTarget label="{target}"/>', r"not through port remappings"),
-    ('<ChooseFinalNode mode="closest"/>', r"ChooseFinalNode mode 'closest'; allowed: random, random_candidate, feature"),
+    ('<ChooseFinalNode mode="closest"/>', r"tree\.xml:7: <ChooseFinalNode> at Look/Sequence/ChooseFinalNode: "
+                                          r"attribute mode = 'closest'; allowed: random, random_candidate, feature"),
+    ('<PlanPath avoid_target="yes"/>', r"attribute avoid_target = 'yes'; allowed: true, false"),
+    ('<ChooseByCosine near_band="-1"/>', r"attribute near_band = -1\.0; allowed: >= 0$"),
+    ('<RetryUntilSuccessful num_attempts="two"><ObserveScene/></RetryUntilSuccessful>',
+     r"<RetryUntilSuccessful> at Look/Sequence/RetryUntilSuccessful: attribute num_attempts = 'two'; allowed: an integer"),
+    ('<RetryUntilSuccessful><ObserveScene/></RetryUntilSuccessful>', r"attribute num_attempts is required"),
+    ('<Retry num_failures="2"><ObserveScene/></Retry>',
+     r'<Retry> .*: the node is py_trees\' dialect, not BehaviorTree.CPP v4\'s; write <RetryUntilSuccessful num_attempts="N">'),
+    ('<Fallback memory="false"><ObserveScene/></Fallback>', r"write <ReactiveFallback>"),
+    ('<Parallel policy="success_on_one"><ObserveScene/></Parallel>',
+     r'write <Parallel success_count="1" failure_count="1">'),
+    ('<Repeat num_success="3"><ObserveScene/></Repeat>', r'write <Repeat num_cycles="N">'),
+    ("<Inverter><ObserveScene/><ObserveScene/></Inverter>", r"Inverter takes exactly one child, this one has 2"),
+    ('<SubTree ID="Loook"/>', r"no BehaviorTree with ID 'Loook'; it has: Look; did you mean 'Look'\?"),
 ])
 def test_a_bad_tree_file_names_the_element_and_what_is_allowed(tmp_path, extra, message):
     with pytest.raises(TreeFileError, match=message):
@@ -90,7 +106,7 @@ def test_a_missing_or_broken_file_or_tree_id_is_named(tmp_path):
 
 def test_a_node_with_no_xml_form_is_named_when_writing():
     root = py_trees.composites.Sequence("S", memory=True, children=[py_trees.behaviours.Running("Spin")])
-    with pytest.raises(TreeFileError, match=r"Spin: a py_trees.behaviours.Running has no XML form"):
+    with pytest.raises(TreeFileError, match=r"Spin: a py_trees.behaviours.Running has no BehaviorTree.CPP form"):
         tree_to_xml(root)
 
 
@@ -114,3 +130,82 @@ def test_the_tree_stage_checks_the_stages_it_learns_from(tmp_path):
                  "params": {"tree": str(path), "learned_from": {"bump_detector": "observe_bump"}}}])
     with pytest.raises(ConfigError, match=r"params.learned_from.bump_detector = 'observe_bump' names no earlier stage"):
         plan_run(cfg, build_plugin_manager())
+
+
+# --- BT.CPP's control nodes in py_trees ------------------------------------------------------
+
+def _statuses(root, ticks):
+    out = []
+    for _ in range(ticks):
+        root.tick_once()
+        out.append(root.status.value[0])
+    return "".join(out)
+
+
+def test_a_parallel_counts_successes_and_failures_as_btcpp_does():
+    from actions.control import Parallel
+
+    S, F = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE
+    R = py_trees.common.Status.RUNNING
+
+    def queue(*statuses):
+        return py_trees.behaviours.StatusQueue("q", queue=list(statuses), eventually=statuses[-1])
+
+    assert _statuses(Parallel("P", 2, 1, [queue(S), queue(R), queue(S)]), 1) == "S"
+    assert _statuses(Parallel("P", -1, 1, [queue(R, S), queue(R, R, S)]), 3) == "RRS"
+    assert _statuses(Parallel("P", -1, 1, [queue(S), queue(R, F)]), 2) == "RF"
+    assert _statuses(Parallel("P", 1, 2, [queue(R, F), queue(R, R, F)]), 3) == "RRF"
+    done = queue(S)
+    p = Parallel("P", -1, 1, [done, queue(R, R, S)])
+    _statuses(p, 3)
+    assert done.status == S  # a finished child is not ticked again while the parallel runs
+
+
+def test_a_sequence_with_memory_resumes_at_the_child_that_failed():
+    from actions.control import SequenceWithMemory
+
+    S, F = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE
+
+    class Counted(py_trees.behaviour.Behaviour):
+        def __init__(self, name, statuses):
+            super().__init__(name)
+            self.statuses, self.ticks = list(statuses), 0
+
+        def update(self):
+            self.ticks += 1
+            return self.statuses[min(self.ticks, len(self.statuses)) - 1]
+
+    first, flaky = Counted("first", [S]), Counted("flaky", [F, S])
+    assert _statuses(SequenceWithMemory("S", children=[first, flaky]), 2) == "FS"
+    assert (first.ticks, flaky.ticks) == (1, 2)  # the second tick resumed at the failed child
+    first, flaky = Counted("first", [S]), Counted("flaky", [F, S])
+    assert _statuses(py_trees.composites.Sequence("S", memory=True, children=[first, flaky]), 2) == "FS"
+    assert (first.ticks, flaky.ticks) == (2, 2)  # BT.CPP's Sequence (py_trees' memory) starts over
+
+
+def test_a_leaf_touching_a_key_it_did_not_declare_fails():
+    from actions.behaviours import Leaf
+
+    class Sneaky(Leaf):
+        reads = ("target",)
+
+        def update(self):
+            return py_trees.common.Status.SUCCESS if self.get("result") else py_trees.common.Status.FAILURE
+
+    with pytest.raises(AttributeError, match="does not have read/write access to '/trial/result'"):
+        Sneaky().tick_once()
+
+
+def test_validate_refuses_a_bad_port_value_naming_the_file_line_node_and_attribute(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = _write(tmp_path, MINIMAL.format(extra='<RetryUntilSuccessful num_attempts="two"><ObserveScene/>'
+                                                 '</RetryUntilSuccessful>'))
+    out = subprocess.run([str(Path(sys.executable).parent / "pps-run"), "--validate", "curriculum=tiny",
+                          "+curriculum.stages.mine={type: tree, params: {tree: '" + str(path) + "'}}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert (f"{path}:7: <RetryUntilSuccessful> at Look/Sequence/RetryUntilSuccessful: attribute num_attempts = "
+            "'two'; allowed: an integer") in out.stderr and "Traceback" not in out.stderr

@@ -1,0 +1,147 @@
+"""The tree files are BehaviorTree.CPP v4's: BT.CPP itself (its Python bindings, behaviortreepy)
+loads every tree a tiny run writes, every built-in tree and every shipped file, control nodes as
+written.
+
+behaviortreepy registers a Python leaf by name alone, with no list of ports, and BT.CPP refuses an
+attribute that is not a registered port.  So each leaf of a file is registered as a dummy of the
+kind its ``<TreeNodesModel>`` declares (Action or Condition), and its attributes are taken off
+before BT.CPP reads the file; those attributes are checked here against the file's
+``<TreeNodesModel>`` instead (every one a declared port, its value of the port's type), and the
+model against the leaf's own ports."""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from actions.behaviours import Leaf
+from actions.tree_xml import CONTROLS, tree_to_xml
+from plugins.leaves.builtin import builtin_leaves
+from tests.test_tree_xml import BUILT_IN
+
+bt = pytest.importorskip("behaviortreepy")
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = sorted(ROOT.glob("examples/**/*.xml")) + sorted(ROOT.glob("actions/**/*.xml"))
+STRUCTURE = ("root", "BehaviorTree", "TreeNodesModel", "SubTree")
+
+
+def _leaves_of(doc: ET.Element) -> list[ET.Element]:
+    return [el for t in doc.findall("BehaviorTree") for el in t.iter()
+            if el.tag not in STRUCTURE and el.tag not in CONTROLS]
+
+
+def _check_against_model(doc: ET.Element, leaves: dict[str, type]) -> dict[str, str]:
+    """Every leaf element's attributes against the file's TreeNodesModel; the model against the
+    registered leaf's ports.  Returns {leaf tag: kind}."""
+    model = doc.find("TreeNodesModel")
+    assert model is not None, "the file has no <TreeNodesModel>"
+    kinds = {}
+    for entry in model:
+        assert entry.tag in ("Action", "Condition"), entry.tag
+        tag = entry.get("ID")
+        kinds[tag] = entry.tag
+        ports = {p.get("name"): p for p in entry.findall("input_port")}
+        if tag in leaves:
+            mine = leaves[tag].ports_of()
+            assert sorted(ports) == sorted(mine), tag
+            assert all(ports[k].get("type") == mine[k].cpp_type for k in mine), tag
+            assert entry.tag == leaves[tag].kind, tag
+    for el in _leaves_of(doc):
+        assert el.tag in kinds, f"<{el.tag}> is not declared in the TreeNodesModel"
+        ports = {p.get("name"): p.get("type") for p in model.find(f"*[@ID='{el.tag}']").findall("input_port")}
+        for key, value in el.attrib.items():
+            if key == "name":
+                continue
+            assert key in ports, f"<{el.tag} {key}=...> is not a port of its TreeNodesModel entry"
+            kind = ports[key]
+            if kind == "bool":
+                assert value in ("true", "false"), (el.tag, key, value)
+            elif kind == "int":
+                int(value)
+            elif kind == "double":
+                float(value)
+    return kinds
+
+
+def _load_into_btcpp(text: str, leaves: dict[str, type]):
+    doc = ET.fromstring(text)
+    kinds = _check_against_model(doc, leaves)
+    for el in _leaves_of(doc):
+        for key in [k for k in el.attrib if k != "name"]:
+            del el.attrib[key]
+    factory = bt.BehaviorTreeFactory()
+    for tag, kind in kinds.items():
+        register = factory.register_simple_condition if kind == "Condition" else factory.register_simple_action
+        register(tag, lambda node: bt.NodeStatus.SUCCESS)
+    tree = factory.create_tree_from_text(ET.tostring(doc, encoding="unicode"))
+    return tree
+
+
+def _leaves_with_example() -> dict[str, type]:
+    import sys
+
+    sys.path.insert(0, str(ROOT / "examples" / "pps-example-plugin"))
+    try:
+        from pps_example_plugin.plugin import WaypointBudget
+    finally:
+        sys.path.pop(0)
+    return {**builtin_leaves(), "WaypointBudget": WaypointBudget}
+
+
+@pytest.mark.parametrize("which", sorted(BUILT_IN))
+def test_btcpp_loads_and_ticks_every_built_in_tree(which):
+    tree = _load_into_btcpp(tree_to_xml(BUILT_IN[which]()), builtin_leaves())
+    assert tree.tick_while_running() in (bt.NodeStatus.SUCCESS, bt.NodeStatus.FAILURE)
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_btcpp_loads_every_shipped_tree_file(path):
+    _load_into_btcpp(path.read_text(), _leaves_with_example())
+
+
+@pytest.mark.slow
+def test_btcpp_loads_every_tree_a_tiny_run_writes(tiny_run):
+    files = sorted((tiny_run / "trees").glob("*.xml"))
+    assert len(files) >= 10
+    for path in files:
+        _load_into_btcpp(path.read_text(), builtin_leaves())
+
+
+def test_the_control_nodes_load_in_btcpp_as_written():
+    text = """<root BTCPP_format="4" main_tree_to_execute="T">
+      <BehaviorTree ID="T">
+        <Sequence>
+          <ReactiveSequence><ObserveScene/></ReactiveSequence>
+          <SequenceWithMemory><ObserveScene/></SequenceWithMemory>
+          <Fallback><NeedsRetry/><Succeed/></Fallback>
+          <ReactiveFallback><NeedsRetry/><Succeed/></ReactiveFallback>
+          <Parallel success_count="1" failure_count="1"><ObserveScene/><Succeed/></Parallel>
+          <Inverter><ForceFailure><Succeed/></ForceFailure></Inverter>
+          <ForceSuccess><NeedsRetry/></ForceSuccess>
+          <RetryUntilSuccessful num_attempts="2"><Succeed/></RetryUntilSuccessful>
+          <Repeat num_cycles="2"><Succeed/></Repeat>
+          <ForceSuccess><KeepRunningUntilFailure><AlwaysFailure/></KeepRunningUntilFailure></ForceSuccess>
+          <SubTree ID="U"/>
+        </Sequence>
+      </BehaviorTree>
+      <BehaviorTree ID="U"><AlwaysSuccess/></BehaviorTree>
+      <TreeNodesModel>
+        <Action ID="ObserveScene"/><Action ID="Succeed"/><Condition ID="NeedsRetry"/>
+      </TreeNodesModel>
+    </root>"""
+    tree = _load_into_btcpp(text, builtin_leaves())
+    assert tree.tick_while_running() == bt.NodeStatus.SUCCESS
+    assert set(CONTROLS) <= {el.tag for el in ET.fromstring(text).iter()}  # every one of them
+
+
+def test_every_leaf_declares_typed_documented_ports_and_blackboard_keys():
+    from actions.behaviours import BLACKBOARD
+
+    for tag, cls in builtin_leaves().items():
+        assert issubclass(cls, Leaf) and cls.kind in ("Action", "Condition"), tag
+        for key in (*cls.reads, *cls.writes):
+            assert key in BLACKBOARD, f"{tag} uses /trial/{key}, which BLACKBOARD does not describe"
+        for name, port in cls.ports_of().items():
+            assert port.doc and port.cpp_type in ("std::string", "bool", "int", "double"), (tag, name)
