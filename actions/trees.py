@@ -136,6 +136,53 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
 
 
 MAX_TICKS = 100_000
+
+#: A status as one letter of a tick trace.
+STATUS_LETTERS = {py_trees.common.Status.SUCCESS: "S", py_trees.common.Status.FAILURE: "F",
+                  py_trees.common.Status.RUNNING: "R", py_trees.common.Status.INVALID: "I"}
+
+
+class TickTrace(py_trees.visitors.VisitorBase):
+    """What each node of a tree returned, tick by tick, kept compactly for a trial's record.
+
+    :meth:`as_record` gives ``{"ticks": N, "nodes": [[depth, name, statuses], ...]}``: every node
+    that ran, in the tree's order from the root down (depth 0 the root), ``statuses`` its results
+    in the ticks it ran, run-length coded: ``"R*12,S"`` is RUNNING in twelve ticks, then SUCCESS.
+    A retry shows as a leaf that ran more than once (``"S,S"``), a fallback taken as a first child
+    that failed before its sibling ran, a guard that fired as the guard's SUCCESS."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour):
+        super().__init__(full=False)
+        self.order: list[tuple[int, py_trees.behaviour.Behaviour]] = []
+
+        def walk(node, depth):
+            self.order.append((depth, node))
+            for child in node.children:
+                walk(child, depth + 1)
+
+        walk(root, 0)
+        self.runs: dict = {node.id: [] for _, node in self.order}
+        self.ticks = 0
+        self._this_tick: dict = {}
+
+    def run(self, behaviour: py_trees.behaviour.Behaviour) -> None:
+        self._this_tick[behaviour.id] = behaviour.status
+
+    def end_tick(self) -> None:
+        self.ticks += 1
+        for node_id, status in self._this_tick.items():
+            runs = self.runs.setdefault(node_id, [])
+            letter = STATUS_LETTERS[status]
+            if runs and runs[-1][0] == letter:
+                runs[-1][1] += 1
+            else:
+                runs.append([letter, 1])
+        self._this_tick = {}
+
+    def as_record(self) -> dict:
+        nodes = [[depth, node.name, ",".join(f"{s}*{n}" if n > 1 else s for s, n in self.runs[node.id])]
+                 for depth, node in self.order if self.runs[node.id]]
+        return {"ticks": self.ticks, "nodes": nodes}
 """A trial's tree that has not finished after this many ticks is an error (a leaf that never
 stops returning RUNNING)."""
 
@@ -146,9 +193,12 @@ def run_tree(root: py_trees.behaviour.Behaviour, services: Services) -> dict:
     py_trees.blackboard.Blackboard.storage.clear()
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(services=services)
+    tracer = TickTrace(root)
+    tree.visitors.append(tracer)
     done = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
     for _ in range(MAX_TICKS):
         tree.tick()
+        tracer.end_tick()
         if root.status in done:
             break
     else:
@@ -158,6 +208,7 @@ def run_tree(root: py_trees.behaviour.Behaviour, services: Services) -> dict:
     out = {k[len(b.NS):]: v for k, v in py_trees.blackboard.Blackboard.storage.items()
            if k.startswith(b.NS)}
     out["status"] = root.status.value
+    out["trace"] = tracer.as_record()
     out["failed_at"] = None
     if root.status == py_trees.common.Status.FAILURE:
         node = failed_leaf(root)

@@ -39,6 +39,7 @@ def write_report(run_dir: Path, plugins=None, damages: list | None = None) -> Pa
         lines.append(f"| {stage} | {flat} |")
     lines.append("")
     lines += stage_reports(run_dir, _stage_specs(cfg) if started else [], plugins)
+    lines += trace_section(run_dir, [s["name"] for s in _stage_specs(cfg)] if started else [])
     out = run_dir / "report.md"
     out.write_text("\n".join(lines) + "\n")
     return out
@@ -112,3 +113,66 @@ def format_figure(key: str, v, trials: int | None = None) -> str:
             text += f" ({100 * lo:.0f}–{100 * hi:.0f})"
         return text
     return str(v)
+
+
+#: The colour of a node in a drawn tick trace, by the last status it returned.
+TRACE_COLOURS = {"S": "#4caf50", "F": "#e53935", "R": "#ffb300", "I": "#9e9e9e"}
+
+
+def chosen_trace(run_dir: Path, names: list[str]) -> tuple[str, dict] | None:
+    """The trial whose tree the report draws: in the last stage whose records have tick traces,
+    its first grasp (by the agent's verdict), else its first trial whose tree failed, else its
+    first trial.  (stage, record) or None."""
+    from ppsframework.records import read_records
+    from ppsframework.rundir import records_path
+
+    for name in reversed(names):
+        records = [r for r in read_records(records_path(run_dir, name)) if "trace" in r]
+        if records:
+            pick = next((r for r in records if (r.get("observed") or {}).get("outcome") == "grasp"), None) or \
+                next((r for r in records if r.get("status") == "FAILURE"), None) or records[0]
+            return name, pick
+    return None
+
+
+def draw_trace(trace: dict, title: str, path: Path) -> Path:
+    """One trial's tree as it ran: each node indented by its depth, coloured by the last status it
+    returned (green SUCCESS, red FAILURE, amber RUNNING when the tree ended, so halted), with its
+    statuses tick by tick, run-length coded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nodes = trace["nodes"]
+    fig, ax = plt.subplots(figsize=(9, 0.28 * len(nodes) + 0.9))
+    for row, (depth, name, statuses) in enumerate(nodes):
+        y = len(nodes) - row
+        last = statuses.split(",")[-1][0]
+        ax.text(0.02 + 0.03 * depth, y, name, va="center", fontsize=8,
+                bbox=dict(boxstyle="round,pad=0.25", fc=TRACE_COLOURS.get(last, "white"), ec="none", alpha=0.85))
+        ax.text(0.62, y, statuses, va="center", fontsize=7, family="monospace")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0.3, len(nodes) + 0.7)
+    ax.axis("off")
+    ax.set_title(title + f" ({trace['ticks']} ticks; S success, F failure, R running, *N in N ticks)", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trace_section(run_dir: Path, names: list[str]) -> list[str]:
+    """The report's drawing of one trial's tree as it ran (:func:`chosen_trace`)."""
+    chosen = chosen_trace(run_dir, names)
+    if chosen is None:
+        return []
+    name, rec = chosen
+    outcome = (rec.get("observed") or {}).get("outcome", "?")
+    rel = Path("figures") / f"trace_{name}_{rec.get('i', 0)}.png"
+    draw_trace(rec["trace"], f"{name}, trial {rec.get('i')}: {rec.get('status')}, the agent's verdict {outcome}",
+               run_dir / rel)
+    return ["## One trial's tree, tick by tick", "",
+            f"Trial {rec.get('i')} of {name} (status {rec.get('status')}, verdict {outcome}); every record holds "
+            "its `trace` (docs/extending.md, \"Reading a trace\").", "", f"![the tree of {name} trial {rec.get('i')}]({rel})", ""]

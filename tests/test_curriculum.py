@@ -477,3 +477,5 @@ def test_pps_report_rebuilds_from_records_and_graph(tiny_run, tmp_path):
     assert "graph_world.png" in report and "observe_bumps_iou.png" in report
     assert (d / "figures" / "babble_graph_image.png").exists()
     assert (d / "figures" / "reach_random_placements.png").exists()
+    assert "## One trial's tree, tick by tick" in report and "Trial 0 of grasp_test" in report
+    assert (d / "figures" / "trace_grasp_test_0.png").stat().st_size > 0

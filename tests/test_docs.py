@@ -33,7 +33,23 @@ EXAMPLES = _examples()
 
 def test_every_example_in_docs_is_tested_here():
     assert set(EXAMPLES) == {"DepthGap", "BumpRateParams", "create_my_reach", "StopAfter", "grasp_from_file",
-                             "LargeObjectsParams", "NarrowBaxterParams"}
+                             "nodes_that_failed", "LargeObjectsParams", "NarrowBaxterParams"}
+
+
+def test_trace_example_reads_the_nodes_that_failed(tmp_path):
+    from actions.trees import TickTrace
+    import py_trees
+
+    root = py_trees.composites.Selector("Pick", memory=False, children=[
+        py_trees.behaviours.Failure("First"), py_trees.behaviours.Success("Second")])
+    tracer = TickTrace(root)
+    root.tick_once()
+    for node in root.iterate():
+        tracer.run(node)
+    tracer.end_tick()
+    (tmp_path / "records").mkdir()
+    (tmp_path / "records" / "s.jsonl").write_text(json.dumps({"i": 0, "trace": tracer.as_record()}) + "\n")
+    assert EXAMPLES["nodes_that_failed"]["nodes_that_failed"](tmp_path, "s", 0) == ["First"]
 
 
 def test_feature_example_is_evaluated_with_the_built_in_features():

@@ -109,6 +109,17 @@ def test_occlusion_is_retried_and_a_later_bump_is_seen_at_the_final_node(graph):
     assert out["result"]["bump_any"] and out["result"]["bump_final"] and out["result"]["iou"] == 0.0
     assert out["result"]["outcome"] == "bump", "no reflex: a bump, not a Palmar bump"
     assert [c[0] for c in agent.calls] == ["forward", "back", "forward", "back"]
+    # the tick trace shows the retry: NeedsRetry said yes once, the resumed pass and the second
+    # return ran, each node's statuses in the ticks it ran
+    trace = {name: (depth, statuses) for depth, name, statuses in out["trace"]["nodes"]}
+    assert out["trace"]["nodes"][0][:2] == [0, root.name]
+    assert trace["NeedsRetry"][1].startswith("S") and trace["ResumeForward"][1].endswith("S")
+    assert trace["ReturnHomeAgain"][1].endswith("S") and trace["ObserveOutcomeAgain"][1] == "S"
+    assert trace["ResumeForward"][0] > trace["RetryIfOccluded"][0] > 0
+    ticks = sum(int(run.split("*")[1]) if "*" in run else 1 for run in trace[root.name][1].split(","))
+    assert ticks == out["trace"]["ticks"]  # the root ran in every tick
+    probe_trace = {name for _, name, _ in probe["trace"]["nodes"]}
+    assert "ResumeForward" not in probe_trace  # without an occlusion the retry never ran
 
 
 def test_a_miss_is_a_miss(graph):

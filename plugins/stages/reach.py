@@ -61,7 +61,7 @@ def explore_trajectory(ctx: StageContext, i: int, n_blocks: int, watch) -> dict:
     return jsonable({"i": i, "placement": placement.xy, "plan": out.get("plan", {}),
                      "forward": out.get("forward"),
                      "objects": [encode_rep(o) for o in out.get("objects", {}).values()],
-                     "observed": {"ious": out["outcome"]["ious"]}, "truth": truth})
+                     "observed": {"ious": out["outcome"]["ious"]}, "truth": truth, "trace": out["trace"]})
 
 
 class ObserveBumpsStage(Stage):

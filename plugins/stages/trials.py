@@ -123,7 +123,7 @@ def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, ape
               if target is not None and label != target.label] if len(place.xy) > 1 else []
     rec = TrialRecord(i, place.xy, aperture, out["status"], out["failed_at"], plan, out.get("candidate_group"),
                       encode_rep(target), dict(out.get("forward") or {}), out.get("grasp_check"), observed, truth,
-                      {"obstacles": others} if others else {})
+                      {**({"obstacles": others} if others else {}), "trace": out["trace"]})
     frames = None
     if observed.outcome == "grasp":
         frames = {"forward": np.array(out.get("forward_frames") or []),
