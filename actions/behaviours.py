@@ -52,6 +52,7 @@ BLACKBOARD = {
     "returned": "what the return did, with the percepts P'' at each node when watched",
     "outcome": "each object's IOU at home after the motion, and the learned detector's bumps",
     "grasp_check": "the grasp check: did the target move with the hand all the way home (held)",
+    "choice_notes": "what the candidate filters did, for the chooser's plan (short_g_dropped)",
     "result": "the agent's verdict: bump_any, bump_final, iou, palmar_bump, grasp, outcome",
 }
 
@@ -922,89 +923,81 @@ COSINE_BAND = 0.25
 step of the cosine table (``plugins.stages.grasp.COS_VALUES``)."""
 
 TIE_BREAKS = ("cosine", "longest_g")
-"""How ChooseByCosine picks among the candidates: ``cosine``, the one whose C(g_f, o) is
+"""How the cosine choice picks among the candidates (``actions.trees.choose_by_cosine``): ``cosine``, the one whose C(g_f, o) is
 nearest the rule (the paper); ``longest_g``, among those whose cosine lies within the rule's
 ``band`` (the cosine table's own bin), the one whose gripper vector is longest in the image."""
 
 
-class ChooseByCosine(Leaf):
-    """n_f: the candidate whose gripper vector makes the learned cosine with the target's major
-    axis o (the paper: |C(g_f, o)| minimal, i.e. fingers across the block), limited to
-    candidates within the learned final-motion length when one was learned.  With the learned
-    tie-break ``longest_g`` (see ``TIE_BREAKS``) the choice within the rule's band goes to the
-    gripper vector seen longest in (u, v): g's disparity part is a difference of mean disparities
-    of two overlapping masks and its image part is the better measured one, so a short image
-    vector is one the cosine cannot be trusted on (a gripper pointing along the line of sight).
+class LimitFinalMotion(Leaf):
+    """Candidate filter: with a learned final-motion limit, only the candidates whose palm is seen
+    within that distance of the target's centre (u, v, d), while one is; without, all of them."""
 
-    ``near_examples`` (beyond the paper) goes, within the band, to the candidate whose pose (every
-    joint but the wrist roll) is nearest a past success's (the learned wrist examples): the
-    approach the agent has seen work, and the pose whose nearest example's roll is the most
-    likely to serve; ``near_band`` > 0 replaces the rule's band for that choice.  With learned
-    ``approaches_by_shape`` the cosine sought is the one learned on the object seen most like
-    the target (nearest major-axis vector o) instead of the rule's.  A learned ``along`` (the
-    rule's, or the shape's; beyond the paper) replaces the cosine: the candidate whose gripper
-    vector reaches furthest along it in the image (g_f's (u, v) projected on along's; the
-    disparity part is left out for the reason ``longest_g`` leaves it out).  A learned
-    ``min_gripper_length`` (beyond the paper) first leaves out the candidates whose gripper
-    vector is seen shorter than it in (u, v, d), while a longer one remains."""
-
-    reads = ("candidates", "target", "situation")
-    writes = ("final_node", "q_final", "plan")
-
-    ports = {"near_examples": Port(bool, False, "within the band, the candidate whose pose is nearest a "
-                                   "past success's (beyond the paper)"),
-             "near_band": Port(float, 0.0, "the band of near_examples' choice (0: the rule's own)", minimum=0.0)}
+    reads = ("candidates", "target")
+    writes = ("candidates",)
 
     def update(self) -> Status:
-        g = self.services.graph
+        limit = self.services.learned.final_motion_limit
+        if limit:
+            cand = np.asarray(self.get("candidates"))
+            near = cand[self.services.graph.centre_distances(self.get("target").centre)[cand] < limit]
+            if len(near):
+                self.set("candidates", near)
+        return Status.SUCCESS
+
+
+class DropShortGrippers(Leaf):
+    """Candidate filter (beyond the paper): with a learned ``min_gripper_length``, the candidates
+    whose gripper vector is seen shorter than it in (u, v, d) are left out while a longer one
+    remains, a foreshortened gripper's cosine saying little; the plan records how many."""
+
+    reads = ("candidates",)
+    writes = ("candidates", "choice_notes")
+
+    def update(self) -> Status:
+        shortest = self.services.learned.min_gripper_length
+        if shortest:
+            cand = np.asarray(self.get("candidates"))
+            long = cand[np.linalg.norm(self.services.graph.g[cand].astype(float), axis=1) >= shortest]
+            self.set("choice_notes", {"short_g_dropped": int(len(cand) - len(long)) if len(long) else 0})
+            if len(long):
+                self.set("candidates", long)
+        return Status.SUCCESS
+
+
+class _CosineChooser(Leaf):
+    """What the cosine choosers share: the cosine C(g, o) of every candidate with the target's
+    major axis, the cosine sought (the rule's, or with learned ``approaches_by_shape`` the one
+    learned on the object seen most like the target), the learned ``along``, and the plan a
+    choice writes."""
+
+    reads = ("candidates", "target", "situation", "choice_notes")
+    writes = ("final_node", "q_final", "plan")
+
+    def rule(self):
         rule = self.services.learned.approach
         if rule is None:
             raise LookupError(f"{self.name}: no approach rule learned (the stage's approach_from)")
+        if rule.tie_break not in TIE_BREAKS:
+            raise ValueError(f"learned approach tie_break = {rule.tie_break!r}; allowed: {', '.join(TIE_BREAKS)}")
+        return rule
+
+    def scored(self):
+        """(candidates, their cosines, |cosine - sought|, along or None, the shape's plan fields)."""
+        g, rule = self.services.graph, self.rule()
         cand = np.asarray(self.get("candidates"))
-        t = self.get("target")
-        limit = self.services.learned.final_motion_limit
-        if limit:
-            near = cand[g.centre_distances(t.centre)[cand] < limit]
-            cand = near if len(near) else cand
-        shortest, short = self.services.learned.min_gripper_length, {}
-        if shortest:  # a gripper seen foreshortened: its cosine says little (beyond the paper)
-            long = cand[np.linalg.norm(g.g[cand].astype(float), axis=1) >= shortest]
-            short = {"short_g_dropped": int(len(cand) - len(long)) if len(long) else 0}
-            cand = long if len(long) else cand
-        o = t.o
+        o = self.get("target").o
         cos = np.array([cosine(g.g[n], o) for n in cand])
         wanted, along, shaped = rule.cosine, rule.along, {}
         by_shape = self.services.learned.approaches_by_shape
         if by_shape:  # the approach learned on the object seen most like this one (beyond the paper)
             e = min(by_shape, key=lambda a: float(np.linalg.norm(a.o - np.asarray(o, float))))
             wanted, along, shaped = e.cosine, e.along, {"cos_rule": e.cosine, "approach_shape": e.name}
-        score = np.abs(cos - wanted)
-        k = int(np.argmin(score))
-        tie = rule.tie_break
-        if tie not in TIE_BREAKS:
-            raise ValueError(f"learned approach tie_break = {tie!r}; allowed: {', '.join(TIE_BREAKS)}")
-        if along is not None:  # the gripper vector reaching furthest along the learned one, in (u, v)
-            uv = np.asarray(along, float)[:2]
-            reach = g.g[cand, :2].astype(float) @ (uv / np.linalg.norm(uv))
-            k = int(np.argmax(np.where(np.isfinite(reach), reach, -np.inf)))
-            tie, shaped = "along", {**shaped, "along_reach": float(reach[k])}
-        elif tie == "longest_g":
-            inside = np.nonzero(score <= rule.band)[0]
-            if len(inside):
-                k = int(inside[np.argmax(np.linalg.norm(g.g[cand[inside], :2].astype(float), axis=1))])
-        near = {}
-        examples = self.services.learned.wrist_examples
-        if self.near_examples and examples and along is None:
-            band = self.near_band or (rule.band if rule.band is not None else COSINE_BAND)
-            inside = np.nonzero(score <= band)[0]
-            if len(inside):
-                info = self.services.agent.info
-                qs = info.without_wrist(np.array([e.q for e in examples], float))
-                d = np.linalg.norm(info.without_wrist(g.q[cand[inside]].astype(float))[:, None, :] - qs[None],
-                                   axis=2).min(axis=1)
-                k = int(inside[int(np.argmin(d))])
-                tie, near = "near_examples", {"example_distance": float(d.min())}
+        return cand, cos, np.abs(cos - wanted), along, shaped
+
+    def choose(self, cand, cos, k: int, tie: str, near: dict, shaped: dict) -> Status:
+        g = self.services.graph
         nf = int(cand[k])
+        short = self.get("choice_notes") if self.has("choice_notes") else {}
         plan = {"selection": "cosine", "final_node": nf, "cos_gf_o": float(cos[k]), "tie_break": tie, **near, **shaped,
                 **short,
                 "g_f_image_length": float(np.linalg.norm(g.g[nf, :2])),
@@ -1013,7 +1006,77 @@ class ChooseByCosine(Leaf):
         self.set("final_node", nf)
         self.set("q_final", g.q[nf].copy())
         self.set("plan", plan)
+        self.feedback_message = f"n_f {nf} ({tie})"
         return Status.SUCCESS
+
+
+class ChooseAlong(_CosineChooser):
+    """Chooser (beyond the paper): with a learned ``along`` (the rule's, or the shape's), the
+    candidate whose gripper vector reaches furthest along it in the image (g_f's (u, v) projected
+    on along's; the disparity part is left out, as ``longest_g`` leaves it out).  FAILURE when no
+    along is learned, so that the next chooser decides."""
+
+    def update(self) -> Status:
+        cand, cos, _score, along, shaped = self.scored()
+        if along is None:
+            return Status.FAILURE
+        uv = np.asarray(along, float)[:2]
+        reach = self.services.graph.g[cand, :2].astype(float) @ (uv / np.linalg.norm(uv))
+        k = int(np.argmax(np.where(np.isfinite(reach), reach, -np.inf)))
+        return self.choose(cand, cos, k, "along", {}, {**shaped, "along_reach": float(reach[k])})
+
+
+class ChooseNearExample(_CosineChooser):
+    """Chooser (beyond the paper): among the candidates whose cosine lies within ``band`` of the
+    one sought (0: the rule's band), the one whose pose (every joint but the wrist roll) is nearest
+    a past success's (the learned wrist examples): the approach the agent has seen work, and the
+    pose whose nearest example's roll is the most likely to serve.  FAILURE with no example or no
+    candidate in the band."""
+
+    ports = {"band": Port(float, 0.0, "the band about the cosine sought (0: the rule's own)", minimum=0.0)}
+
+    def update(self) -> Status:
+        rule = self.rule()
+        examples = self.services.learned.wrist_examples
+        if not examples:
+            return Status.FAILURE
+        cand, cos, score, _along, shaped = self.scored()
+        inside = np.nonzero(score <= (self.band or (rule.band if rule.band is not None else COSINE_BAND)))[0]
+        if not len(inside):
+            return Status.FAILURE
+        g, info = self.services.graph, self.services.agent.info
+        qs = info.without_wrist(np.array([e.q for e in examples], float))
+        d = np.linalg.norm(info.without_wrist(g.q[cand[inside]].astype(float))[:, None, :] - qs[None], axis=2).min(axis=1)
+        k = int(inside[int(np.argmin(d))])
+        return self.choose(cand, cos, k, "near_examples", {"example_distance": float(d.min())}, shaped)
+
+
+class ChooseLongestG(_CosineChooser):
+    """Chooser: with the learned tie-break ``longest_g``, among the candidates whose cosine lies
+    within the rule's band, the gripper vector seen longest in (u, v): g's disparity part is a
+    difference of mean disparities of two overlapping masks and its image part the better
+    measured one, so a short image vector is one the cosine cannot be trusted on (a gripper
+    pointing along the line of sight).  FAILURE with another tie-break or none in the band."""
+
+    def update(self) -> Status:
+        rule = self.rule()
+        if rule.tie_break != "longest_g":
+            return Status.FAILURE
+        cand, cos, score, _along, shaped = self.scored()
+        inside = np.nonzero(score <= rule.band)[0]
+        if not len(inside):
+            return Status.FAILURE
+        k = int(inside[np.argmax(np.linalg.norm(self.services.graph.g[cand[inside], :2].astype(float), axis=1))])
+        return self.choose(cand, cos, k, "longest_g", {}, shaped)
+
+
+class ChooseCosine(_CosineChooser):
+    """Chooser (the paper's): the candidate whose gripper vector makes the cosine sought with the
+    target's major axis o (the paper: |C(g_f, o)| minimal, i.e. fingers across the block)."""
+
+    def update(self) -> Status:
+        cand, cos, score, _along, shaped = self.scored()
+        return self.choose(cand, cos, int(np.argmin(score)), self.rule().tie_break, {}, shaped)
 
 
 class Preshape(Leaf):

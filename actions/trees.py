@@ -37,6 +37,20 @@ def retry_if_occluded(max_retries: int, prefix: str = "") -> py_trees.behaviour.
     return py_trees.decorators.Repeat(prefix + "RetryIfOccluded", child=maybe, num_success=max_retries)
 
 
+def choose_by_cosine(near_examples: bool = False, near_band: float = 0.0) -> py_trees.behaviour.Behaviour:
+    """n_f by the learned approach: the candidate filters (the final-motion limit, the shortest
+    gripper worth choosing), then the first chooser that applies: the learned ``along``, with
+    ``near_examples`` the pose nearest a past success within the band (``near_band``; 0: the
+    rule's), the learned tie-break ``longest_g`` within the rule's band, and last the paper's
+    cosine."""
+    choosers = [b.ChooseAlong("ChooseAlong"),
+                *([b.ChooseNearExample("ChooseNearExample", band=near_band)] if near_examples else []),
+                b.ChooseLongestG("ChooseLongestG"), b.ChooseCosine("ChooseCosine")]
+    return py_trees.composites.Sequence("ChooseByCosine", memory=True, children=[
+        b.LimitFinalMotion("LimitFinalMotion"), b.DropShortGrippers("DropShortGrippers"),
+        py_trees.composites.Selector("ChooseAmongCandidates", memory=True, children=choosers)])
+
+
 def create_explore_tree() -> py_trees.behaviour.Behaviour:
     """Observe the blocks, go to a random node by the shortest path, stop on a change, return,
     compare masks (the observe_bumps procedure)."""
@@ -120,7 +134,7 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
     children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label),
                 b.SelectCandidates("SelectCandidates"),
                 *([b.AvoidObstacles("AvoidObstacles")] if avoid_obstacles else []),
-                b.ChooseByCosine("ChooseByCosine", near_examples=near_examples, near_band=near_band) if approach == "cosine"
+                choose_by_cosine(near_examples, near_band) if approach == "cosine"
                 else b.ChooseFinalNode("ChooseByFeature", mode="feature")]
     if offset:
         children.append(b.OffsetTarget("OffsetTarget"))

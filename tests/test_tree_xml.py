@@ -77,7 +77,7 @@ def test_unnamed_nodes_are_named_by_their_tag_not_at_random(tmp_path):
     ('<ChooseFinalNode mode="closest"/>', r"tree\.xml:7: <ChooseFinalNode> at Look/Sequence/ChooseFinalNode: "
                                           r"attribute mode = 'closest'; allowed: random, random_candidate, feature"),
     ('<PlanPath avoid_target="yes"/>', r"attribute avoid_target = 'yes'; allowed: true, false"),
-    ('<ChooseByCosine near_band="-1"/>', r"attribute near_band = -1\.0; allowed: >= 0$"),
+    ('<ChooseNearExample band="-1"/>', r"attribute band = -1\.0; allowed: >= 0$"),
     ('<RetryUntilSuccessful num_attempts="two"><ObserveScene/></RetryUntilSuccessful>',
      r"<RetryUntilSuccessful> at Look/Sequence/RetryUntilSuccessful: attribute num_attempts = 'two'; allowed: an integer"),
     ('<RetryUntilSuccessful><ObserveScene/></RetryUntilSuccessful>', r"attribute num_attempts is required"),

@@ -335,12 +335,29 @@ def _write_blackboard(values: dict) -> None:
         setter.set(NS + key, value)
 
 
+class _Choice:
+    """``actions.trees.choose_by_cosine`` (its filters and choosers), set up and ticked as one
+    leaf is."""
+
+    def __init__(self, **kwargs):
+        from actions.trees import choose_by_cosine
+
+        self.root = choose_by_cosine(**kwargs)
+
+    def setup(self, services):
+        for node in self.root.iterate():
+            node.setup(services=services) if hasattr(node, "services") else node.setup()
+
+    def tick_once(self):
+        self.root.tick_once()
+
+
 def test_grasp_tree_factory_options():
     from actions.trees import create_grasp_tree
 
     names = [n.name for n in create_grasp_tree("cosine", preshape=True, wrist=True, offset=True).iterate()]
-    for leaf in ("ChooseByCosine", "OffsetTarget", "CorrectWithJacobian", "WristFromExamples", "Preshape",
-                 "CheckGrasp", "Classify"):
+    for leaf in ("ChooseByCosine", "LimitFinalMotion", "DropShortGrippers", "ChooseLongestG", "ChooseCosine",
+                 "OffsetTarget", "CorrectWithJacobian", "WristFromExamples", "Preshape", "CheckGrasp", "Classify"):
         assert leaf in names
     plain = [n.name for n in create_grasp_tree("nearest", preshape=False).iterate()]
     assert "Preshape" not in plain and "ChooseByFeature" in plain
@@ -463,7 +480,7 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     g, nodes, target, situation = _three_candidates(graph)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
     approach = {"g_f~o": -1.0} if tie == "cosine" else {"g_f~o": -1.0, "tie_break": tie, "band": band}
-    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf = _Choice()
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": approach}))
     leaf.tick_once()
     plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
@@ -480,7 +497,7 @@ def test_a_learned_shortest_gripper_leaves_the_shorter_candidates_out_while_a_lo
     g, nodes, target, situation = _three_candidates(graph)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
     learned = {"approach": {"g_f~o": -1.0}, **({"min_gripper_length": shortest} if shortest else {})}
-    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf = _Choice()
     leaf.setup(services=_services(ScriptedAgent(), g, learned))
     leaf.tick_once()
     plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
@@ -499,7 +516,7 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
         q = g.q[example_at].astype(float).copy()
         q[-1] += 2.0  # the roll does not count
         _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-        leaf = b.ChooseByCosine("ChooseByCosine", near_examples=True)
+        leaf = _Choice(near_examples=True)
         leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0},
                                                            "wrist_examples": [{"q": q.tolist(), "wrist": 0.5}]}))
         leaf.tick_once()
@@ -510,16 +527,16 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
         assert np.isclose(plan["example_distance"], d)
     # a band wide enough for node 30 (|C + 1| = 0.79): the success's own pose
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-    leaf = b.ChooseByCosine("ChooseByCosine", near_examples=True, near_band=0.8)
+    leaf = _Choice(near_examples=True, near_band=0.8)
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0},
                                                        "wrist_examples": [{"q": g.q[30].tolist(), "wrist": 0.5}]}))
     leaf.tick_once()
     assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 30
-    with pytest.raises(ValueError, match=r"near_band = -0.1; allowed: >= 0"):
-        b.ChooseByCosine("ChooseByCosine", near_examples=True, near_band=-0.1)
+    with pytest.raises(ValueError, match=r"ChooseNearExample.band = -0.1; allowed: >= 0"):
+        _Choice(near_examples=True, near_band=-0.1)
     # no examples yet: the learned choice (here the paper's)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-    leaf = b.ChooseByCosine("ChooseByCosine", near_examples=True)
+    leaf = _Choice(near_examples=True)
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0}}))
     leaf.tick_once()
     assert py_trees.blackboard.Blackboard.storage[b.NS + "plan"]["tie_break"] == "cosine"
@@ -541,7 +558,7 @@ def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching
                                                       {"name": "upright", "o": [0.0, -10.0, 9.0], "g_f~o": -1.0}]},
                              30)):
         _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-        leaf = b.ChooseByCosine("ChooseByCosine")
+        leaf = _Choice()
         leaf.setup(services=_services(ScriptedAgent(), g, learned))
         leaf.tick_once()
         plan = py_trees.blackboard.Blackboard.storage[b.NS + "plan"]
@@ -551,7 +568,7 @@ def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching
         assert np.isclose(plan["along_reach"], g.g[chosen, :2].astype(float) @ along[:2] / np.linalg.norm(along[:2]))
     # the shape entry without along keeps its cosine: the upright entry's -1 picks node 10
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf = _Choice()
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "along": [1.0, 0.0, 0.0]},
                                                        "approaches_by_shape": [{"name": "upright", "o": [0.0, -10.0, 0.0],
                                                                                 "g_f~o": -1.0}]}))
@@ -560,7 +577,7 @@ def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching
     # in the image only: a disparity part however long does not count (node 10's 100 px)
     g.g[10, 2] = 100.0
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf = _Choice()
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "along": [0.0, 1.0, 1.0]}}))
     leaf.tick_once()
     assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 20
@@ -585,7 +602,7 @@ def test_an_unknown_tie_break_is_named():
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.array([72.5, 54.5, 2.0]),
                        np.array([0.0, -10.0, 0.0]))
     _write_blackboard({"candidates": np.arange(5), "target": target, "situation": None})  # fails first
-    leaf = b.ChooseByCosine("ChooseByCosine")
+    leaf = _Choice()
     leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0, "tie_break": "tallest"}}))
     with pytest.raises(ValueError, match="tie_break = 'tallest'; allowed: cosine, longest_g"):
         leaf.tick_once()
@@ -767,7 +784,7 @@ def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
                             (({"name": "lying", "o": [-8.0, 0.0, -5.0], "g_f~o": 0.0},
                               {"name": "upright", "o": [0.0, -10.0, 1.0], "g_f~o": -1.0}), 10)):
         _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
-        leaf = b.ChooseByCosine("ChooseByCosine")
+        leaf = _Choice()
         leaf.setup(services=_services(ScriptedAgent(), g, {"approach": {"g_f~o": -1.0},
                                                            "approaches_by_shape": list(entries)}))
         leaf.tick_once()
