@@ -216,6 +216,7 @@ class GroundTruth:
     blocks: list[BlockTruth] = field(default_factory=list)
     masks: dict[str, np.ndarray] = field(default_factory=dict)  # segmentation of the last image
     table_corners: np.ndarray | None = None  # (4, 3) corners of the table top, world metres
+    joints: dict = field(default_factory=dict)  # each arm and finger joint: (position, lower, upper)
 
 
 class Body(abc.ABC):

@@ -162,6 +162,35 @@ def test_is_safe_accepts_rest_and_names_its_reasons(at_rest):
     assert body.is_safe(beyond).reason == "joint_limit"
 
 
+def _joints_within_limits(body: Body, when: str, tol: float = 1e-3) -> None:
+    """Every arm and finger joint within its limits (the body's ground truth, as the experimenter
+    reads it), naming the joint, where it is, its limits and ``when``."""
+    joints = body.ground_truth().joints
+    assert joints, f"{body.info.name}: ground_truth().joints is empty; a body reports every arm and finger joint"
+    bad = [f"{n} = {q:.4f} outside [{lo:.4f}, {hi:.4f}]" for n, (q, lo, hi) in joints.items()
+           if not lo - tol <= q <= hi + tol]
+    assert not bad, f"{body.info.name} {when}: " + "; ".join(bad)
+
+
+def test_every_joint_stays_within_its_limits_after_free_and_simulated_motions(at_rest):
+    """After a reset, after a motion whose segments the body may move freely (no contact
+    possible), at every aperture, and after a motion among placed objects (simulated), every arm
+    and finger joint is within its limits: a finger written with the wrong sign shows here."""
+    body = at_rest
+    _joints_within_limits(body, "after reset_arm")
+    for k, aperture in enumerate((1.0, 0.5, 0.0)):
+        q = _safe_pose_near_rest(body, seed=10 + k)
+        motion = body.start_motion([q, body.info.rest_q], aperture)
+        while not motion.done:
+            event = motion.step()  # each waypoint reached ends a segment the body may have moved freely
+            _joints_within_limits(body, f"at waypoint {event.index} ({event.kind}) at aperture {aperture}")
+        _joints_within_limits(body, f"after the motion at aperture {aperture}")
+    body.reset_arm(aperture=1.0)
+    body.place_blocks(body.random_placements(np.random.default_rng(3), 1)[0])
+    body.move_through([_safe_pose_near_rest(body, seed=13, scale=0.15), body.info.rest_q], 1.0)
+    _joints_within_limits(body, "after a motion among placed objects")
+
+
 def test_bad_motor_commands_are_refused_naming_the_joint_or_the_aperture(at_rest):
     body, info = at_rest, at_rest.info
     for bad in (np.nan, info.limits[1, 1] + 1.0):
@@ -204,6 +233,9 @@ def test_the_reflex_closes_the_fingers_and_stops_the_arm(name):
         res = body.move_through([far, body.info.rest_q], 1.0, stop_on_reflex=True)
         assert res.reflex_fired and res.stopped_by == "reflex" and res.reached < 1
         assert body.senses().aperture < 0.5, "the fingers closed"
+        _joints_within_limits(body, "after the reflex closed the fingers")
+        body.move_through([body.info.rest_q], 1.0)
+        _joints_within_limits(body, "after the motion that followed the reflex")
     finally:
         body.close()
 

@@ -234,6 +234,7 @@ class SapienArmBody(Body):
         self._finger_idx = np.array([names.index(n) for n in lay.fingers])
         joints = {j.name: j for j in self._view_robot.get_active_joints()}
         limits = np.array([joints[n].get_limits()[0] for n in lay.arm], dtype=float)
+        self._joint_limits = {n: tuple(float(x) for x in joints[n].get_limits()[0]) for n in (*lay.arm, *lay.fingers)}
         self._velocity = _rated_velocities(lay.urdf, lay.arm)
         rest = np.asarray(params.rest_q, dtype=float)
         self.info = BodyInfo(lay.name, lay.arm, limits, rest, (params.width, params.height),
@@ -470,14 +471,19 @@ class SapienArmBody(Body):
         x = self._finger_target = aperture * self.layout.finger_open
         self._drive_fingers(x)
 
+    def _finger_positions(self, x: float) -> list[float]:
+        """The finger joints' positions for an opening ``x`` (m): ``sign * x`` each, by the
+        layout's ``finger_signs``.  The one mapping from opening to finger joints: every motion,
+        placement and drive target goes through it."""
+        return [x if sign > 0 else -x for sign in self.layout.finger_signs]
+
     def _drive_fingers(self, x: float) -> None:
-        for name, sign in zip(self.layout.fingers, self.layout.finger_signs):
-            self.joints[name].set_drive_target(x if sign > 0 else -x)
+        for name, target in zip(self.layout.fingers, self._finger_positions(x)):
+            self.joints[name].set_drive_target(target)
 
     def _finger_q(self, aperture: float) -> list[float]:
         """The finger joints' positions at ``aperture``."""
-        x = aperture * self.layout.finger_open
-        return [x if sign > 0 else -x for sign in self.layout.finger_signs]
+        return self._finger_positions(aperture * self.layout.finger_open)
 
     def _pad_faces(self, links) -> tuple[np.ndarray, np.ndarray]:
         """World points just inside the beam's emitter and receiver (pad inner faces)."""
@@ -689,7 +695,7 @@ class SapienArmBody(Body):
         their drive target."""
         full = np.asarray(self.robot.get_qpos(), dtype=float).copy()
         full[self._arm_idx] = goal
-        full[self._finger_idx] = [self._finger_target, -self._finger_target]
+        full[self._finger_idx] = self._finger_positions(self._finger_target)
         self.robot.set_qpos(full)
         self.robot.set_qvel(np.zeros_like(full))
         self._set_arm_velocity_targets(np.zeros(len(self.layout.arm)))
@@ -902,7 +908,11 @@ class SapienArmBody(Body):
         c, sz, z = p.table_center, p.table_size, self._table_top
         corners = np.array([[c[0] + dx * sz[0] / 2, c[1] + dy * sz[1] / 2, z]
                             for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners)
+        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
+        gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners,
+                         joints={n: (float(qpos[k]), *self._joint_limits[n])
+                                 for n, k in zip((*self.layout.arm, *self.layout.fingers),
+                                                 (*self._arm_idx, *self._finger_idx))})
         contacts = self.sim.get_contacts()
         left_tip = {self.links[n].entity.per_scene_id for n in self.layout.finger_links[0]}
         right_tip = {self.links[n].entity.per_scene_id for n in self.layout.finger_links[1]}
