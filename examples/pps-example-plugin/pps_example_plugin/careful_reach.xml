@@ -29,28 +29,28 @@
   <TreeNodesModel>
     <Action ID="CheckGrasp" />
     <Action ID="ChooseFinalNode">
-      <input_port name="mode" type="std::string" default="random">random: any node of the graph; random_candidate: any candidate; feature: the candidate the learned centre feature ranks first allowed: random, random_candidate, feature</input_port>
+      <input_port name="mode" type="std::string" default="random">random: any node of the graph; random_candidate: any candidate; feature: the candidate the learned centre feature ranks first; allowed: random, random_candidate, feature</input_port>
     </Action>
     <Action ID="ClassifyReach" />
     <Action ID="CorrectWithJacobian" />
     <Action ID="MoveForwardWatching">
-      <input_port name="resume" type="bool" default="false">first repeat the motion up to where the last pass stopped, ignoring changes allowed: true, false</input_port>
+      <input_port name="resume" type="bool" default="false">first repeat the motion up to where the last pass stopped, ignoring changes; allowed: true, false</input_port>
     </Action>
     <Action ID="ObserveOutcome" />
     <Action ID="ObserveScene" />
     <Action ID="PlanPath">
-      <input_port name="avoid_target" type="bool" default="false">leave out the non-final edges whose swept hand meets the target allowed: true, false</input_port>
-      <input_port name="avoid_obstacles" type="bool" default="false">leave out the edges whose swept hand meets another object seen at home (beyond the paper) allowed: true, false</input_port>
+      <input_port name="avoid_target" type="bool" default="false">leave out the non-final edges whose swept hand meets the target; allowed: true, false</input_port>
+      <input_port name="avoid_obstacles" type="bool" default="false">leave out the edges whose swept hand meets another object seen at home (beyond the paper); allowed: true, false</input_port>
     </Action>
     <Action ID="ReturnHome">
-      <input_port name="watch" type="bool" default="false">keep the percept P'' at every node of the return (for the grasp check) allowed: true, false</input_port>
+      <input_port name="watch" type="bool" default="false">keep the percept P'' at every node of the return (for the grasp check); allowed: true, false</input_port>
     </Action>
     <Action ID="SelectCandidates" />
     <Action ID="SelectTarget">
-      <input_port name="label" type="std::string">the label of the object to reach (left out: the largest object in view) allowed: text (or left out)</input_port>
+      <input_port name="label" type="std::string">the label of the object to reach (left out: the largest object in view); allowed: text (or left out)</input_port>
     </Action>
     <Action ID="StopArmOnReflex">
-      <input_port name="policy" type="std::string" default="learned">learned: stop as the agent learned to (none learned: as the body does); innate: as the body's reflex arc does allowed: learned, innate</input_port>
+      <input_port name="policy" type="std::string" default="learned">learned: stop as the agent learned to (none learned: as the body does); innate: as the body's reflex arc does; allowed: learned, innate</input_port>
     </Action>
     <Action ID="Succeed" />
     <Action ID="WaypointBudget">

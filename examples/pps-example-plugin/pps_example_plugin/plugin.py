@@ -7,6 +7,7 @@ import py_trees
 from py_trees.common import Status
 
 from actions import behaviours as b
+from actions.control import Parallel
 from actions.trees import act_and_classify
 from ppsframework.config import bounded
 from ppsframework.curriculum import Stage
@@ -49,8 +50,8 @@ def create_careful_reach(budget: int = 20) -> py_trees.behaviour.Behaviour:
     a forward motion that gives up after ``budget`` waypoints (a monitor in parallel with it)."""
     root = py_trees.composites.Sequence("CarefulReach", memory=True)
     move, back, *rest = act_and_classify(retries=0)
-    monitored = py_trees.composites.Parallel("MoveWithinBudget", policy=py_trees.common.ParallelPolicy.SuccessOnOne(),
-                                             children=[move, WaypointBudget("WaypointBudget", budget)])
+    monitored = Parallel("MoveWithinBudget", success_count=1, failure_count=1,
+                         children=[move, WaypointBudget("WaypointBudget", budget)])
     root.add_children([b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget"),
                        b.SelectCandidates("SelectCandidates"),
                        b.ChooseFinalNode("ChooseByFeature", mode="feature"),
