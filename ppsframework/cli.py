@@ -111,9 +111,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
 def look(cfg: DictConfig, run_dir: Path) -> dict:
     """``pps-look``: what the agent sees for the current config, as PNGs and numbers."""
     from ppsframework.look import write_look
-    from ppsframework.world import build_world
-
     from ppsframework.rundir import lock_run_dir
+    from ppsframework.world import build_world
 
     try:
         lock_run_dir(run_dir, allow_unlocked=bool(cfg.resume.allow_unlocked))
