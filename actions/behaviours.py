@@ -57,9 +57,10 @@ BLACKBOARD = {
 }
 
 
-def _did_you_mean(name: str, known) -> str:
+def did_you_mean(name: str, known) -> str:
+    """``"; did you mean 'x'?"`` for the known name nearest ``name``, or "" (for error messages)."""
     close = difflib.get_close_matches(name, list(known), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 _CPP_TYPES = {str: "std::string", bool: "bool", int: "int", float: "double"}
@@ -168,7 +169,7 @@ class Leaf(py_trees.behaviour.Behaviour):
         unknown = sorted(set(params) - set(specs))
         if unknown:
             raise PortError(f"{type(self).__name__}: unknown parameter(s) {', '.join(unknown)}"
-                            f"{_did_you_mean(unknown[0], specs)}; allowed: {', '.join(sorted(specs)) or 'none'}")
+                            f"{did_you_mean(unknown[0], specs)}; allowed: {', '.join(sorted(specs)) or 'none'}")
         for key, spec in specs.items():
             setattr(self, key, spec.check(f"{type(self).__name__}.{key}", params.get(key, spec.default)))
         self.bb = self.attach_blackboard_client(name=self.name)

@@ -36,7 +36,6 @@ so that records stay deterministic.  Files in py_trees' own dialect (``Sequence 
 """
 from __future__ import annotations
 
-import difflib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,7 +46,7 @@ import py_trees
 from py_trees import decorators as dec
 
 from actions import control
-from actions.behaviours import Leaf, Port, PortError
+from actions.behaviours import Leaf, Port, PortError, did_you_mean
 
 STRUCTURE = ("root", "BehaviorTree", "TreeNodesModel", "include")
 
@@ -143,11 +142,6 @@ def _parse(path: Path) -> tuple[ET.Element, dict[int, int]]:
     return top[0], lines
 
 
-def _did_you_mean(name: str, known) -> str:
-    close = difflib.get_close_matches(name, list(known), n=1)
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
 class _Reader:
     """One file's trees, built with every element checked and named as it goes."""
 
@@ -203,7 +197,7 @@ class _Reader:
             target = el.get("ID")
             if target not in self.trees:
                 raise TreeFileError(f"{self.where(el, here)}: no BehaviorTree with ID {target!r}; it has: "
-                                    f"{', '.join(map(str, self.trees))}{_did_you_mean(str(target), self.trees)}")
+                                    f"{', '.join(map(str, self.trees))}{did_you_mean(str(target), self.trees)}")
             if target in active:
                 raise TreeFileError(f"{self.where(el, here)}: SubTree {target!r} includes itself")
             return self._tree(target, active, f"{here}[{target}]")
@@ -220,7 +214,7 @@ class _Reader:
             return self._leaf(el, here, self.leaves[tag])
         if tag not in CONTROLS:
             known = sorted(self.leaves) + sorted(CONTROLS) + ["SubTree"]
-            raise TreeFileError(f"{self.where(el, here)} is not a known node{_did_you_mean(tag, known)}; allowed: "
+            raise TreeFileError(f"{self.where(el, here)} is not a known node{did_you_mean(tag, known)}; allowed: "
                                 f"{', '.join(known)}")
         spec = CONTROLS[tag]
         values = self._ports(el, here, spec.ports, spec.required)
@@ -236,7 +230,7 @@ class _Reader:
         unknown = sorted(set(given) - set(ports))
         if unknown:
             raise TreeFileError(f"{self.where(el, here)}: unknown attribute(s) {', '.join(unknown)}"
-                                f"{_did_you_mean(unknown[0], ports)}; allowed: "
+                                f"{did_you_mean(unknown[0], ports)}; allowed: "
                                 f"{', '.join(sorted(ports)) or 'none (only name)'}")
         missing = [k for k in required if k not in given]
         if missing:

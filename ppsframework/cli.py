@@ -283,7 +283,8 @@ def seeds_main(argv: list[str] | None = None) -> None:
     """``pps-seeds RUN_DIR...``: several runs (e.g. the seeds of a Hydra multirun) side by side."""
     import argparse
 
-    from ppsframework.seeds import write_seeds_report
+    from ppsframework.rundir import RunDirectoryError, writer
+    from ppsframework.seeds import find_runs, write_seeds_report
 
     ap = argparse.ArgumentParser(prog="pps-seeds", description="Runs of one curriculum side by side: "
                                  "each headline figure per run, mean, range and the paper's.")
@@ -296,22 +297,12 @@ def seeds_main(argv: list[str] | None = None) -> None:
                          "(default: grasp_test,grasp_eval), e.g. a practised policy's own")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     unseen = [x for x in (args.unseen or "").split(",") if x] or None
-    out = args.out
-    if out is None:
-        from ppsframework.seeds import find_runs
-
-        try:
-            found = find_runs(args.runs)
-        except FileNotFoundError as e:
-            print(f"pps-seeds: {e}", file=sys.stderr)
-            raise SystemExit(2)
-        parents = {d.resolve().parent for d in found}
-        out = parents.pop() if len(parents) == 1 else Path(".")
-    from ppsframework.rundir import RunDirectoryError, writer
-    from ppsframework.seeds import find_runs
-
     try:
-        for d in find_runs(args.runs):
+        found = find_runs(args.runs)
+        if args.out is None:
+            parents = {d.resolve().parent for d in found}
+        out = args.out or (parents.pop() if len(parents) == 1 else Path("."))
+        for d in found:
             who = writer(d)
             if who:
                 print(f"pps-seeds: {d} is being written now by {who}; its figures are those of the "

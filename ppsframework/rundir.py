@@ -376,8 +376,8 @@ def numbering_problem(raw: bytes) -> str | None:
     complete = raw[:raw.rfind(b"\n") + 1]  # a last line cut short is the trial in flight at a crash
     for k, line in enumerate(complete.splitlines()):
         m = _NUMBER.match(line)
-        if m is None:
-            return None if k == 0 else None if previous is None else \
+        if m is None:  # the first record unnumbered: a stage's own form, not judged
+            return None if previous is None else \
                 f"record {k} (line {k + 1}) has no number where record {k - 1} had i={previous}"
         i = int(m.group(1))
         if previous is not None and i != previous + 1:
