@@ -13,6 +13,7 @@ truth.
 """
 import difflib
 import inspect
+import sys
 import typing
 from dataclasses import dataclass
 from typing import Any
@@ -924,7 +925,7 @@ COSINE_BAND = 0.25
 step of the cosine table (``plugins.stages.grasp.COS_VALUES``)."""
 
 TIE_BREAKS = ("cosine", "longest_g")
-"""How the cosine choice picks among the candidates (``actions.trees.choose_by_cosine``): ``cosine``, the one whose C(g_f, o) is
+"""How the cosine choice picks among the candidates (``ChooseByCosine`` in ``actions/skills/common.xml``): ``cosine``, the one whose C(g_f, o) is
 nearest the rule (the paper); ``longest_g``, among those whose cosine lies within the rule's
 ``band`` (the cosine table's own bin), the one whose gripper vector is longest in the image."""
 
@@ -1171,3 +1172,10 @@ class OffsetTarget(Leaf):
         moved = replace(t, centre=t.centre + np.asarray(off, float) * length)
         self.set("target", moved)
         return Status.SUCCESS
+
+
+def leaf_classes() -> dict[str, type]:
+    """Every concrete leaf class of this module by class name (the built-in leaves)."""
+    abstract = (Leaf, MotionLeaf)
+    return {name: cls for name, cls in inspect.getmembers(sys.modules[__name__], inspect.isclass)
+            if issubclass(cls, Leaf) and cls not in abstract and cls.__module__ == __name__}

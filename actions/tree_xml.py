@@ -19,7 +19,7 @@ BehaviorTree.CPP v4                                    py_trees
 ``Inverter``                                           ``decorators.Inverter``
 ``ForceSuccess``, ``ForceFailure``                     ``FailureIsSuccess``, ``SuccessIsFailure``
 ``RetryUntilSuccessful num_attempts=``                 ``Retry(num_failures=num_attempts)``
-``Repeat num_cycles=``                                 ``Repeat(num_success=num_cycles)``
+``Repeat num_cycles=``                                 ``Repeat(num_success=num_cycles)`` (0: ``Success``)
 ``KeepRunningUntilFailure``                            ``SuccessIsRunning``
 ``AlwaysSuccess``, ``AlwaysFailure``                   ``behaviours.Success``, ``behaviours.Failure``
 ``SubTree ID=``                                        the tree of that ID, in place
@@ -28,11 +28,20 @@ BehaviorTree.CPP v4                                    py_trees
 Every other element is a registered leaf (``pps-plugins`` lists them), its attributes other than
 ``name`` its input ports (:class:`actions.behaviours.Port`): checked by type, range and choice
 when the file is read, before any trial, and an error names the file, line, node path,
-attribute and what is allowed, with the nearest known name for a misspelt one.  The leaves
-exchange data through the trial's blackboard (``/trial/``), not through ``{key}`` remappings.
-A node keeps the ``name`` the file gives it; one without gets its tag (numbered when repeated),
-so that records stay deterministic.  Files in py_trees' own dialect (``Sequence memory=``,
-``Parallel policy=``, ``Repeat num_success=``, ...) are refused naming the BT.CPP form.
+attribute and what is allowed, with the nearest known name for a misspelt one.
+
+A file is a skill with arguments, as BT.CPP's own files are: the ``<TreeNodesModel>`` declares a
+tree's arguments as a ``<SubTree ID=...>`` entry with its ``input_port`` elements, a port value
+``{key}`` is the argument ``key`` (BT.CPP reads it from the tree's blackboard), a ``SubTree``
+passes arguments on (``_autoremap="true"``, or ``key="{other}"`` / ``key="value"``), and
+``_skipIf="script"`` leaves a node out (``!preshape``, ``approach != 'cosine'``, ``a && b``).
+The arguments are fixed for a tree's life, so both are settled when the tree is built: a skipped
+node is not built at all, as BT.CPP would skip it at every tick.  ``<include path=...>`` reads
+another file's trees (relative to the including file).  The leaves exchange what they learn in a
+trial on its blackboard (``/trial/``), not through port remappings.  A node keeps the ``name``
+the file gives it; one without gets its tag (numbered when repeated), so that records stay
+deterministic.  Files in py_trees' own dialect (``Sequence memory=``, ``Parallel policy=``,
+``Repeat num_success=``, ...) are refused naming the BT.CPP form.
 """
 from __future__ import annotations
 
@@ -85,7 +94,8 @@ CONTROLS: dict[str, Control] = {
     "RetryUntilSuccessful": Control(lambda name, kids, a: dec.Retry(name, kids[0], a["num_attempts"]),
                                     {"num_attempts": _count("attempts before it fails (-1: no limit)")},
                                     children="one", required=("num_attempts",)),
-    "Repeat": Control(lambda name, kids, a: dec.Repeat(name, kids[0], a["num_cycles"]),
+    "Repeat": Control(lambda name, kids, a: dec.Repeat(name, kids[0], a["num_cycles"]) if a["num_cycles"]
+                      else py_trees.behaviours.Success(name),  # BT.CPP: 0 cycles succeed at once
                       {"num_cycles": _count("successes before it succeeds (-1: no limit)")},
                       children="one", required=("num_cycles",)),
     "AlwaysSuccess": Control(lambda name, kids, _: py_trees.behaviours.Success(name), children="none"),
@@ -142,23 +152,166 @@ def _parse(path: Path) -> tuple[ET.Element, dict[int, int]]:
     return top[0], lines
 
 
+#: The types a ``<TreeNodesModel>`` port may declare, as Python types.
+_MODEL_TYPES = {"bool": bool, "int": int, "double": float, "std::string": str}
+
+#: BT.CPP v4's pre- and post-condition attributes; only ``_skipIf`` is read, the others refused.
+_CONDITIONS = ("_skipIf", "_successIf", "_failureIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post")
+
+
+def _tokens(text: str) -> list[str]:
+    out, i = [], 0
+    while i < len(text):
+        c = text[i]
+        if c.isspace():
+            i += 1
+        elif text[i:i + 2] in ("==", "!=", "&&", "||", "<=", ">="):
+            out.append(text[i:i + 2])
+            i += 2
+        elif c in "!()<>":
+            out.append(c)
+            i += 1
+        elif c == "'":
+            j = text.find("'", i + 1)
+            if j < 0:
+                raise ValueError("a string is not closed")
+            out.append(text[i:j + 1])
+            i = j + 1
+        elif c.isalnum() or c in "_.-":
+            j = i
+            while j < len(text) and (text[j].isalnum() or text[j] in "_.-"):
+                j += 1
+            out.append(text[i:j])
+            i = j
+        else:
+            raise ValueError(f"{c!r} is not part of the scripts read here")
+    return out
+
+
+def evaluate_script(text: str, scope: dict):
+    """A BT.CPP script expression of the kind ``_skipIf`` holds, over the tree's arguments:
+    names, 'strings', numbers, true / false, ``!``, ``== != < > <= >=``, ``&&``, ``||`` and
+    parentheses.  A ValueError says what is wrong."""
+    toks = _tokens(text)
+    pos = [0]
+
+    def peek():
+        return toks[pos[0]] if pos[0] < len(toks) else None
+
+    def take():
+        pos[0] += 1
+        return toks[pos[0] - 1]
+
+    def atom():
+        t = take() if peek() is not None else None
+        if t is None:
+            raise ValueError("it ends too soon")
+        if t == "(":
+            v = either()
+            if take() != ")":
+                raise ValueError("a '(' is not closed")
+            return v
+        if t == "!":
+            return not atom()
+        if t.startswith("'"):
+            return t[1:-1]
+        if t in ("true", "false"):
+            return t == "true"
+        try:
+            return float(t) if any(c in t for c in ".e") else int(t)
+        except ValueError:
+            pass
+        if t not in scope:
+            raise ValueError(f"{t!r} is not an argument of this tree{did_you_mean(t, scope)}; it has: "
+                             f"{', '.join(sorted(scope)) or 'none'}")
+        return scope[t]
+
+    def compare():
+        v = atom()
+        ops = {"==": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
+               ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}
+        while peek() in ops:
+            v = ops[take()](v, atom())
+        return v
+
+    def both():
+        v = compare()
+        while peek() == "&&":
+            take()
+            w = compare()
+            v = bool(v) and bool(w)
+        return v
+
+    def either():
+        v = both()
+        while peek() == "||":
+            take()
+            w = both()
+            v = bool(v) or bool(w)
+        return v
+
+    value = either()
+    if peek() is not None:
+        raise ValueError(f"{peek()!r} is not expected there")
+    return value
+
+
 class _Reader:
-    """One file's trees, built with every element checked and named as it goes."""
+    """One file's trees (and its includes'), built with every element checked and named as it goes."""
 
     def __init__(self, path: Path, leaves: dict[str, type]):
         self.path, self.leaves = path, leaves
-        self.root, self.lines = _parse(path)
-        if self.root.tag != "root":
-            raise TreeFileError(f"tree file {path}: the document element is <{self.root.tag}>; a BehaviorTree.CPP "
+        self.lines: dict[int, tuple[Path, int]] = {}
+        self.trees: dict[str, ET.Element] = {}
+        self.arguments: dict[str, dict[str, Port]] = {}
+        self.root = self._read(path, set())
+
+    def _read(self, path: Path, seen: set) -> ET.Element:
+        """Read ``path`` and what it includes; returns its document element."""
+        root, lines = _parse(path)
+        self.lines.update({k: (path, v) for k, v in lines.items()})
+        if root.tag != "root":
+            raise TreeFileError(f"tree file {path}: the document element is <{root.tag}>; a BehaviorTree.CPP "
                                 'file is <root BTCPP_format="4"> holding <BehaviorTree ID="..."> elements')
-        fmt = self.root.get("BTCPP_format")
+        fmt = root.get("BTCPP_format")
         if fmt != "4":
             raise TreeFileError(f"tree file {path}: <root BTCPP_format={fmt!r}>; allowed: \"4\" "
                                 "(BehaviorTree.CPP v4's format)")
-        self.trees = {bt.get("ID"): bt for bt in self.root.findall("BehaviorTree")}
-        self._name_unnamed()
+        seen.add(path.resolve())
+        for bt in root.findall("BehaviorTree"):
+            if bt.get("ID") in self.trees:
+                raise TreeFileError(f"{self.where(bt, str(bt.get('ID')))}: a second BehaviorTree with ID "
+                                    f"{bt.get('ID')!r} (IDs are unique across a file and its includes)")
+            self.trees[bt.get("ID")] = bt
+        self._name_unnamed(root)
+        for entry in root.findall("TreeNodesModel/SubTree"):
+            self.arguments[entry.get("ID")] = {p.get("name"): self._argument(entry, p)
+                                              for p in entry.findall("input_port")}
+        for inc in root.findall("include"):
+            target = (path.parent / inc.get("path", "")).resolve()
+            if not inc.get("path") or not target.is_file():
+                raise TreeFileError(f"{self.where(inc, 'include')}: path={inc.get('path')!r}: no such file "
+                                    f"(relative to {path.parent})")
+            if target not in seen:
+                self._read(target, seen)
+        return root
 
-    def _name_unnamed(self) -> None:
+    def _argument(self, entry: ET.Element, port: ET.Element) -> Port:
+        """A tree's argument as its ``<TreeNodesModel>`` declares it."""
+        kind = port.get("type", "std::string")
+        if kind not in _MODEL_TYPES:
+            raise TreeFileError(f"{self.where(port, str(entry.get('ID')))}: argument {port.get('name')!r} has "
+                                f"type {kind!r}; allowed: {', '.join(_MODEL_TYPES)}")
+        spec = Port(_MODEL_TYPES[kind], None, (port.text or "").strip(), optional=True)
+        if port.get("default") is None:
+            return spec
+        try:
+            default = spec.parse(f"argument {port.get('name')}'s default", port.get("default"))
+        except PortError as exc:
+            raise TreeFileError(f"{self.where(port, str(entry.get('ID')))}: {exc}") from None
+        return Port(spec.type, default, spec.doc)
+
+    def _name_unnamed(self, root: ET.Element) -> None:
         used: dict[str, int] = {}
 
         def visit(el):
@@ -168,65 +321,139 @@ class _Reader:
             for child in el:
                 visit(child)
 
-        for bt in self.trees.values():
+        for bt in root.findall("BehaviorTree"):
             for child in bt:
                 visit(child)
 
     def where(self, el: ET.Element, trail: str) -> str:
-        return f"{self.path}:{self.lines.get(id(el), '?')}: <{el.tag}> at {trail}"
+        path, line = self.lines.get(id(el), (self.path, "?"))
+        return f"{path}:{line}: <{el.tag}> at {trail}"
 
-    def build(self, tree_id: str | None) -> py_trees.behaviour.Behaviour:
-        main = tree_id or self.root.get("main_tree_to_execute") or (next(iter(self.trees)) if len(self.trees) == 1 else None)
+    def build(self, tree_id: str | None, arguments: dict | None = None) -> py_trees.behaviour.Behaviour:
+        main = tree_id or self.root.get("main_tree_to_execute") or \
+            (next(iter(self.trees)) if len(self.trees) == 1 else None)
         if main not in self.trees:
             raise TreeFileError(f"tree file {self.path}: no BehaviorTree with ID {main!r}; it has: "
                                 f"{', '.join(map(str, self.trees)) or 'none'} (choose with main_tree_to_execute "
                                 "or the stage's tree_id)")
-        return self._tree(main, (), str(main))
+        declared = self.arguments.get(main, {})
+        unknown = sorted(set(arguments or {}) - set(declared))
+        if unknown:
+            raise TreeFileError(f"tree file {self.path}: {main} takes no argument {unknown[0]!r}"
+                                f"{did_you_mean(unknown[0], declared)}; its arguments (<TreeNodesModel><SubTree "
+                                f"ID=\"{main}\">): {', '.join(sorted(declared)) or 'none'}")
+        scope = {}
+        for key, spec in declared.items():
+            try:
+                scope[key] = spec.check(f"{main}'s argument {key}", (arguments or {}).get(key, spec.default))
+            except PortError as exc:
+                raise TreeFileError(f"tree file {self.path}: {exc}") from None
+        return self._tree(main, scope, (), str(main))
 
-    def _tree(self, tree_id: str, active: tuple, trail: str):
+    def _tree(self, tree_id: str, scope: dict, active: tuple, trail: str):
         bt = self.trees[tree_id]
         kids = list(bt)
         if len(kids) != 1:
             raise TreeFileError(f"{self.where(bt, trail)}: a BehaviorTree holds exactly one node, this one {len(kids)}")
-        return self._node(kids[0], (*active, tree_id), trail)
+        node = self._node(kids[0], scope, (*active, tree_id), trail)
+        if node is None:
+            raise TreeFileError(f"{self.where(kids[0], trail)}: the whole tree is skipped (_skipIf)")
+        return node
 
-    def _node(self, el: ET.Element, active: tuple, trail: str):
+    def _skipped(self, el: ET.Element, here: str, scope: dict) -> bool:
+        for key in el.attrib:
+            if key.startswith("_") and key not in ("_skipIf", "_autoremap"):
+                allowed = "_skipIf" + (", _autoremap" if el.tag == "SubTree" else "")
+                raise TreeFileError(f"{self.where(el, here)}: attribute {key}: not read here; allowed: {allowed} "
+                                    "(settled once from the tree's arguments)")
+        if "_skipIf" not in el.attrib:
+            return False
+        try:
+            return bool(evaluate_script(el.get("_skipIf"), scope))
+        except ValueError as exc:
+            raise TreeFileError(f"{self.where(el, here)}: _skipIf={el.get('_skipIf')!r}: {exc}") from None
+
+    def _resolved(self, el: ET.Element, here: str, scope: dict, skip=("name",)) -> dict:
+        """The element's attributes: text as written, or ``{key}`` as the argument's value."""
+        out = {}
+        for key, value in el.attrib.items():
+            if key in skip or key.startswith("_"):
+                continue
+            if value.startswith("{") and value.endswith("}") and value.count("{") == 1:
+                ref = value[1:-1]
+                if ref not in scope:
+                    raise TreeFileError(f"{self.where(el, here)}: attribute {key}={value!r}: {ref!r} is not an "
+                                        f"argument of this tree{did_you_mean(ref, scope)}; it has: "
+                                        f"{', '.join(sorted(scope)) or 'none'}")
+                out[key] = _Value(scope[ref])
+            elif "{" in value:
+                raise TreeFileError(f"{self.where(el, here)}: attribute {key}={value!r}: a port is a value or "
+                                    "one argument {key}, nothing between")
+            else:
+                out[key] = value
+        return out
+
+    def _node(self, el: ET.Element, scope: dict, active: tuple, trail: str):
+        """The py_trees node of ``el``, or None when ``_skipIf`` leaves it out."""
         tag = el.tag
         here = f"{trail}/{el.get('name', tag)}"
+        if self._skipped(el, here, scope):
+            return None
         if tag == "SubTree":
-            target = el.get("ID")
-            if target not in self.trees:
-                raise TreeFileError(f"{self.where(el, here)}: no BehaviorTree with ID {target!r}; it has: "
-                                    f"{', '.join(map(str, self.trees))}{did_you_mean(str(target), self.trees)}")
-            if target in active:
-                raise TreeFileError(f"{self.where(el, here)}: SubTree {target!r} includes itself")
-            return self._tree(target, active, f"{here}[{target}]")
-        for key, value in el.attrib.items():
-            if "{" in value:
-                raise TreeFileError(f"{self.where(el, here)}: attribute {key}={value!r}: the leaves exchange data "
-                                    "on the trial's blackboard, not through port remappings")
+            return self._subtree(el, here, scope, active)
         old = None if tag in self.leaves else _dialect(el)
         if old:
             raise TreeFileError(f"{self.where(el, here)}: {old}")
         if tag in self.leaves:
             if len(el):
                 raise TreeFileError(f"{self.where(el, here)}: a leaf has no children")
-            return self._leaf(el, here, self.leaves[tag])
+            return self._leaf(el, here, self.leaves[tag], scope)
         if tag not in CONTROLS:
             known = sorted(self.leaves) + sorted(CONTROLS) + ["SubTree"]
             raise TreeFileError(f"{self.where(el, here)} is not a known node{did_you_mean(tag, known)}; allowed: "
                                 f"{', '.join(known)}")
         spec = CONTROLS[tag]
-        values = self._ports(el, here, spec.ports, spec.required)
-        kids = [self._node(child, active, here) for child in el]
+        values = self._ports(el, here, spec.ports, self._resolved(el, here, scope), spec.required)
+        kids = [k for k in (self._node(child, scope, active, here) for child in el) if k is not None]
         wanted = {"one": 1, "none": 0}.get(spec.children)
         if wanted is not None and len(kids) != wanted or spec.children == "many" and not kids:
             need = {"one": "exactly one child", "none": "no children", "many": "one child or more"}[spec.children]
-            raise TreeFileError(f"{self.where(el, here)}: {tag} takes {need}, this one has {len(kids)}")
+            raise TreeFileError(f"{self.where(el, here)}: {tag} takes {need}, this one has {len(kids)}"
+                                + (" (after _skipIf)" if len(kids) != len(el) else ""))
         return spec.build(el.get("name"), kids, values)
 
-    def _ports(self, el: ET.Element, here: str, ports: dict[str, Port], required=()) -> dict:
-        given = {k: v for k, v in el.attrib.items() if k != "name"}
+    def _subtree(self, el: ET.Element, here: str, scope: dict, active: tuple):
+        target = el.get("ID")
+        if target not in self.trees:
+            raise TreeFileError(f"{self.where(el, here)}: no BehaviorTree with ID {target!r}; it has: "
+                                f"{', '.join(map(str, self.trees))}{did_you_mean(str(target), self.trees)}")
+        if target in active:
+            raise TreeFileError(f"{self.where(el, here)}: SubTree {target!r} includes itself")
+        declared = self.arguments.get(target, {})
+        remap = el.get("_autoremap", "false").lower()
+        if remap not in ("true", "false"):
+            raise TreeFileError(f"{self.where(el, here)}: attribute _autoremap = {remap!r}; allowed: true, false")
+        inner = {k: v for k, v in scope.items()} if remap == "true" else {}
+        given = self._resolved(el, here, scope, skip=("name", "ID"))
+        for key, spec in declared.items():
+            if key in given:
+                value = given[key]
+                try:
+                    inner[key] = spec.check(f"attribute {key}", value.value) if isinstance(value, _Value) \
+                        else spec.parse(f"attribute {key}", value)
+                except PortError as exc:
+                    raise TreeFileError(f"{self.where(el, here)}: {exc}") from None
+            elif key not in inner:
+                if spec.default is None and not spec.optional:
+                    raise TreeFileError(f"{self.where(el, here)}: SubTree {target} needs its argument {key} "
+                                        f"({spec.doc}); pass it, or _autoremap=\"true\"")
+                inner[key] = spec.default
+        for key, value in given.items():
+            if key not in declared:
+                inner[key] = value.value if isinstance(value, _Value) else value
+        return self._tree(target, inner, active, f"{here}[{target}]")
+
+    def _ports(self, el: ET.Element, here: str, ports: dict[str, Port], given: dict, required=()) -> dict:
         unknown = sorted(set(given) - set(ports))
         if unknown:
             raise TreeFileError(f"{self.where(el, here)}: unknown attribute(s) {', '.join(unknown)}"
@@ -239,27 +466,45 @@ class _Reader:
         out = {}
         for key, spec in ports.items():
             try:
-                out[key] = spec.parse(f"attribute {key}", given[key]) if key in given else spec.default
+                if key not in given:
+                    out[key] = spec.default
+                elif isinstance(given[key], _Value):
+                    out[key] = spec.check(f"attribute {key}", given[key].value)
+                else:
+                    out[key] = spec.parse(f"attribute {key}", given[key])
             except PortError as exc:
                 raise TreeFileError(f"{self.where(el, here)}: {exc}") from None
         return out
 
-    def _leaf(self, el: ET.Element, here: str, cls: type):
-        values = self._ports(el, here, cls.ports_of())
+    def _leaf(self, el: ET.Element, here: str, cls: type, scope: dict):
+        given = self._resolved(el, here, scope)
+        values = self._ports(el, here, cls.ports_of(), given)
+        # an argument that is None (left out) leaves the port at its default
+        chosen = {k: v for k, v in values.items()
+                  if k in given and not (isinstance(given[k], _Value) and given[k].value is None)}
         try:
-            return cls(name=el.get("name"), **{k: v for k, v in values.items() if k in el.attrib})
+            return cls(name=el.get("name"), **chosen)
         except (ValueError, TypeError) as exc:
             raise TreeFileError(f"{self.where(el, here)}: {exc}") from None
 
 
-def load_tree(path: str | Path, leaves: dict[str, type], tree_id: str | None = None) -> py_trees.behaviour.Behaviour:
+@dataclass(frozen=True)
+class _Value:
+    """An attribute given as ``{key}``: the argument's value, already typed."""
+
+    value: object
+
+
+def load_tree(path: str | Path, leaves: dict[str, type], tree_id: str | None = None,
+              arguments: dict | None = None) -> py_trees.behaviour.Behaviour:
     """Build the tree ``tree_id`` (default: the file's ``main_tree_to_execute``) of the BT.CPP v4
-    file ``path`` from the registered ``leaves`` ({tag: leaf class}); a :class:`TreeFileError`
-    names whatever is wrong (file, line, node path, attribute, what is allowed)."""
+    file ``path`` from the registered ``leaves`` ({tag: leaf class}), with ``arguments`` for the
+    ones its ``<TreeNodesModel>`` declares; a :class:`TreeFileError` names whatever is wrong (file,
+    line, node path, attribute, what is allowed)."""
     path = Path(path)
     if not path.is_file():
         raise TreeFileError(f"tree file {path} does not exist")
-    return _Reader(path, leaves).build(tree_id)
+    return _Reader(path, leaves).build(tree_id, arguments)
 
 
 def _xml_value(v) -> str:
@@ -348,3 +593,31 @@ def tree_text(root: py_trees.behaviour.Behaviour) -> str:
         attrs = node.attributes() if isinstance(node, Leaf) else {}
         lines.append(f"{type(node).__name__} {node.name} {sorted(attrs.items())}")
     return "\n".join(lines)
+
+
+def with_leaf_models(path: str | Path, leaves: dict[str, type]) -> str:
+    """The text of the tree file ``path`` with its ``<TreeNodesModel>`` holding an entry for each
+    leaf its trees use, made from the leaf's ports (its ``<SubTree>`` entries, the trees'
+    arguments, kept as written): what Groot2 needs to show and edit the file.
+    ``python -m actions.tree_xml FILE...`` writes them in place."""
+    doc = ET.parse(path, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))).getroot()
+    model = doc.find("TreeNodesModel")
+    if model is None:
+        model = ET.SubElement(doc, "TreeNodesModel")
+    for entry in [e for e in model if e.tag != "SubTree"]:
+        model.remove(entry)
+    used = sorted({el.tag for bt in doc.findall("BehaviorTree") for el in bt.iter() if el.tag in leaves})
+    for tag in used:
+        model.append(node_model(tag, leaves[tag]))
+    ET.indent(doc)
+    return ET.tostring(doc, encoding="unicode") + "\n"
+
+
+if __name__ == "__main__":
+    import sys
+
+    from actions.behaviours import leaf_classes
+
+    for name in sys.argv[1:]:
+        Path(name).write_text(with_leaf_models(name, leaf_classes()))
+        print(f"wrote the leaf models of {name}")

@@ -1,7 +1,11 @@
-"""Tree factories for the Explore and Reach skills, built from the leaves in ``behaviours``.
+"""The built-in skills, Explore, Reach and Grasp: BehaviorTree.CPP v4 files in ``actions/skills/``
+(the file is the skill), built with a stage's arguments.
 
-A stage differs from the one before by the tree it builds (these factories' arguments) and the
-learned choices it hands in through ``Services.learned``.
+A stage differs from the one before by the arguments it builds its skill with (these functions'
+parameters, the file's ``<TreeNodesModel>`` arguments) and the learned choices it hands in through
+``Services.learned``.  What the Python adds to a file: the checks of a stage's values before any
+work, and the root's name, which says the variant (``GraspCosinePreshapeWrist``) in records,
+summaries and ``trees/``.
 """
 from __future__ import annotations
 
@@ -11,107 +15,61 @@ import py_trees
 
 from actions import behaviours as b
 from actions.services import Services
+from actions.tree_xml import load_tree
+
+#: Where the built-in skills' files are.
+SKILLS = Path(__file__).resolve().parent / "skills"
 
 
-def reflex_guarded(move: b.MotionLeaf, policy: str = "learned") -> py_trees.behaviour.Behaviour:
-    """``move`` under the Palmar reflex's guard: a ``Selector(memory=False)`` that asks the guard
-    (:class:`~actions.behaviours.StopArmOnReflex`) before each step of the motion, so that when
-    the reflex fires and the arm is to stop, the guard stops it and preempts the move."""
-    return py_trees.composites.Selector(move.name + "Guarded", memory=False,
-                                        children=[b.StopArmOnReflex(move.name + "ReflexGuard", policy), move])
-
-
-def retry_if_occluded(max_retries: int, prefix: str = "") -> py_trees.behaviour.Behaviour:
-    """Up to ``max_retries`` times: if the hand only occluded the target, repeat the motion up to
-    where it stopped (ignoring changes), continue watching, return and look again.  ``prefix``
-    goes before every node's name (a tree that uses this twice keeps its names distinct)."""
-    if max_retries == 0:  # no retry (py_trees' Repeat with num_success=0 would never succeed)
-        return b.Succeed(prefix + "NoRetry")
-    seq = py_trees.composites.Sequence(prefix + "Retry", memory=True)
-    seq.add_children([b.NeedsRetry(prefix + "NeedsRetry"),
-                      reflex_guarded(b.MoveForwardWatching(prefix + "ResumeForward", resume=True)),
-                      reflex_guarded(b.ReturnHome(prefix + "ReturnHomeAgain", watch=True), "innate"),
-                      b.ObserveOutcome(prefix + "ObserveOutcomeAgain")])
-    maybe = py_trees.composites.Selector(prefix + "MaybeRetry", memory=True,
-                                         children=[seq, b.Succeed(prefix + "NoRetry")])
-    return py_trees.decorators.Repeat(prefix + "RetryIfOccluded", child=maybe, num_success=max_retries)
-
-
-def choose_by_cosine(near_examples: bool = False, near_band: float = 0.0) -> py_trees.behaviour.Behaviour:
-    """n_f by the learned approach: the candidate filters (the final-motion limit, the shortest
-    gripper worth choosing), then the first chooser that applies: the learned ``along``, with
-    ``near_examples`` the pose nearest a past success within the band (``near_band``; 0: the
-    rule's), the learned tie-break ``longest_g`` within the rule's band, and last the paper's
-    cosine."""
-    choosers = [b.ChooseAlong("ChooseAlong"),
-                *([b.ChooseNearExample("ChooseNearExample", band=near_band)] if near_examples else []),
-                b.ChooseLongestG("ChooseLongestG"), b.ChooseCosine("ChooseCosine")]
-    return py_trees.composites.Sequence("ChooseByCosine", memory=True, children=[
-        b.LimitFinalMotion("LimitFinalMotion"), b.DropShortGrippers("DropShortGrippers"),
-        py_trees.composites.Selector("ChooseAmongCandidates", memory=True, children=choosers)])
+def load_skill(file: str, arguments: dict | None = None, tree_id: str | None = None,
+               name: str | None = None) -> py_trees.behaviour.Behaviour:
+    """The tree ``tree_id`` (default: the file's main tree) of the built-in skill ``file``
+    (in :data:`SKILLS`), with ``arguments``; ``name`` renames its root."""
+    root = load_tree(SKILLS / file, b.leaf_classes(), tree_id, arguments)
+    if name:
+        root.name = name
+    return root
 
 
 def create_explore_tree() -> py_trees.behaviour.Behaviour:
     """Observe the blocks, go to a random node by the shortest path, stop on a change, return,
-    compare masks (the observe_bumps procedure)."""
-    root = py_trees.composites.Sequence("Explore", memory=True)
-    root.add_children([b.ObserveScene("ObserveScene"),
-                       b.ChooseFinalNode("RandomFinalNode", mode="random"),
-                       b.PlanPath("ShortestPath"),
-                       reflex_guarded(b.MoveForwardWatching("MoveForwardWatching")),
-                       reflex_guarded(b.ReturnHome("ReturnHome"), "innate"),
-                       b.ObserveOutcome("ObserveOutcome")])
-    return root
+    compare masks (the observe_bumps procedure; ``skills/explore.xml``)."""
+    return load_skill("explore.xml")
 
 
 SELECTIONS = ("random", "candidates", "nearest")
+APPROACHES = ("cosine", "nearest")
 
 
 def create_reach_tree(selection: str = "random", jacobian: bool = False,
                       retries: int = 12, label: str | None = None,
                       push: bool = False, avoid_obstacles: bool = False) -> py_trees.behaviour.Behaviour:
-    """Reach: ``random`` final node; ``candidates`` (random among the learned candidates, path
-    avoiding the target); ``nearest`` (the candidate the learned centre feature ranks first);
-    ``jacobian`` adds the local-Jacobian correction of the final pose; ``push`` carries the
-    final motion on through the target by the learned length (beyond the paper);
-    ``avoid_obstacles`` keeps the final node's hand and every edge of the path off the other
-    objects seen at home (beyond the paper)."""
+    """Reach (``skills/reach.xml``): ``random`` final node; ``candidates`` (random among the
+    learned candidates, path avoiding the target); ``nearest`` (the candidate the learned centre
+    feature ranks first); ``jacobian`` adds the local-Jacobian correction of the final pose;
+    ``push`` carries the final motion on through the target by the learned length (beyond the
+    paper); ``avoid_obstacles`` keeps the final node's hand and every edge of the path off the
+    other objects seen at home (beyond the paper)."""
     if selection not in SELECTIONS:
         raise ValueError(f"reach selection {selection!r}; allowed: {', '.join(SELECTIONS)}")
-    name = "Reach" + {"random": "Random", "candidates": "Candidates", "nearest": "Nearest"}[selection]
-    root = py_trees.composites.Sequence(name + ("Jacobian" if jacobian else "") + ("Push" if push else "")
-                                        + ("AvoidObstacles" if avoid_obstacles else ""), memory=True)
-    children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label)]
-    if selection == "random":
-        children.append(b.ChooseFinalNode("RandomFinalNode", mode="random"))
-    else:
-        children.append(b.SelectCandidates("SelectCandidates"))
-        if avoid_obstacles:
-            children.append(b.AvoidObstacles("AvoidObstacles"))
-        mode = "random_candidate" if selection == "candidates" else "feature"
-        children.append(b.ChooseFinalNode("ChooseByFeature" if mode == "feature" else "RandomCandidate",
-                                          mode=mode))
-    if jacobian:
-        children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
-    children.append(b.PlanPath("PlanPath", avoid_target=selection != "random", avoid_obstacles=avoid_obstacles))
-    if push:
-        children.append(b.PushThrough("PushThrough"))
-    children += act_and_classify(retries)
-    root.add_children(children)
-    return root
+    name = "Reach" + selection.capitalize() + ("Jacobian" if jacobian else "") + ("Push" if push else "") + \
+        ("AvoidObstacles" if avoid_obstacles else "")
+    return load_skill("reach.xml", {"selection": selection, "jacobian": jacobian, "retries": retries,
+                                    "target": label, "push": push, "avoid_obstacles": avoid_obstacles}, name=name)
 
 
 def act_and_classify(retries: int, prefix: str = "") -> list:
-    """Move watching, come back watching the target, look again, retry after occlusions,
-    check for a grasp and classify: the tail every reach and grasp shares.  ``prefix`` goes
-    before every node's name, so that a tree composing it twice (a second attempt, say) has
-    distinct names and a record's ``failed_at`` says which one failed."""
-    return [reflex_guarded(b.MoveForwardWatching(prefix + "MoveForwardWatching")),
-            reflex_guarded(b.ReturnHome(prefix + "ReturnHome", watch=True), "innate"),
-            b.ObserveOutcome(prefix + "ObserveOutcome"),
-            retry_if_occluded(retries, prefix),
-            b.CheckGrasp(prefix + "CheckGrasp"),
-            b.ClassifyReach(prefix + "Classify")]
+    """The tail every reach and grasp shares (``ActAndClassify`` of ``skills/common.xml``), as
+    its nodes: move watching, come back watching the target, look again, retry after
+    occlusions, check for a grasp and classify.  ``prefix`` goes before every node's name, so
+    that a tree composing it twice (a second attempt, say) has distinct names and a record's
+    ``failed_at`` says which one failed."""
+    tail = load_skill("common.xml", {"retries": retries}, tree_id="ActAndClassify")
+    for node in tail.iterate():
+        node.name = prefix + node.name
+    kids = list(tail.children)
+    tail.remove_all_children()
+    return kids
 
 
 def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bool = False,
@@ -119,34 +77,22 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
                       label: str | None = None, avoid_obstacles: bool = False,
                       near_examples: bool = False, near_band: float = 0.0,
                       wrist_by_shape: float = 0.0) -> py_trees.behaviour.Behaviour:
-    """Grasp: candidates by the learned criterion; n_f by the learned cosine rule (or the
-    nearest, ``approach="nearest"``); optionally an offset aim point; the Jacobian correction;
-    optionally the wrist roll of the nearest past success; optionally a pre-shape pose;
-    ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the cosine rule
-    admits (or within ``near_band`` of it), the pose nearest a past success; ``wrist_by_shape``:
-    the wrist's example chosen by the target's major axis too (beyond the paper)."""
-    if approach not in ("cosine", "nearest"):
-        raise ValueError(f"grasp approach {approach!r}; allowed: cosine, nearest")
+    """Grasp (``skills/grasp.xml``): candidates by the learned criterion; n_f by the learned
+    cosine rule (or the nearest, ``approach="nearest"``); optionally an offset aim point; the
+    Jacobian correction; optionally the wrist roll of the nearest past success; optionally a
+    pre-shape pose; ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the
+    cosine rule admits (or within ``near_band`` of it), the pose nearest a past success;
+    ``wrist_by_shape``: the wrist's example chosen by the target's major axis too (beyond the
+    paper)."""
+    if approach not in APPROACHES:
+        raise ValueError(f"grasp approach {approach!r}; allowed: {', '.join(APPROACHES)}")
     name = "Grasp" + approach.capitalize() + ("Preshape" if preshape else "") + \
         ("Wrist" if wrist else "") + ("Offset" if offset else "") + ("AvoidObstacles" if avoid_obstacles else "") + \
         ("NearExamples" if near_examples else "")
-    root = py_trees.composites.Sequence(name, memory=True)
-    children = [b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget", label=label),
-                b.SelectCandidates("SelectCandidates"),
-                *([b.AvoidObstacles("AvoidObstacles")] if avoid_obstacles else []),
-                choose_by_cosine(near_examples, near_band) if approach == "cosine"
-                else b.ChooseFinalNode("ChooseByFeature", mode="feature")]
-    if offset:
-        children.append(b.OffsetTarget("OffsetTarget"))
-    children.append(b.CorrectWithJacobian("CorrectWithJacobian"))
-    if wrist:
-        children.append(b.WristFromExamples("WristFromExamples", by_shape=wrist_by_shape))
-    if preshape:
-        children.append(b.Preshape("Preshape"))
-    children += [b.PlanPath("PlanPath", avoid_target=True, avoid_obstacles=avoid_obstacles),
-                 *act_and_classify(retries)]
-    root.add_children(children)
-    return root
+    return load_skill("grasp.xml", {"approach": approach, "preshape": preshape, "wrist": wrist, "offset": offset,
+                                    "retries": retries, "target": label, "avoid_obstacles": avoid_obstacles,
+                                    "near_examples": near_examples, "near_band": float(near_band),
+                                    "wrist_by_shape": float(wrist_by_shape)}, name=name)
 
 
 MAX_TICKS = 100_000

@@ -87,14 +87,17 @@ def test_stage_example_summarises_another_stages_records_and_is_checked_before_w
         plan_run(cfg, plugins)
 
 
-def test_skill_example_builds_a_tree_of_the_registered_leaves():
+def test_skill_example_builds_a_tree_of_the_registered_leaves(tmp_path):
     import py_trees
 
-    root = EXAMPLES["create_my_reach"]["create_my_reach"]()
+    root = EXAMPLES["create_my_reach"]["create_my_reach"](tmp_path)
     assert isinstance(root, py_trees.composites.Sequence) and root.name == "MyReach"
     names = [c.name for c in root.children]
-    assert names[:4] == ["ObserveScene", "SelectTarget", "SelectCandidates", "Nearest"]
-    assert len(names) > 7
+    assert names == ["ObserveScene", "SelectTarget", "SelectCandidates", "Nearest", "OffsetTarget", "Correct",
+                     "PlanPath", "ActAndClassify"]
+    tail = [n for n in root.iterate() if n.name == "RetryIfOccluded"]
+    assert len(tail) == 1 and isinstance(tail[0], py_trees.behaviours.Success)  # retries="0": none
+    assert "OffsetTarget" not in [c.name for c in EXAMPLES["create_my_reach"]["create_my_reach"](tmp_path, False).children]
 
 
 def test_monitor_example_stops_the_forward_motion_in_parallel():

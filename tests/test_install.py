@@ -100,9 +100,10 @@ def test_wheel_holds_every_module_and_config_file(tmp_path):
                for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts}
     configs = {"ppsframework/conf/" + p.relative_to(ROOT / "conf").as_posix()
                for p in (ROOT / "conf").rglob("*.yaml")}
-    assert "ppsframework/conf/config.yaml" in configs and len(modules) > 30
+    configs |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "actions" / "skills").glob("*.xml")}
+    assert "ppsframework/conf/config.yaml" in configs and "actions/skills/grasp.xml" in configs and len(modules) > 30
     assert not modules - names, f"modules missing from the wheel: {sorted(modules - names)}"
-    assert not configs - names, f"config files missing from the wheel: {sorted(configs - names)}"
+    assert not configs - names, f"config and skill files missing from the wheel: {sorted(configs - names)}"
     entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
     assert "baxter = plugins.bodies.baxter" in zipfile.ZipFile(wheel).read(entry_points).decode()
 

@@ -1,7 +1,10 @@
-"""Trees as BehaviorTree.CPP XML files: the built-in trees written out and read back by py_trees'
-parser are the same trees and run the same trials; a bad file is refused before any trial, naming
-the element and what is allowed."""
+"""Trees as BehaviorTree.CPP XML files: the built-in skills (actions/skills/*.xml) built with their
+arguments, written out and read back, are the same trees and run the same trials; arguments,
+includes and _skipIf mean what BT.CPP means by them; a bad file is refused before any trial,
+naming the element and what is allowed."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import py_trees
 import pytest
@@ -73,7 +76,14 @@ def test_unnamed_nodes_are_named_by_their_tag_not_at_random(tmp_path):
     ("<PlanPth/>", r"<PlanPth> at Look/Sequence/PlanPth is not a known node; did you mean 'PlanPath'\?"),
     ('<PlanPath avoid="true"/>', r"unknown attribute\(s\) avoid; allowed: avoid_obstacles, avoid_target"),
     ('<PlanPath avoid_targt="true"/>', r"unknown attribute\(s\) avoid_targt; did you mean 'avoid_target'\?"),
-    ('<SelectTarget label="{target}"/>', r"not through port remappings"),
+    ('<SelectTarget label="{target}"/>', r"attribute label='\{target\}': 'target' is not an argument of this tree; "
+                                         r"it has: none"),
+    ('<SelectTarget label="a{target}"/>', r"a port is a value or one argument \{key\}, nothing between"),
+    ('<ObserveScene _skipIf="!wrist"/>', r"_skipIf='!wrist': 'wrist' is not an argument of this tree"),
+    ('<ObserveScene _skipIf="true &amp;&amp;"/>', r"_skipIf='true &&': it ends too soon"),
+    ('<ObserveScene _successIf="true"/>', r"attribute _successIf: not read here; allowed: _skipIf"),
+    ('<Inverter><ObserveScene _skipIf="true"/></Inverter>', r"Inverter takes exactly one child, this one has 0 "
+                                                           r"\(after _skipIf\)"),
     ('<ChooseFinalNode mode="closest"/>', r"tree\.xml:7: <ChooseFinalNode> at Look/Sequence/ChooseFinalNode: "
                                           r"attribute mode = 'closest'; allowed: random, random_candidate, feature"),
     ('<PlanPath avoid_target="yes"/>', r"attribute avoid_target = 'yes'; allowed: true, false"),
@@ -117,6 +127,13 @@ def test_the_tree_stage_refuses_a_bad_file_before_the_run(tmp_path):
         TreeStage(TreeParams(tree=str(_write(tmp_path, MINIMAL.format(extra="<Fly/>")))))
     with pytest.raises(ValueError, match="params.tree is required"):
         TreeParams()
+    # a built-in skill run by the tree stage, with arguments checked before the run
+    from actions.trees import SKILLS
+
+    stage = TreeStage(TreeParams(tree=str(SKILLS / "grasp.xml"), arguments={"wrist": True, "retries": 0}))
+    assert stage.params.arguments == {"wrist": True, "retries": 0}
+    with pytest.raises(TreeFileError, match=r"Grasp's argument retries = 'none'; allowed: an integer"):
+        TreeStage(TreeParams(tree=str(SKILLS / "grasp.xml"), arguments={"retries": "none"}))
 
 
 def test_the_tree_stage_checks_the_stages_it_learns_from(tmp_path):
@@ -209,3 +226,83 @@ def test_validate_refuses_a_bad_port_value_naming_the_file_line_node_and_attribu
     assert out.returncode == 2, out.stderr[-2000:]
     assert (f"{path}:7: <RetryUntilSuccessful> at Look/Sequence/RetryUntilSuccessful: attribute num_attempts = "
             "'two'; allowed: an integer") in out.stderr and "Traceback" not in out.stderr
+
+
+SHIPPED_SKILLS = sorted((Path(__file__).resolve().parents[1] / "actions" / "skills").glob("*.xml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_SKILLS, ids=[p.name for p in SHIPPED_SKILLS])
+def test_every_shipped_skill_declares_its_leaves_for_groot(path):
+    """Each skill file's <TreeNodesModel> holds every leaf it uses with the leaf's ports as they
+    are now (``python -m actions.tree_xml actions/skills/*.xml`` writes them)."""
+    from actions.tree_xml import with_leaf_models
+
+    assert path.read_text() == with_leaf_models(path, builtin_leaves()), \
+        f"{path.name}'s leaf models are stale: run python -m actions.tree_xml {path}"
+
+
+def test_a_skills_arguments_are_checked_by_name_and_type():
+    from actions.trees import load_skill
+
+    with pytest.raises(TreeFileError, match=r"grasp\.xml: Grasp's argument wrist = 'yes'; allowed: true, false"):
+        load_skill("grasp.xml", {"wrist": "yes"})
+    with pytest.raises(TreeFileError, match=r"Grasp takes no argument 'wirst'; did you mean 'wrist'\?; its "
+                                            r"arguments .*: approach, avoid_obstacles, near_band"):
+        load_skill("grasp.xml", {"wirst": True})
+    with pytest.raises(TreeFileError, match=r"Explore takes no argument 'retries'.*: none"):
+        load_skill("explore.xml", {"retries": 3})
+
+
+LIBRARY = """<root BTCPP_format="4">
+  <BehaviorTree ID="Again">
+    <Repeat name="Again" num_cycles="{n}"><ObserveScene/></Repeat>
+  </BehaviorTree>
+  <TreeNodesModel>
+    <SubTree ID="Again"><input_port name="n" type="int" default="2">how often</input_port></SubTree>
+  </TreeNodesModel>
+</root>
+"""
+
+USES = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <include path="lib/again.xml"/>
+  <BehaviorTree ID="Main">
+    <Sequence name="Main">
+      <SubTree ID="Again" {how}/>
+      <SelectTarget name="Skipped" _skipIf="n &gt; 3 &amp;&amp; !keep"/>
+    </Sequence>
+  </BehaviorTree>
+  <TreeNodesModel>
+    <SubTree ID="Main">
+      <input_port name="n" type="int" default="5">passed on</input_port>
+      <input_port name="keep" type="bool" default="false">keep the last node</input_port>
+    </SubTree>
+  </TreeNodesModel>
+</root>
+"""
+
+
+@pytest.mark.parametrize("how, arguments, cycles, kept", [
+    ("", {}, 2, False),                          # the subtree's own default; n = 5 > 3 skips
+    ('n="3"', {"n": 1}, 3, True),                # a value passed; n = 1 keeps
+    ('n="{n}"', {"n": 4, "keep": True}, 4, True),  # the caller's argument passed on
+    ('_autoremap="true"', {"n": 7}, 7, False),   # every argument of the caller, as BT.CPP remaps them
+])
+def test_an_included_subtree_takes_its_arguments_as_btcpp_passes_them(tmp_path, how, arguments, cycles, kept):
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "again.xml").write_text(LIBRARY)
+    root = load_tree(_write(tmp_path, USES.replace("{how}", how)), builtin_leaves(), arguments=arguments)
+    again, *rest = root.children
+    assert again.num_success == cycles and [n.name for n in rest] == (["Skipped"] if kept else [])
+
+
+def test_a_missing_include_or_a_bad_subtree_argument_is_named(tmp_path):
+    with pytest.raises(TreeFileError, match=r"tree\.xml:2: <include> at include: path='lib/again\.xml': no such file"):
+        load_tree(_write(tmp_path, USES.replace("{how}", "")), builtin_leaves())
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "again.xml").write_text(LIBRARY)
+    with pytest.raises(TreeFileError, match=r"<SubTree> at Main/Main/SubTree: attribute n = 'many'; allowed: an integer"):
+        load_tree(_write(tmp_path, USES.replace("{how}", 'n="many"')), builtin_leaves())
+    with pytest.raises(TreeFileError, match=r"again\.xml:3: <Repeat> at Main/Main/SubTree\[Again\]/Again: attribute "
+                                            r"num_cycles='\{n\}': 'n' is not an argument"):
+        (tmp_path / "lib" / "again.xml").write_text(LIBRARY.replace('<input_port name="n" type="int" default="2">how often</input_port>', ""))
+        load_tree(_write(tmp_path, USES.replace("{how}", "")), builtin_leaves())

@@ -336,13 +336,13 @@ def _write_blackboard(values: dict) -> None:
 
 
 class _Choice:
-    """``actions.trees.choose_by_cosine`` (its filters and choosers), set up and ticked as one
-    leaf is."""
+    """``ChooseByCosine`` of ``actions/skills/common.xml`` (its filters and choosers), set up and
+    ticked as one leaf is."""
 
     def __init__(self, **kwargs):
-        from actions.trees import choose_by_cosine
+        from actions.trees import load_skill
 
-        self.root = choose_by_cosine(**kwargs)
+        self.root = load_skill("common.xml", kwargs, tree_id="ChooseByCosine")
 
     def setup(self, services):
         for node in self.root.iterate():
@@ -532,7 +532,7 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
                                                        "wrist_examples": [{"q": g.q[30].tolist(), "wrist": 0.5}]}))
     leaf.tick_once()
     assert py_trees.blackboard.Blackboard.storage[b.NS + "final_node"] == 30
-    with pytest.raises(ValueError, match=r"ChooseNearExample.band = -0.1; allowed: >= 0"):
+    with pytest.raises(ValueError, match=r"<ChooseNearExample> at ChooseByCosine/.*: attribute band = -0.1; allowed: >= 0"):
         _Choice(near_examples=True, near_band=-0.1)
     # no examples yet: the learned choice (here the paper's)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})

@@ -1,5 +1,6 @@
 """``tree``: a skill composed as an XML file (BehaviorTree.CPP format, from the registered
-leaves), run on a placement set with no Python: ``{type: tree, params: {tree: skills/my.xml}}``.
+leaves), run on a placement set with no Python: ``{type: tree, params: {tree: skills/my.xml,
+arguments: {...}}}``.
 
 Its trials run through :func:`plugins.stages.trials.run_trials` like the built-in reach and
 grasp stages' (records, resume, workers, ground truth for evaluation only); the learned choices
@@ -28,6 +29,9 @@ class TreeParams:
     """The XML file (absolute, or relative to the directory pps-run starts in)."""
     tree_id: str = ""
     """The BehaviorTree to run (default: the file's main_tree_to_execute)."""
+    arguments: dict = field(default_factory=dict)
+    """The tree's arguments ({name: value}; its <TreeNodesModel> SubTree entry declares them,
+    with their types and defaults)."""
     placements: str = "train"
     """train | test | eval"""
     trials: int = bounded(40, ge=1)
@@ -64,12 +68,13 @@ class TreeStage(Stage):
 
         self.path = Path(params.tree).expanduser().resolve()
         # the file is checked (and built once) now, before the run does any work
-        load_tree(self.path, registered_leaves(build_plugin_manager()), params.tree_id or None)
+        load_tree(self.path, registered_leaves(build_plugin_manager()), params.tree_id or None,
+                  dict(params.arguments))
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         leaves = registered_leaves(ctx.plugins)
-        make = functools.partial(load_tree, str(self.path), leaves, p.tree_id or None)
+        make = functools.partial(load_tree, str(self.path), leaves, p.tree_id or None, dict(p.arguments))
         saved = ctx.run_dir / "trees" / f"{ctx.name}.source.xml"
         text = self.path.read_text()
         if len(ctx.records) and saved.exists() and saved.read_text() != text:

@@ -1,6 +1,9 @@
 <root BTCPP_format="4" main_tree_to_execute="CarefulReach">
-  <!-- create_careful_reach() written out by actions.tree_xml.tree_to_xml: the same skill, run
-       with no Python by the tree stage: {type: tree, params: {tree: .../careful_reach.xml}} -->
+  <!-- The careful reach: the nearest candidate, corrected by the local Jacobian, no retries
+       after an occlusion, and a forward motion that gives up after `budget` waypoints (a monitor
+       in parallel with it).  The careful_reach stage builds it (create_careful_reach), and the
+       tree stage runs it with no Python: {type: tree, params: {tree: .../careful_reach.xml,
+       arguments: {budget: 20}}} -->
   <BehaviorTree ID="CarefulReach">
     <Sequence name="CarefulReach">
       <ObserveScene name="ObserveScene" />
@@ -14,19 +17,21 @@
           <StopArmOnReflex name="MoveForwardWatchingReflexGuard" policy="learned" />
           <MoveForwardWatching name="MoveForwardWatching" resume="false" />
         </ReactiveFallback>
-        <WaypointBudget name="WaypointBudget" waypoints="20" />
+        <WaypointBudget name="WaypointBudget" waypoints="{budget}" />
       </Parallel>
       <ReactiveFallback name="ReturnHomeGuarded">
         <StopArmOnReflex name="ReturnHomeReflexGuard" policy="innate" />
         <ReturnHome name="ReturnHome" watch="true" />
       </ReactiveFallback>
       <ObserveOutcome name="ObserveOutcome" />
-      <Succeed name="NoRetry" />
       <CheckGrasp name="CheckGrasp" />
       <ClassifyReach name="Classify" />
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>
+    <SubTree ID="CarefulReach">
+      <input_port name="budget" type="int" default="20">waypoints the forward motion may pass before the monitor stops it</input_port>
+    </SubTree>
     <Action ID="CheckGrasp" />
     <Action ID="ChooseFinalNode">
       <input_port name="mode" type="std::string" default="random">random: any node of the graph; random_candidate: any candidate; feature: the candidate the learned centre feature ranks first; allowed: random, random_candidate, feature</input_port>

@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import py_trees
 from py_trees.common import Status
 
 from actions import behaviours as b
-from actions.control import Parallel
-from actions.trees import act_and_classify
+from actions.behaviours import leaf_classes
+from actions.tree_xml import load_tree
 from ppsframework.config import bounded
 from ppsframework.curriculum import Stage
 from ppsframework.features import FeatureFunction
@@ -45,19 +46,14 @@ class WaypointBudget(b.Leaf):
         return Status.RUNNING
 
 
+#: The skill, as a BehaviorTree.CPP file beside this module.
+CAREFUL_REACH = Path(__file__).resolve().parent / "careful_reach.xml"
+
+
 def create_careful_reach(budget: int = 20) -> py_trees.behaviour.Behaviour:
-    """The nearest candidate, corrected by the local Jacobian, no retries after an occlusion, and
-    a forward motion that gives up after ``budget`` waypoints (a monitor in parallel with it)."""
-    root = py_trees.composites.Sequence("CarefulReach", memory=True)
-    move, back, *rest = act_and_classify(retries=0)
-    monitored = Parallel("MoveWithinBudget", success_count=1, failure_count=1,
-                         children=[move, WaypointBudget("WaypointBudget", budget)])
-    root.add_children([b.ObserveScene("ObserveScene"), b.SelectTarget("SelectTarget"),
-                       b.SelectCandidates("SelectCandidates"),
-                       b.ChooseFinalNode("ChooseByFeature", mode="feature"),
-                       b.CorrectWithJacobian("CorrectWithJacobian"),
-                       b.PlanPath("PlanPath", avoid_target=True), monitored, back, *rest])
-    return root
+    """The careful reach of ``careful_reach.xml`` with its forward motion's waypoint ``budget``."""
+    return load_tree(CAREFUL_REACH, {**leaf_classes(), "WaypointBudget": WaypointBudget},
+                     arguments={"budget": budget})
 
 
 @dataclass
