@@ -22,7 +22,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
-from actions.services import Services
+from ppsframework.actions.services import Services
 from ppsframework.body import Motion, MotionEvent, speed_kwargs
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
@@ -922,7 +922,7 @@ def cosine(a: np.ndarray, b: np.ndarray) -> float:
 
 COSINE_BAND = 0.25
 """The band about the rule's cosine a tie-break chooses in when the rule has none: half the
-step of the cosine table (``plugins.stages.grasp.COS_VALUES``)."""
+step of the cosine table (``ppsframework.plugins.stages.grasp.COS_VALUES``)."""
 
 TIE_BREAKS = ("cosine", "longest_g")
 """How the cosine choice picks among the candidates (``ChooseByCosine`` in ``actions/skills/common.xml``): ``cosine``, the one whose C(g_f, o) is

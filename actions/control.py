@@ -1,6 +1,6 @@
 """The BehaviorTree.CPP v4 control nodes that py_trees has no node for, with BT.CPP's semantics:
 :class:`SequenceWithMemory` and :class:`Parallel` (counts of successes and failures).  The
-others map onto py_trees' own composites and decorators (``actions.tree_xml.CONTROLS``)."""
+others map onto py_trees' own composites and decorators (``ppsframework.actions.tree_xml.CONTROLS``)."""
 from __future__ import annotations
 
 import typing

@@ -10,10 +10,10 @@ BehaviorTree.CPP v4                                    py_trees
 =====================================================  ===============================================
 ``Sequence``                                           ``Sequence(memory=True)``
 ``ReactiveSequence``                                   ``Sequence(memory=False)``
-``SequenceWithMemory``                                 :class:`actions.control.SequenceWithMemory`
+``SequenceWithMemory``                                 :class:`ppsframework.actions.control.SequenceWithMemory`
 ``Fallback``                                           ``Selector(memory=True)``
 ``ReactiveFallback``                                   ``Selector(memory=False)``
-``Parallel success_count= failure_count=``             :class:`actions.control.Parallel` (written from
+``Parallel success_count= failure_count=``             :class:`ppsframework.actions.control.Parallel` (written from
                                                        py_trees' ``Parallel``: SuccessOnOne is 1 / 1,
                                                        SuccessOnAll -1 / 1)
 ``Inverter``                                           ``decorators.Inverter``
@@ -26,7 +26,7 @@ BehaviorTree.CPP v4                                    py_trees
 =====================================================  ===============================================
 
 Every other element is a registered leaf (``pps-plugins`` lists them), its attributes other than
-``name`` its input ports (:class:`actions.behaviours.Port`): checked by type, range and choice
+``name`` its input ports (:class:`ppsframework.actions.behaviours.Port`): checked by type, range and choice
 when the file is read, before any trial, and an error names the file, line, node path,
 attribute and what is allowed, with the nearest known name for a misspelt one.
 
@@ -54,8 +54,8 @@ from xml.parsers import expat
 import py_trees
 from py_trees import decorators as dec
 
-from actions import control
-from actions.behaviours import Leaf, Port, PortError, did_you_mean
+from ppsframework.actions import control
+from ppsframework.actions.behaviours import Leaf, Port, PortError, did_you_mean
 
 STRUCTURE = ("root", "BehaviorTree", "TreeNodesModel", "include")
 
@@ -528,7 +528,7 @@ def _control_element(node) -> tuple[str, dict]:
         if isinstance(policy, py_trees.common.ParallelPolicy.SuccessOnAll):
             return "Parallel", {"success_count": "-1", "failure_count": "1"}
         raise TreeFileError(f"{node.name}: parallel policy {type(policy).__name__} has no BehaviorTree.CPP form; "
-                            "allowed: SuccessOnOne, SuccessOnAll (or actions.control.Parallel)")
+                            "allowed: SuccessOnOne, SuccessOnAll (or ppsframework.actions.control.Parallel)")
     exact = {dec.Inverter: "Inverter", dec.FailureIsSuccess: "ForceSuccess", dec.SuccessIsFailure: "ForceFailure",
              dec.SuccessIsRunning: "KeepRunningUntilFailure", py_trees.behaviours.Success: "AlwaysSuccess",
              py_trees.behaviours.Failure: "AlwaysFailure"}
@@ -539,8 +539,8 @@ def _control_element(node) -> tuple[str, dict]:
     if type(node) is dec.Retry:
         return "RetryUntilSuccessful", {"num_attempts": str(node.num_failures)}
     raise TreeFileError(f"{node.name}: a {type(node).__module__}.{type(node).__name__} has no BehaviorTree.CPP "
-                        "form (only leaves derived from actions.behaviours.Leaf and the control nodes of "
-                        "actions.tree_xml.CONTROLS)")
+                        "form (only leaves derived from ppsframework.actions.behaviours.Leaf and the control nodes of "
+                        "ppsframework.actions.tree_xml.CONTROLS)")
 
 
 def tree_to_xml(root: py_trees.behaviour.Behaviour, tree_id: str | None = None) -> str:
@@ -599,7 +599,7 @@ def with_leaf_models(path: str | Path, leaves: dict[str, type]) -> str:
     """The text of the tree file ``path`` with its ``<TreeNodesModel>`` holding an entry for each
     leaf its trees use, made from the leaf's ports (its ``<SubTree>`` entries, the trees'
     arguments, kept as written): what Groot2 needs to show and edit the file.
-    ``python -m actions.tree_xml FILE...`` writes them in place."""
+    ``python -m ppsframework.actions.tree_xml FILE...`` writes them in place."""
     doc = ET.parse(path, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))).getroot()
     model = doc.find("TreeNodesModel")
     if model is None:
@@ -616,7 +616,7 @@ def with_leaf_models(path: str | Path, leaves: dict[str, type]) -> str:
 if __name__ == "__main__":
     import sys
 
-    from actions.behaviours import leaf_classes
+    from ppsframework.actions.behaviours import leaf_classes
 
     for name in sys.argv[1:]:
         Path(name).write_text(with_leaf_models(name, leaf_classes()))

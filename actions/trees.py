@@ -13,9 +13,9 @@ from pathlib import Path
 
 import py_trees
 
-from actions import behaviours as b
-from actions.services import Services
-from actions.tree_xml import load_tree
+from ppsframework.actions import behaviours as b
+from ppsframework.actions.services import Services
+from ppsframework.actions.tree_xml import load_tree
 
 #: Where the built-in skills' files are.
 SKILLS = Path(__file__).resolve().parent / "skills"
@@ -191,7 +191,7 @@ def failed_leaf(root: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behavi
 def write_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, name: str) -> None:
     """The tree as text, as Graphviz dot and, when every node has an XML form, as a
     BehaviorTree.CPP XML file (loadable by the ``tree`` stage), into ``out_dir``."""
-    from actions.tree_xml import TreeFileError, tree_to_xml
+    from ppsframework.actions.tree_xml import TreeFileError, tree_to_xml
 
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / f"{name}.txt").write_text(py_trees.display.unicode_tree(root) + "\n")

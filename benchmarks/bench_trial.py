@@ -134,9 +134,9 @@ def main() -> None:
 
     from omegaconf import OmegaConf
 
-    from plugins.stages import trials as trials_module
+    from ppsframework.plugins.stages import trials as trials_module
     from ppsframework.curriculum import run_curriculum
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
     from ppsframework.world import build_world
 
     started = json.loads((args.run_dir / "run.json").read_text())

@@ -60,7 +60,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
 
     from ppsframework.curriculum import run_curriculum
     from ppsframework.errors import WorkerLost
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
     from ppsframework.rundir import RunDirectoryInUse, writing
     from ppsframework.world import build_world
 
@@ -142,7 +142,7 @@ def validate(argv: list[str]) -> None:
 
     from ppsframework.config import conf_dir, register_configs
     from ppsframework.curriculum import validate_run
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     register_configs()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
@@ -261,7 +261,7 @@ def plugins_main(argv: list[str] | None = None) -> None:
     import argparse
 
     from ppsframework.errors import UnknownPluginError
-    from ppsframework.plugins import build_plugin_manager, describe, describe_plugin
+    from ppsframework.plugin_manager import build_plugin_manager, describe, describe_plugin
 
     ap = argparse.ArgumentParser(prog="pps-plugins", description="The registered bodies, perception "
                                  "backends, features and stages; with NAME, that plugin's parameters.")

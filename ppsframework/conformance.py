@@ -21,7 +21,7 @@ import pytest
 
 from ppsframework.body import Body, Placement
 from ppsframework.config import BlockSpec, SceneConfig
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 from ppsframework.representation import HandRep, ObjectRep
 from ppsframework.senses import SAFETY_REASONS, MoveResult, Senses
 

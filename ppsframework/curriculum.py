@@ -30,7 +30,7 @@ from ppsframework.body import AgentView, Body
 from ppsframework.config import ConfigError, stage_references, stage_specs
 from ppsframework.errors import UnknownPluginError
 from ppsframework.graph import PPSGraph
-from ppsframework.plugins import Plugins
+from ppsframework.plugin_manager import Plugins
 from ppsframework.records import RecordLog, read_records, write_json_atomic
 from ppsframework.rundir import (  # noqa: F401  (ResumeMismatchError, RunDirectoryError: public here too)
     ResumeMismatchError, RunDirectoryError, check_resume, checkpoint_claims, checkpoint_path, read_run_file,

@@ -73,6 +73,6 @@ def pps_register_leaves(registry: Registry) -> None:
 
     ``registry.add(tag, leaf_class)``; ``factory(name)``, with an XML element's other attributes
     as keyword arguments, returns a :class:`py_trees.behaviour.Behaviour`.  The class derives
-    :class:`actions.behaviours.Leaf` (a py_trees ``Behaviour`` that declares its ports, as tree
+    :class:`ppsframework.actions.behaviours.Leaf` (a py_trees ``Behaviour`` that declares its ports, as tree
     files need); another is an error at registration.
     """

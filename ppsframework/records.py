@@ -133,7 +133,7 @@ _TRIAL_KEYS = ("i", "placement", "aperture", "status", "failed_at", "plan", "can
 
 @dataclass(frozen=True)
 class TrialRecord:
-    """One trial of a skill (``plugins.stages.trials.run_trials``): index and placement, the
+    """One trial of a skill (``ppsframework.plugins.stages.trials.run_trials``): index and placement, the
     aperture, how the tree ended (``status``; ``failed_at``, the leaf that failed it), the plan
     (what the leaves chose: nodes, path, poses, features), the candidate group, the target as the
     agent saw it at home (:func:`encode_rep` form), the forward motion, the grasp check, what the

@@ -129,7 +129,7 @@ def _check_contract(kind: str, obj: Any, where: str) -> None:
         from py_trees.behaviour import Behaviour
 
         if not (inspect.isclass(obj) and issubclass(obj, Behaviour) and callable(getattr(obj, "ports_of", None))):
-            raise TypeError(f"{where}: a leaf is a class deriving actions.behaviours.Leaf (a py_trees "
+            raise TypeError(f"{where}: a leaf is a class deriving ppsframework.actions.behaviours.Leaf (a py_trees "
                             f"Behaviour that declares its ports, so that tree files can build it), got {obj!r}")
     try:
         signature = inspect.signature(obj)

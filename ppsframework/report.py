@@ -11,7 +11,7 @@ def write_report(run_dir: Path, plugins=None, damages: list | None = None) -> Pa
     """``report.md`` from ``summary.json``, the records and the graph: every stage's figures.
     ``damages``: what :func:`report_damages` found, when the caller already asked."""
     from ppsframework.curriculum import _stage_specs, stage_reports
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
     from ppsframework.rundir import read_run_file
 
     run_dir = Path(run_dir)

@@ -8,7 +8,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ppsframework.body import Body
 from ppsframework.config import BlockSpec, SceneConfig
-from ppsframework.plugins import Plugins, build_plugin_manager
+from ppsframework.plugin_manager import Plugins, build_plugin_manager
 from ppsframework.representation import Perception
 
 

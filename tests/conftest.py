@@ -92,7 +92,7 @@ def appended_to_tiny_run(tiny_run: Path, run_dir: Path, stages: dict):
     from omegaconf import OmegaConf
 
     from ppsframework.curriculum import run_curriculum
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
     from ppsframework.world import build_world
 
     shutil.copytree(tiny_run, run_dir)

@@ -33,7 +33,7 @@ def test_disparity_is_larger_for_nearer_things(body, world):
 
 def test_disparity_is_focal_length_times_baseline_over_depth(body, world):
     # d = f·b/z in pixels (b = 1 m by default): checked at the palm against the camera geometry
-    from plugins.bodies import sapien_world as sw
+    from ppsframework.plugins.bodies import sapien_world as sw
 
     body.hold_marker(True)
     s = body.senses()
@@ -44,7 +44,7 @@ def test_disparity_is_focal_length_times_baseline_over_depth(body, world):
 
 
 def test_bad_disparity_baseline_is_named():
-    from plugins.bodies.baxter import BaxterBody, BaxterParams
+    from ppsframework.plugins.bodies.baxter import BaxterBody, BaxterParams
 
     with pytest.raises(ValueError, match=r"disparity_baseline = 0.0; allowed: > 0"):
         BaxterBody(BaxterParams(disparity_baseline=0.0))
@@ -271,7 +271,7 @@ def test_vulkan_failure_says_what_to_install(monkeypatch):
     import sapien
 
     from ppsframework.errors import RenderingUnavailableError
-    from plugins.bodies import sapien_world
+    from ppsframework.plugins.bodies import sapien_world
 
     def broken():
         raise RuntimeError("failed to find a rendering device")
@@ -286,7 +286,7 @@ def test_a_measured_jacobian_predicts_a_small_move_of_the_palm(body, world):
     a small move it did not make (several joints at once) to within a fraction of a pixel."""
     from types import SimpleNamespace
 
-    from plugins.stages.babble import MeasureJacobiansParams, MeasureJacobiansStage
+    from ppsframework.plugins.stages.babble import MeasureJacobiansParams, MeasureJacobiansStage
     from ppsframework.curriculum import Experimenter
 
     stage = MeasureJacobiansStage(MeasureJacobiansParams(delta=0.03))
@@ -329,7 +329,7 @@ def test_approach_truth_puts_the_pads_around_a_block_at_the_hand(tall_block_body
 def test_the_swept_volume_kinematics_match_the_simulator_link_for_link(body):
     """ChainKinematics' batched forward kinematics put every link box corner where SAPIEN puts
     the link, and its reach bound holds for small moves anywhere in the joint ranges."""
-    from plugins.bodies.sapien_arm import _link_boxes
+    from ppsframework.plugins.bodies.sapien_arm import _link_boxes
 
     kin, rng, lim = body._kin, np.random.default_rng(7), body.info.limits
     groups = _link_boxes(body._check_links, body._arm_link_names, body.layout)

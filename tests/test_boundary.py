@@ -19,6 +19,15 @@ def _files(pkg):
     return sorted((ROOT / pkg).rglob("*.py"))
 
 
+#: The checkout's folders and the modules they are inside the one import package.
+PACKAGES = {"ppsframework": "ppsframework", "actions": "ppsframework.actions", "plugins": "ppsframework.plugins"}
+
+
+def _module_name(f) -> str:
+    folder, *rest = f.relative_to(ROOT).with_suffix("").parts
+    return ".".join([PACKAGES[folder], *rest]).removesuffix(".__init__")
+
+
 def test_core_and_actions_never_import_a_simulator():
     offenders = [(str(f.relative_to(ROOT)), m) for pkg in ("ppsframework", "actions")
                  for f in _files(pkg) for m in _imports(f) if m.split(".")[0] == "sapien"]
@@ -34,8 +43,17 @@ def test_only_bodies_import_the_simulator():
 
 def test_core_never_imports_plugins_or_actions():
     offenders = [(str(f.relative_to(ROOT)), m) for f in _files("ppsframework")
-                 for m in _imports(f) if m.split(".")[0] in ("plugins", "actions")]
+                 for m in _imports(f) if m.startswith(("ppsframework.plugins", "ppsframework.actions"))]
     assert offenders == []
+
+
+def test_everything_imports_the_one_package_by_its_name():
+    """actions/ and plugins/ are ppsframework.actions and ppsframework.plugins: a module imported
+    as the checkout's top-level ``actions`` too would be loaded twice, its classes two classes."""
+    sources = [f for pkg in (*PACKAGES, "tests", "benchmarks", "examples") for f in _files(pkg)]
+    offenders = [(str(f.relative_to(ROOT)), m) for f in sources for m in _imports(f)
+                 if m.split(".")[0] in ("actions", "plugins")]
+    assert len(sources) > 80 and offenders == []
 
 
 def test_nothing_outside_bodies_names_a_robots_joints():
@@ -59,7 +77,7 @@ def _code_strings(f) -> set[str]:
 def test_no_stage_tree_feature_or_core_names_a_body_or_a_perception():
     """Stages, trees, features and the core work with whatever body and perception the config
     names: none of them names one of the registered ones in its code."""
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     pm = build_plugin_manager()
     names = set(pm.registry("body").names()) | set(pm.registry("perception").names())
@@ -73,11 +91,7 @@ def test_no_stage_tree_feature_or_core_names_a_body_or_a_perception():
 def _module_graph():
     """Module -> the modules of ppsframework/, actions/ and plugins/ it imports (at the top or
     inside a function: an import anywhere is an arrow)."""
-    modules = {}
-    for pkg in ("ppsframework", "actions", "plugins"):
-        for f in _files(pkg):
-            name = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
-            modules[name] = f
+    modules = {_module_name(f): f for pkg in PACKAGES for f in _files(pkg)}
     graph = {}
     for name, f in modules.items():
         named = set()
@@ -114,6 +128,6 @@ def _a_cycle(graph):
 
 def test_the_import_graph_has_no_cycle():
     graph = _module_graph()
-    assert len(graph) > 40 and "plugins.stages.trials" in graph["plugins.stages.reach"]
+    assert len(graph) > 40 and "ppsframework.plugins.stages.trials" in graph["ppsframework.plugins.stages.reach"]
     assert _a_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]  # the check sees one
     assert _a_cycle(graph) is None

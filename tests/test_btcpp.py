@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from actions.behaviours import Leaf
-from actions.tree_xml import CONTROLS, tree_to_xml
-from plugins.leaves.builtin import builtin_leaves
+from ppsframework.actions.behaviours import Leaf
+from ppsframework.actions.tree_xml import CONTROLS, tree_to_xml
+from ppsframework.plugins.leaves.builtin import builtin_leaves
 from tests.test_tree_xml import BUILT_IN
 
 bt = pytest.importorskip("behaviortreepy")
@@ -175,8 +175,8 @@ def test_a_skill_runs_in_btcpp_as_it_runs_here(file, arguments):
     what they mean to BT.CPP."""
     import py_trees
 
-    from actions.trees import SKILLS
-    from actions.tree_xml import load_tree
+    from ppsframework.actions.trees import SKILLS
+    from ppsframework.actions.tree_xml import load_tree
 
     status = {True: bt.NodeStatus.FAILURE, False: bt.NodeStatus.SUCCESS}
     theirs: list[str] = []
@@ -243,7 +243,7 @@ def test_the_control_nodes_load_in_btcpp_as_written():
 
 
 def test_every_leaf_declares_typed_documented_ports_and_blackboard_keys():
-    from actions.behaviours import BLACKBOARD
+    from ppsframework.actions.behaviours import BLACKBOARD
 
     for tag, cls in builtin_leaves().items():
         assert issubclass(cls, Leaf) and cls.kind in ("Action", "Condition"), tag

@@ -59,7 +59,7 @@ def test_block_spec_needs_rgb():
 
 def test_body_params_validated_by_plugin_schema():
     from ppsframework.config import ConfigError
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     plugins = build_plugin_manager()
     with pytest.raises(ConfigError, match=r"body\.baxter\.params: unknown key\(s\) stifness"):
@@ -81,7 +81,7 @@ def test_an_arm_bodys_bad_params_are_refused_naming_the_field(body, values, mess
     """Every arm body's parameters are checked when the config is (before any work): the error
     names the body, the field and what is allowed."""
     from ppsframework.config import ConfigError
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     with pytest.raises(ConfigError, match=rf"body\.{body}\.params\.{message}"):
         build_plugin_manager().params_for("body", body, values)

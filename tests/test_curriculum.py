@@ -18,7 +18,7 @@ from ppsframework.config import ParallelConfig
 from ppsframework.curriculum import ResumeMismatchError, Stage, run_curriculum
 from ppsframework.config import ConfigError
 from ppsframework.hookspecs import hookimpl
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 from tests.conftest import ROOT, compose
 
 BIN = Path(sys.executable).parent
@@ -138,7 +138,7 @@ def test_bad_curriculum_entries_are_named(tmp_path):
 
 
 def test_bad_push_settings_are_named():
-    from plugins.stages.reach import PushSweepParams, PushSweepStage, ReachParams, ReachStage
+    from ppsframework.plugins.stages.reach import PushSweepParams, PushSweepStage, ReachParams, ReachStage
 
     chosen = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
     with pytest.raises(ValueError, match=r"push_sweep.params.lengths = \[0.0, -0.25\]; allowed: a non-empty list"):
@@ -249,7 +249,7 @@ def test_babble_run_writes_graph_summary_and_report(tiny_run):
     # approach babbling: after the grasp approach is learned, steps only from nodes near blocks
     # whose gripper vector meets the nearest seen block's major axis at the learned cosine; the
     # graph keeps every earlier node, edge and measured Jacobian
-    from actions.behaviours import cosine
+    from ppsframework.actions.behaviours import cosine
 
     a = s["approach_babble"]
     tol = 1.0  # tiny.yaml's tolerance
@@ -321,7 +321,7 @@ def test_reach_stages_record_plan_observation_and_truth(tiny_run):
     # compare_tie_breaks: on the approach-babbled graph, the kept value alone, first with the
     # paper's choice among the candidates and then with each tie-break, on the same placements;
     # the kept one went furthest down the outcome order; the wrist sweeps only its trials
-    from plugins.stages.grasp import best_tie_break
+    from ppsframework.plugins.stages.grasp import best_tie_break
 
     tb = s["compare_tie_breaks"]
     trec = [json.loads(x) for x in (tiny_run / "records" / "compare_tie_breaks.jsonl").read_text().splitlines()]

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 from tests.conftest import ROOT
 
 
@@ -37,7 +37,7 @@ def test_every_example_in_docs_is_tested_here():
 
 
 def test_trace_example_reads_the_nodes_that_failed(tmp_path):
-    from actions.trees import TickTrace
+    from ppsframework.actions.trees import TickTrace
     import py_trees
 
     root = py_trees.composites.Selector("Pick", memory=False, children=[
@@ -103,8 +103,8 @@ def test_skill_example_builds_a_tree_of_the_registered_leaves(tmp_path):
 def test_monitor_example_stops_the_forward_motion_in_parallel():
     import py_trees
 
-    from actions import behaviours as b
-    from actions.trees import run_tree
+    from ppsframework.actions import behaviours as b
+    from ppsframework.actions.trees import run_tree
     from tests.test_graph import linear_graph
     from tests.test_trees import ScriptedAgent, _services
 
@@ -119,8 +119,8 @@ def test_monitor_example_stops_the_forward_motion_in_parallel():
 
 
 def test_xml_example_builds_back_the_same_tree(tmp_path):
-    from actions.tree_xml import tree_text
-    from actions.trees import create_grasp_tree
+    from ppsframework.actions.tree_xml import tree_text
+    from ppsframework.actions.trees import create_grasp_tree
 
     path, loaded = EXAMPLES["grasp_from_file"]["grasp_from_file"](tmp_path)
     assert path.read_text().startswith("<root BTCPP_format=\"4\"")

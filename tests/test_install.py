@@ -96,16 +96,20 @@ def _build_wheel(tmp_path: Path) -> Path:
 def test_wheel_holds_every_module_and_config_file(tmp_path):
     wheel = _build_wheel(tmp_path)
     names = set(zipfile.ZipFile(wheel).namelist())
-    modules = {p.relative_to(ROOT).as_posix() for pkg in ("ppsframework", "plugins", "actions")
+    inside = {"ppsframework": "ppsframework", "plugins": "ppsframework/plugins", "actions": "ppsframework/actions"}
+    modules = {f"{inside[pkg]}/{p.relative_to(ROOT / pkg).as_posix()}" for pkg in inside
                for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts}
     configs = {"ppsframework/conf/" + p.relative_to(ROOT / "conf").as_posix()
                for p in (ROOT / "conf").rglob("*.yaml")}
-    configs |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "actions" / "skills").glob("*.xml")}
-    assert "ppsframework/conf/config.yaml" in configs and "actions/skills/grasp.xml" in configs and len(modules) > 30
+    configs |= {"ppsframework/actions/skills/" + p.name for p in (ROOT / "actions" / "skills").glob("*.xml")}
+    assert "ppsframework/conf/config.yaml" in configs and "ppsframework/actions/skills/grasp.xml" in configs
+    assert len(modules) > 30
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
+    assert tops == {"ppsframework"}, f"the wheel installs more than one import package: {sorted(tops)}"
     assert not modules - names, f"modules missing from the wheel: {sorted(modules - names)}"
     assert not configs - names, f"config and skill files missing from the wheel: {sorted(configs - names)}"
     entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
-    assert "baxter = plugins.bodies.baxter" in zipfile.ZipFile(wheel).read(entry_points).decode()
+    assert "baxter = ppsframework.plugins.bodies.baxter" in zipfile.ZipFile(wheel).read(entry_points).decode()
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ from ppsframework.curriculum import Artifacts, StageContext
 from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import TwoClusters, best_curve, group_table, p_below_k, two_clusters
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 from ppsframework.records import Observed, RecordLog, Truth
 from tests.test_graph import linear_graph
 
@@ -115,7 +115,7 @@ def _synthetic_reach_records(tmp_path, graph, truth, rng, stage="reach_candidate
 
 
 def test_a_new_centre_feature_plugin_takes_part_and_wins(tmp_path):
-    from plugins.stages.reach import LearnNearestParams, LearnNearestStage
+    from ppsframework.plugins.stages.reach import LearnNearestParams, LearnNearestStage
 
     graph, _ = linear_graph(200, seed=3)
     rng = np.random.default_rng(0)
@@ -136,7 +136,7 @@ def test_a_new_centre_feature_plugin_takes_part_and_wins(tmp_path):
 
 def test_a_new_intersection_feature_plugin_takes_part_and_wins(tmp_path):
     from ppsframework.records import write_json_atomic
-    from plugins.stages.reach import LearnIntersectionParams, LearnIntersectionStage
+    from ppsframework.plugins.stages.reach import LearnIntersectionParams, LearnIntersectionStage
 
     graph, _ = linear_graph(200, seed=4)
     rng = np.random.default_rng(1)
@@ -153,7 +153,7 @@ def test_a_new_intersection_feature_plugin_takes_part_and_wins(tmp_path):
 
 
 def test_best_approach_goes_down_the_outcome_order():
-    from plugins.stages.grasp import best_approach
+    from ppsframework.plugins.stages.grasp import best_approach
 
     def counts(grasp, palmar, miss):
         return {"trials": 40, "grasp": grasp, "palmar_bump": palmar, "miss": miss,
@@ -170,7 +170,7 @@ def test_best_approach_goes_down_the_outcome_order():
 
 
 def test_a_tie_break_is_learned_only_when_it_goes_further_down_the_outcome_order():
-    from plugins.stages.grasp import best_tie_break
+    from ppsframework.plugins.stages.grasp import best_tie_break
 
     def counts(grasp, palmar, miss):
         return {"trials": 40, "grasp": grasp, "palmar_bump": palmar, "miss": miss,
@@ -193,7 +193,7 @@ def trial(**fields):
 
 
 def test_wrist_sources_are_the_trials_made_with_the_learned_approach():
-    from plugins.stages.grasp import made_with
+    from ppsframework.plugins.stages.grasp import made_with
 
     learned = {"g_f~o": -1.0, "tie_break": "longest_g"}
     assert made_with(trial(extra={"g_f~o": -1.0, "tie_break": "longest_g"}), learned)
@@ -205,14 +205,14 @@ def test_wrist_sources_are_the_trials_made_with_the_learned_approach():
 
 @pytest.mark.parametrize("ties", [["tallest"], ["cosine"], ["longest_g", "longest_g"]])
 def test_compare_approaches_names_a_bad_tie_break(ties):
-    from plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
+    from ppsframework.plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
 
     with pytest.raises(ValueError, match=r"compare_approaches tie_breaks = .*allowed: distinct values of longest_g"):
         CompareApproachesStage(CompareApproachesParams(tie_breaks=ties))
 
 
 def test_longest_successful_wrist_range():
-    from plugins.stages.grasp import _longest_run
+    from ppsframework.plugins.stages.grasp import _longest_run
 
     assert _longest_run([False, True, True, False, True, True, True, False]) == (4, 7)
     assert _longest_run([True, True]) == (0, 2)
@@ -220,7 +220,7 @@ def test_longest_successful_wrist_range():
 
 
 def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
-    from plugins.stages.grasp import wrist_example
+    from ppsframework.plugins.stages.grasp import wrist_example
 
     values = np.linspace(-3.0, 3.0, 7)
     bump = trial(i=4, plan={"q_corrected": [0.1] * 6 + [2.5]})
@@ -236,7 +236,7 @@ def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
 
 
 def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
-    from plugins.stages.grasp import LearnCosineParams, LearnCosineStage
+    from ppsframework.plugins.stages.grasp import LearnCosineParams, LearnCosineStage
 
     graph, _ = linear_graph(120, seed=5)  # every node's gripper vector is (0, 2, 0): along v
     rng = np.random.default_rng(2)
@@ -261,7 +261,7 @@ def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
 def test_learn_cosine_counts_a_repeated_trial_once(tmp_path):
     """The aperture sweep at the learned aperture repeats the final reaches exactly: the same
     evidence twice must not pass a bin over ``min_trials`` (nor weigh the pre-shape length)."""
-    from plugins.stages.grasp import LearnCosineParams, LearnCosineStage
+    from ppsframework.plugins.stages.grasp import LearnCosineParams, LearnCosineStage
 
     graph, _ = linear_graph(120, seed=5)
     rng = np.random.default_rng(4)
@@ -287,7 +287,7 @@ def test_learn_cosine_counts_a_repeated_trial_once(tmp_path):
 
 
 def test_compare_reports_drops_only_on_the_same_placements(tmp_path):
-    from plugins.stages.compare import CompareParams, CompareRow, CompareStage
+    from ppsframework.plugins.stages.compare import CompareParams, CompareRow, CompareStage
     from ppsframework.records import write_json_atomic
 
     for name, final, kind in (("a", 10, "train"), ("b", 8, "train"), ("c", 5, "test")):
@@ -306,7 +306,7 @@ def test_compare_reports_drops_only_on_the_same_placements(tmp_path):
 
 
 def test_frame_strip_of_a_grasp(tmp_path):
-    from plugins.stages.grasp_figures import frame_strip
+    from ppsframework.plugins.stages.grasp_figures import frame_strip
 
     assert frame_strip(tmp_path, "grasp_x") is None
     (tmp_path / "frames").mkdir()
@@ -319,7 +319,7 @@ def test_frame_strip_of_a_grasp(tmp_path):
 @pytest.mark.parametrize("field,value,match", [("examples_from", "all", "examples_from = 'all'; allowed: grasps, bumps, failures"),
                                                ("values", 1, "values = 1; allowed: >= 2")])
 def test_wrist_search_rejects_bad_params_by_name(field, value, match):
-    from plugins.stages.grasp import WristSearchParams, WristSearchStage
+    from ppsframework.plugins.stages.grasp import WristSearchParams, WristSearchStage
 
     with pytest.raises(ValueError, match=match):
         WristSearchStage(WristSearchParams(**{field: value, "approach_from": "learn_cosine"}))
@@ -327,14 +327,14 @@ def test_wrist_search_rejects_bad_params_by_name(field, value, match):
 
 @pytest.mark.parametrize("value", [-0.1, 2.5])
 def test_approach_babble_rejects_a_tolerance_outside_the_cosine_range(value):
-    from plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
+    from ppsframework.plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
 
     with pytest.raises(ValueError, match=r"approach_babble tolerance = .*allowed: 0 to 2"):
         ApproachBabbleStage(ApproachBabbleParams(tolerance=value))
 
 
 def test_observe_bumps_rejects_an_unknown_clustering_by_name():
-    from plugins.stages.reach import ObserveBumpsParams
+    from ppsframework.plugins.stages.reach import ObserveBumpsParams
 
     with pytest.raises(ValueError, match="clustering = 'gmm'; allowed: kmeans, mixture"):
         ObserveBumpsParams(clustering="gmm")
@@ -344,8 +344,8 @@ def test_observe_bumps_rejects_an_unknown_clustering_by_name():
 def test_until_learned_the_arm_carries_on_after_the_reflex():
     from types import SimpleNamespace
 
-    from actions.services import WatchParams
-    from plugins.stages import common
+    from ppsframework.actions.services import WatchParams
+    from ppsframework.plugins.stages import common
 
     ctx = SimpleNamespace(plugins=build_plugin_manager(), agent=None, perception=None,
                           artifacts=SimpleNamespace(graph=None), rng=lambda i: np.random.default_rng(i))
@@ -356,7 +356,7 @@ def test_until_learned_the_arm_carries_on_after_the_reflex():
 def test_a_swept_trial_is_repeated_on_its_own_placement():
     """wrist_search finds a trial's placement by its coordinates: in compare_approaches' records
     trial 45 is the second value's trial on placement 5, not placement 45."""
-    from plugins.stages.grasp import placement_of
+    from ppsframework.plugins.stages.grasp import placement_of
     from ppsframework.body import Placement
 
     places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(40)]
@@ -371,7 +371,7 @@ def test_compare_approaches_copies_the_learned_values_trials_only_when_they_matc
     per placement in order, same aperture, same tree); otherwise a named error, nothing copied."""
     from types import SimpleNamespace
 
-    from plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
+    from ppsframework.plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
     from ppsframework.body import Placement
 
     places = [Placement(((0.5 + 0.01 * k, 0.2),)) for k in range(3)]
@@ -437,7 +437,7 @@ class _UniformTable:
 def test_placement_streams_are_fixed_per_seed_and_distinct():
     from types import SimpleNamespace
 
-    from plugins.stages.common import placements
+    from ppsframework.plugins.stages.common import placements
 
     ctx = SimpleNamespace(seed=3, world=_UniformTable())
     train, test, extra = (placements(ctx, k, 40, 1) for k in ("train", "test", "eval"))
@@ -449,7 +449,7 @@ def test_placement_streams_are_fixed_per_seed_and_distinct():
 
 
 def test_approach_babble_rejects_a_negative_steer_by_name():
-    from plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
+    from ppsframework.plugins.stages.babble import ApproachBabbleParams, ApproachBabbleStage
 
     with pytest.raises(ValueError, match=r"approach_babble steer_px = -1.0; allowed: >= 0"):
         ApproachBabbleStage(ApproachBabbleParams(steer_px=-1.0))
@@ -468,7 +468,7 @@ def test_ties_between_features_go_by_the_evidence_then_by_preference_not_by_name
 
 
 def test_learn_nearest_names_a_tie_and_breaks_it_by_preference(tmp_path):
-    from plugins.stages.reach import LearnNearestParams, LearnNearestStage
+    from ppsframework.plugins.stages.reach import LearnNearestParams, LearnNearestStage
 
     graph, _ = linear_graph(200, seed=3)
     rng = np.random.default_rng(0)
@@ -482,7 +482,7 @@ def test_focused_babbling_with_no_node_to_start_from_leaves_the_graph_and_says_s
     babble from: the stage adds nothing, keeps the graph, and its summary says why."""
     from types import SimpleNamespace
 
-    from plugins.stages.babble import FocusedBabbleParams, FocusedBabbleStage
+    from ppsframework.plugins.stages.babble import FocusedBabbleParams, FocusedBabbleStage
     from ppsframework.body import BodyInfo
     from ppsframework.records import encode_mask, encode_rep
     from ppsframework.representation import HandRep
@@ -514,7 +514,7 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     the agent judged a grasp (its corrected pose and the roll it used), nothing from the rest."""
     from types import SimpleNamespace
 
-    from plugins.stages.grasp import extra_examples
+    from ppsframework.plugins.stages.grasp import extra_examples
 
     (tmp_path / "checkpoints").mkdir()
     sweep = [{"q": [0.1] * 7, "wrist": 0.5}]
@@ -600,7 +600,7 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
 
 
 def test_the_shortest_gripper_worth_choosing_is_where_the_shorter_grasps_stopped_holding():
-    from plugins.stages.objects import shortest_worth
+    from ppsframework.plugins.stages.objects import shortest_worth
 
     lengths = np.arange(1.0, 11.0)
     held = np.array([0, 0, 0, 0, 1, 1, 0, 1, 1, 1], bool)
@@ -617,8 +617,8 @@ def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_pa
     out; the learned length goes to a grasp through gripper_length_from."""
     from types import SimpleNamespace
 
-    from plugins.stages.grasp import GraspParams, _learned
-    from plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
+    from ppsframework.plugins.stages.grasp import GraspParams, _learned
+    from ppsframework.plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
 
     g, _ = linear_graph(30, seed=2)
     g.g = np.zeros_like(g.g)

@@ -30,7 +30,7 @@ def source(tmp_path, monkeypatch):
 
 
 def test_a_cached_urdf_keeps_its_collision_meshes_when_the_source_is_removed(source, tmp_path):
-    from plugins.bodies.meshes import _MESH_RE, decimated_urdf, missing_meshes
+    from ppsframework.plugins.bodies.meshes import _MESH_RE, decimated_urdf, missing_meshes
 
     touch = (source / "meshes" / "touch.obj").read_bytes()
     out = decimated_urdf(source / "box.urdf", 0.5)
@@ -45,7 +45,7 @@ def test_a_cached_urdf_keeps_its_collision_meshes_when_the_source_is_removed(sou
 def test_a_cache_entry_missing_a_file_is_built_again(source):
     from pathlib import Path
 
-    from plugins.bodies.meshes import _MESH_RE, decimated_urdf, missing_meshes
+    from ppsframework.plugins.bodies.meshes import _MESH_RE, decimated_urdf, missing_meshes
 
     out = decimated_urdf(source / "box.urdf", 0.5)
     gone = next(n for n in _MESH_RE.findall(out.read_text()) if "touch" in n)
@@ -56,7 +56,7 @@ def test_a_cache_entry_missing_a_file_is_built_again(source):
 
 
 def test_a_bad_decimation_ratio_is_refused(source):
-    from plugins.bodies.meshes import decimated_urdf
+    from ppsframework.plugins.bodies.meshes import decimated_urdf
 
     with pytest.raises(ValueError, match="ratio"):
         decimated_urdf(source / "box.urdf", 0)
@@ -65,7 +65,7 @@ def test_a_bad_decimation_ratio_is_refused(source):
 def test_an_entry_another_process_finished_meanwhile_is_kept(source, monkeypatch):
     """A process that finds no usable entry builds one; if another process's whole entry has
     appeared by the time it is done, that entry stays (processes may be loading from it)."""
-    import plugins.bodies.meshes as meshes
+    import ppsframework.plugins.bodies.meshes as meshes
 
     out = meshes.decimated_urdf(source / "box.urdf", 0.5)
     before = out.parent.stat().st_ino

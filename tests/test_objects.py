@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ppsframework.config import ConfigError
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 
 
 @pytest.mark.parametrize("params, message", [
@@ -41,7 +41,7 @@ def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_pat
     """An example a wrist sweep learned before examples kept the target's axis gets it from
     the sweep's records of its source trial; one that has it keeps its own."""
     from ppsframework.records import RecordLog
-    from plugins.stages.grasp import with_target_axes
+    from ppsframework.plugins.stages.grasp import with_target_axes
 
     log = RecordLog(tmp_path / "records" / "wrist_search.jsonl")
     for src, o in ((3, [0.0, -10.0, 8.0]), (3, [0.0, -10.0, 8.0]), (7, [-5.0, -12.0, -4.0])):
@@ -72,7 +72,7 @@ def test_the_approach_along_is_the_mean_gripper_vector_of_the_grasps_the_agent_s
     mean; failures, a sweep's repeats, trials with no final node and nodes with no view left out."""
     from types import SimpleNamespace
 
-    from plugins.stages.objects import mean_gripper_vector
+    from ppsframework.plugins.stages.objects import mean_gripper_vector
 
     g = np.array([[0.0, 4.0, -8.0], [2.0, 6.0, -10.0], [50.0, 0.0, 0.0], [np.nan, 1.0, 1.0], [-40.0, 0.0, 0.0]])
     graph = SimpleNamespace(g=g.astype(np.float32), has_view=np.array([True, True, True, True, False]))
@@ -89,7 +89,7 @@ def test_the_approach_along_is_the_mean_gripper_vector_of_the_grasps_the_agent_s
     ({"-1.0": (1, 2, 5), "along": (1, 3, 5)}, -1.0, "along"),  # then the Palmar bumps
 ])
 def test_the_best_of_the_compared_approaches_goes_furthest_down_the_outcome_order(per, learned, best):
-    from plugins.stages.grasp import best_option
+    from ppsframework.plugins.stages.grasp import best_option
 
     counts = {k: {"grasp": g, "palmar_bump": pb, "trials": n, "miss": 0} for k, (g, pb, n) in per.items()}
     assert best_option(counts, learned) == best

@@ -11,7 +11,7 @@ import pytest
 
 from ppsframework.choices import DEFAULT_OBSTACLE_RULE, LearnedChoices, ObstacleRule
 from ppsframework.learning import TwoClusters
-from ppsframework.plugins import build_plugin_manager
+from ppsframework.plugin_manager import build_plugin_manager
 from ppsframework.records import Observed, RecordLog, TrialRecord, Truth, encode_mask, write_json_atomic
 from ppsframework.representation import ObjectRep
 from tests.test_graph import linear_graph
@@ -20,7 +20,7 @@ from tests.test_trees import ScriptedAgent, _services, _write_blackboard
 
 
 def test_groups_above_the_rate_of_motions_that_met_nothing_are_excluded():
-    from plugins.stages.obstacles import exclusion_rule
+    from ppsframework.plugins.stages.obstacles import exclusion_rule
 
     table = {0: {"trials": 10, "bumps": 1, "p": 0.1}, 1: {"trials": 20, "bumps": 1, "p": 0.05},
              2: {"trials": 10, "bumps": 4, "p": 0.4}, 3: {"trials": 2, "bumps": 2, "p": 1.0}}
@@ -70,7 +70,7 @@ def _obstacle_records(tmp_path, graph, n=30):
 
 
 def test_learn_obstacles_tables_the_records_and_keeps_plans_off_what_bumped(tmp_path):
-    from plugins.stages.obstacles import LearnObstaclesParams, LearnObstaclesStage
+    from ppsframework.plugins.stages.obstacles import LearnObstaclesParams, LearnObstaclesStage
 
     graph, _ = linear_graph(200, seed=5)
     _obstacle_records(tmp_path, graph)
@@ -85,7 +85,7 @@ def test_learn_obstacles_tables_the_records_and_keeps_plans_off_what_bumped(tmp_
 
 
 def test_learn_obstacles_refuses_records_without_obstacles(tmp_path):
-    from plugins.stages.obstacles import LearnObstaclesParams, LearnObstaclesStage
+    from ppsframework.plugins.stages.obstacles import LearnObstaclesParams, LearnObstaclesStage
 
     graph, _ = linear_graph(50, seed=5)
     log = RecordLog(tmp_path / "records" / "reach_among_blocks.jsonl")
@@ -102,7 +102,7 @@ def test_a_learned_rule_decides_which_candidates_and_edges_keep_off():
     """Mask only excluded: a candidate whose hand covers the obstacle in the image goes even
     though their depth ranges are apart, which the default rule (mask and depth) keeps; the
     plan's levels name the groups and give mask only up first."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     graph, _ = linear_graph(300, seed=7)
     cand = np.arange(40)
@@ -207,7 +207,7 @@ class PacedAgent(ScriptedAgent):
 
 
 def test_a_learned_pace_reaches_every_motion_and_none_learned_passes_none():
-    from actions.trees import create_reach_tree, run_tree
+    from ppsframework.actions.trees import create_reach_tree, run_tree
 
     graph, _ = linear_graph(300, seed=7)
     detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
@@ -222,7 +222,7 @@ def test_a_learned_pace_reaches_every_motion_and_none_learned_passes_none():
 
 
 def test_the_pace_kept_is_the_one_seen_to_bump_the_target_cleanly_most_the_first_on_ties():
-    from plugins.stages.reach import best_pace
+    from ppsframework.plugins.stages.reach import best_pace
 
     table = {"1.0": {"clean_bump_seen": 30}, "0.7": {"clean_bump_seen": 34}, "0.4": {"clean_bump_seen": 34}}
     assert best_pace(table, [1.0, 0.7, 0.4]) == 0.7
@@ -231,7 +231,7 @@ def test_the_pace_kept_is_the_one_seen_to_bump_the_target_cleanly_most_the_first
 
 
 def test_the_obstacles_seen_bumped_are_those_whose_iou_the_detector_calls_rare():
-    from plugins.stages.obstacles import obstacles_seen_bumped
+    from ppsframework.plugins.stages.obstacles import obstacles_seen_bumped
 
     detector = TwoClusters(0.5, 5, 100, 0.0, 1.0)
     rec = {"observed": {"ious": {"green": 0.1, "cyan": 0.2, "purple": 0.95}},

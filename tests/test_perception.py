@@ -53,8 +53,8 @@ def test_baxters_own_colours_are_the_colour_perceptions_thresholds():
     saturation and value."""
     from types import SimpleNamespace
 
-    from plugins.bodies.baxter import baxter_layout
-    from plugins.perception.color import ColorParams, ColorPerception
+    from ppsframework.plugins.bodies.baxter import baxter_layout
+    from ppsframework.plugins.perception.color import ColorParams, ColorPerception
 
     h, s, v = np.meshgrid(np.arange(180), np.arange(0, 256, 3), np.arange(0, 256, 5), indexing="ij")
     hsv = np.stack([h, s, v], -1).astype(np.uint8)
@@ -120,7 +120,7 @@ def test_helpers_on_small_examples():
 
 
 def test_bad_hue_class_rejected():
-    from plugins.perception.color import ColorParams, ColorPerception
+    from ppsframework.plugins.perception.color import ColorParams, ColorPerception
 
     with pytest.raises(ValueError, match=r"hue_classes\.bad = \[90, 200\]"):
         ColorPerception(ColorParams(hue_classes={"bad": [90, 200]}))

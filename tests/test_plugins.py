@@ -7,13 +7,13 @@ import pluggy
 import py_trees
 import pytest
 
-from actions.behaviours import Leaf
+from ppsframework.actions.behaviours import Leaf
 
 from ppsframework import hookspecs
 from ppsframework.config import ConfigError
 from ppsframework.errors import DuplicatePluginError, UnknownPluginError
 from ppsframework.hookspecs import hookimpl
-from ppsframework.plugins import KINDS, Registry, build_plugin_manager, describe
+from ppsframework.plugin_manager import KINDS, Registry, build_plugin_manager, describe
 
 
 @dataclass
@@ -116,7 +116,7 @@ def _hook_doc_signature(kind):
     feature) and the class it says the call returns."""
     import re
 
-    from ppsframework.plugins import _HOOK_OF_KIND
+    from ppsframework.plugin_manager import _HOOK_OF_KIND
 
     hook = getattr(hookspecs, _HOOK_OF_KIND[kind])
     doc = " ".join(hook.__doc__.split())
@@ -198,7 +198,7 @@ def test_registration_holds_plugins_to_the_contract_naming_plugin_and_distributi
         pm_plugins = pluggy.PluginManager(hookspecs.PROJECT)
         pm_plugins.add_hookspecs(hookspecs)
         pm_plugins.register(Bad(), name="bad_plugin")
-        from ppsframework.plugins import Plugins
+        from ppsframework.plugin_manager import Plugins
 
         Plugins(pm_plugins)
 
@@ -220,7 +220,7 @@ def test_registration_holds_plugins_to_the_contract_naming_plugin_and_distributi
             registry.add("Plain", PlainBehaviour)
 
     with pytest.raises(TypeError, match=r"leaf 'Plain' of plugin .*: a leaf is a class deriving "
-                                        r"actions.behaviours.Leaf"):
+                                        r"ppsframework.actions.behaviours.Leaf"):
         build_plugin_manager([NotALeaf()], entry_points=False)
 
 

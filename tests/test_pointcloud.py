@@ -20,7 +20,7 @@ def camouflaged():
 
 
 def test_blocks_the_colour_of_the_table_and_the_robot_are_found_with_their_size(camouflaged):
-    from plugins.perception.color import ColorParams, ColorPerception
+    from ppsframework.plugins.perception.color import ColorParams, ColorPerception
 
     body, per = camouflaged.body, camouflaged.perception
     colour = ColorPerception(ColorParams(), body.info)
@@ -47,7 +47,7 @@ def test_blocks_the_colour_of_the_table_and_the_robot_are_found_with_their_size(
 
 
 def test_the_same_percept_gives_the_same_objects_in_a_fresh_backend(camouflaged):
-    from plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
+    from ppsframework.plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
 
     body = camouflaged.body
     body.reset_arm()
@@ -76,7 +76,7 @@ def test_the_hand_comes_from_the_marker_and_the_depth_around_it(camouflaged):
 
 
 def test_a_body_without_camera_intrinsics_is_refused_by_name():
-    from plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
+    from ppsframework.plugins.perception.pointcloud import PointCloudParams, PointCloudPerception
 
     info = BodyInfo("eyeless", ("j",), np.array([[-1.0, 1.0]]), np.zeros(1), (160, 120))
     with pytest.raises(ValueError, match="intrinsics"):

@@ -253,7 +253,7 @@ def _graph_plugins():
             registry.add("graph", GraphStage)
 
     from tests.test_curriculum import CountPlugin
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     return build_plugin_manager([CountPlugin(), Plugin()])
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import py_trees
 import pytest
 
-from actions.tree_xml import TreeFileError, load_tree, tree_text, tree_to_xml
-from actions.trees import create_explore_tree, create_grasp_tree, create_reach_tree, run_tree
-from plugins.leaves.builtin import builtin_leaves
+from ppsframework.actions.tree_xml import TreeFileError, load_tree, tree_text, tree_to_xml
+from ppsframework.actions.trees import create_explore_tree, create_grasp_tree, create_reach_tree, run_tree
+from ppsframework.plugins.leaves.builtin import builtin_leaves
 from ppsframework.learning import TwoClusters
 from ppsframework.records import jsonable
 from tests.test_trees import ScriptedAgent, _services, graph  # noqa: F401  (fixture)
@@ -121,14 +121,14 @@ def test_a_node_with_no_xml_form_is_named_when_writing():
 
 
 def test_the_tree_stage_refuses_a_bad_file_before_the_run(tmp_path):
-    from plugins.stages.tree import TreeParams, TreeStage
+    from ppsframework.plugins.stages.tree import TreeParams, TreeStage
 
     with pytest.raises(TreeFileError, match="is not a known node"):
         TreeStage(TreeParams(tree=str(_write(tmp_path, MINIMAL.format(extra="<Fly/>")))))
     with pytest.raises(ValueError, match="params.tree is required"):
         TreeParams()
     # a built-in skill run by the tree stage, with arguments checked before the run
-    from actions.trees import SKILLS
+    from ppsframework.actions.trees import SKILLS
 
     stage = TreeStage(TreeParams(tree=str(SKILLS / "grasp.xml"), arguments={"wrist": True, "retries": 0}))
     assert stage.params.arguments == {"wrist": True, "retries": 0}
@@ -139,7 +139,7 @@ def test_the_tree_stage_refuses_a_bad_file_before_the_run(tmp_path):
 def test_the_tree_stage_checks_the_stages_it_learns_from(tmp_path):
     from ppsframework.config import ConfigError
     from ppsframework.curriculum import plan_run
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
     from tests.test_curriculum import _cfg
 
     path = _write(tmp_path, tree_to_xml(create_reach_tree("random")))
@@ -160,7 +160,7 @@ def _statuses(root, ticks):
 
 
 def test_a_parallel_counts_successes_and_failures_as_btcpp_does():
-    from actions.control import Parallel
+    from ppsframework.actions.control import Parallel
 
     S, F = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE
     R = py_trees.common.Status.RUNNING
@@ -179,7 +179,7 @@ def test_a_parallel_counts_successes_and_failures_as_btcpp_does():
 
 
 def test_a_sequence_with_memory_resumes_at_the_child_that_failed():
-    from actions.control import SequenceWithMemory
+    from ppsframework.actions.control import SequenceWithMemory
 
     S, F = py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE
 
@@ -201,7 +201,7 @@ def test_a_sequence_with_memory_resumes_at_the_child_that_failed():
 
 
 def test_a_leaf_touching_a_key_it_did_not_declare_fails():
-    from actions.behaviours import Leaf
+    from ppsframework.actions.behaviours import Leaf
 
     class Sneaky(Leaf):
         reads = ("target",)
@@ -234,15 +234,15 @@ SHIPPED_SKILLS = sorted((Path(__file__).resolve().parents[1] / "actions" / "skil
 @pytest.mark.parametrize("path", SHIPPED_SKILLS, ids=[p.name for p in SHIPPED_SKILLS])
 def test_every_shipped_skill_declares_its_leaves_for_groot(path):
     """Each skill file's <TreeNodesModel> holds every leaf it uses with the leaf's ports as they
-    are now (``python -m actions.tree_xml actions/skills/*.xml`` writes them)."""
-    from actions.tree_xml import with_leaf_models
+    are now (``python -m ppsframework.actions.tree_xml actions/skills/*.xml`` writes them)."""
+    from ppsframework.actions.tree_xml import with_leaf_models
 
     assert path.read_text() == with_leaf_models(path, builtin_leaves()), \
-        f"{path.name}'s leaf models are stale: run python -m actions.tree_xml {path}"
+        f"{path.name}'s leaf models are stale: run python -m ppsframework.actions.tree_xml {path}"
 
 
 def test_a_skills_arguments_are_checked_by_name_and_type():
-    from actions.trees import load_skill
+    from ppsframework.actions.trees import load_skill
 
     with pytest.raises(TreeFileError, match=r"grasp\.xml: Grasp's argument wrist = 'yes'; allowed: true, false"):
         load_skill("grasp.xml", {"wrist": "yes"})

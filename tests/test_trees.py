@@ -5,8 +5,8 @@ import numpy as np
 import py_trees
 import pytest
 
-from actions.services import Services
-from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
+from ppsframework.actions.services import Services
+from ppsframework.actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
 from ppsframework.body import BodyInfo, Motion
 from ppsframework.learning import TwoClusters
 from ppsframework.representation import ObjectRep
@@ -67,7 +67,7 @@ class ScriptedPerception:
 
 def _services(agent, graph, learned=None, seed=0):
     from ppsframework.features import FEATURE_KINDS, features_of_kind
-    from ppsframework.plugins import build_plugin_manager
+    from ppsframework.plugin_manager import build_plugin_manager
 
     plugins = build_plugin_manager()
     feats = {k: v for kind in FEATURE_KINDS for k, v in features_of_kind(plugins, kind).items()}
@@ -327,7 +327,7 @@ def test_a_sliver_of_the_block_that_meets_the_hand_at_home_is_with_the_hand(grap
 
 def _write_blackboard(values: dict) -> None:
     """Put ``values`` on the trial's blackboard, as the leaves before a leaf under test would."""
-    from actions.behaviours import NS
+    from ppsframework.actions.behaviours import NS
 
     setter = py_trees.blackboard.Client(name="test")
     for key, value in values.items():
@@ -340,7 +340,7 @@ class _Choice:
     ticked as one leaf is."""
 
     def __init__(self, **kwargs):
-        from actions.trees import load_skill
+        from ppsframework.actions.trees import load_skill
 
         self.root = load_skill("common.xml", kwargs, tree_id="ChooseByCosine")
 
@@ -353,7 +353,7 @@ class _Choice:
 
 
 def test_grasp_tree_factory_options():
-    from actions.trees import create_grasp_tree
+    from ppsframework.actions.trees import create_grasp_tree
 
     names = [n.name for n in create_grasp_tree("cosine", preshape=True, wrist=True, offset=True).iterate()]
     for leaf in ("ChooseByCosine", "LimitFinalMotion", "DropShortGrippers", "ChooseLongestG", "ChooseCosine",
@@ -370,7 +370,7 @@ def test_final_node_by_learned_feature_and_nearest_in_a_fallback_group(graph, le
     # two candidates: `near` sits on the target but for its row; `level_v` shares the target's
     # row (|dv| = 0) but is far off in u.  In the learned group the learned feature (f_v)
     # chooses `level_v`; in a fallback group the node nearest in (u, v, d) wins.
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
     from ppsframework.features import Situation
 
     c = graph.c_palm.astype(float)
@@ -394,7 +394,7 @@ def test_push_through_carries_the_final_motion_on_past_the_target_centre(graph, 
     """PushThrough moves q*_f on along the final motion (from the palm at the path's last node
     before it towards the target) by push x the target's major-axis length; on the linear graph
     the palm is predicted exactly there.  No push: q*_f unchanged."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     py_trees.blackboard.Blackboard.storage.clear()
     c = graph.c_palm.astype(float)
@@ -438,7 +438,7 @@ class BesideTheHandPerception(HidingPerception):
 def test_a_block_within_touch_px_of_the_stored_hand_is_with_it(graph, gap, held):
     """Within CheckGrasp.touch_px (2) of the stored hand mask the carried block is with the
     hand; further off it is apart, a drop.  The paper's strict rule wants a shared pixel."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     cls = type("Beside", (BesideTheHandPerception,), {"gap": gap})
     out = _grasp_trial(graph, cls)
@@ -475,7 +475,7 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
     # but short, one a little off (C = -0.95) and twice as long, one longest but across the
     # axis (C = -0.21, outside the band).  Within a band narrower than the second's offset the
     # tie-break has only the first.
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, nodes, target, situation = _three_candidates(graph)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
@@ -492,7 +492,7 @@ def test_the_learned_tie_break_picks_the_gripper_seen_longest_within_the_rules_b
 def test_a_learned_shortest_gripper_leaves_the_shorter_candidates_out_while_a_longer_remains(graph, shortest, chosen):
     # node 10 is exactly anti-parallel to o but seen 3 px long; node 20 (C = -0.95) 6.3 px.
     # Learned 4 px, node 10 is left out; learned longer than every candidate, none is.
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, nodes, target, situation = _three_candidates(graph)
     _write_blackboard({"candidates": nodes, "target": target, "situation": situation})
@@ -509,7 +509,7 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
     # the same three candidates; a past success at node 20's pose with another wrist roll: the
     # candidate nearest it in every joint but the roll is node 20 (C = -0.95, in the band); with
     # the success at node 30's pose (outside the band) the nearest in the band goes instead
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, nodes, target, situation = _three_candidates(graph)
     for example_at, chosen in ((20, 20), (30, 20), (10, 10)):
@@ -545,7 +545,7 @@ def test_near_examples_picks_the_candidate_in_the_band_whose_pose_a_success_had(
 def test_an_approach_along_a_learned_gripper_vector_takes_the_candidate_reaching_furthest_along_it(graph):
     """A learned ``along`` (the rule's or the shape's) replaces the cosine: of the three
     candidates, the one whose g_f projects longest on it, whatever C(g_f, o) it makes."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, nodes, target, situation = _three_candidates(graph)
     # g_f: node 10 (0, 3, 0), node 20 (2, 6, 0), node 30 (9, 2, 0)
@@ -596,7 +596,7 @@ def test_a_learned_along_that_is_not_a_gripper_vector_is_named(bad):
 
 
 def test_an_unknown_tie_break_is_named():
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, _ = linear_graph(20, seed=1)
     target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), np.array([72.5, 54.5, 2.0]),
@@ -611,7 +611,7 @@ def test_an_unknown_tie_break_is_named():
 def test_the_shared_tail_composed_twice_keeps_every_name_distinct():
     import py_trees
 
-    from actions.trees import act_and_classify, create_reach_tree
+    from ppsframework.actions.trees import act_and_classify, create_reach_tree
 
     root = py_trees.composites.Sequence("Twice", memory=True,
                                         children=[*act_and_classify(2), *act_and_classify(2, prefix="Again")])
@@ -677,7 +677,7 @@ class StopAfter(py_trees.behaviour.Behaviour):
 
 
 def test_a_monitor_in_parallel_preempts_a_move_without_touching_the_leaf(graph):
-    from actions import behaviours as b
+    from ppsframework.actions import behaviours as b
 
     agent = ScriptedAgent()
     services = _services(agent, graph, seed=3)
@@ -697,7 +697,7 @@ def test_a_monitor_in_parallel_preempts_a_move_without_touching_the_leaf(graph):
 
 
 def test_a_guard_policy_outside_the_allowed_values_is_rejected():
-    from actions.behaviours import StopArmOnReflex
+    from ppsframework.actions.behaviours import StopArmOnReflex
 
     with pytest.raises(ValueError, match="allowed: learned, innate"):
         StopArmOnReflex("g", policy="always")
@@ -707,7 +707,7 @@ def test_obstacles_keep_the_final_hand_and_the_path_off_them(graph):
     """AvoidObstacles drops the candidates whose stored hand meets an obstacle (any object but
     the target), keeping them all when every one would go; PlanPath(avoid_obstacles) plans
     round every edge whose swept mask and depth meet one."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     hand = graph.hand
     cand = np.arange(40)
@@ -748,7 +748,7 @@ def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
     """by_shape weighs the target's axis o: a joint-nearer example on an object seen otherwise
     (o across the image, a block lying down) loses to one seen like the target; examples
     without o drop out then; by_shape 0 is the paper's nearest in the joints."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     q = graph.q[50].astype(float)
     upright, lying = np.array([0.0, -10.8, 8.3]), np.array([-5.0, -12.0, -4.7])
@@ -775,7 +775,7 @@ def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
     """With approaches learned per object seen, the cosine sought is the one learned on the
     object whose o is nearest the target's: an entry at C = 0 for a target seen like it picks
     the candidate across the axis (node 30, C = -0.21), where the rule's -1 picks node 10."""
-    import actions.behaviours as b
+    import ppsframework.actions.behaviours as b
 
     g, nodes, target, situation = _three_candidates(graph)
     for entries, chosen in (((), 10),

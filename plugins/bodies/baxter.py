@@ -5,9 +5,9 @@ Description
     tucked by drive targets.  A fixed RGB-D camera above the head looks at the table.  A
     break-beam between the finger pads drives a simulated Palmar reflex: when it breaks, the
     fingers close and (by default) the arm stops.  Everything but the names and numbers of the
-    robot is :class:`plugins.bodies.sapien_arm.SapienArmBody`.
+    robot is :class:`ppsframework.plugins.bodies.sapien_arm.SapienArmBody`.
 Randomisations, ground truth
-    As every arm body's (``plugins.bodies.sapien_arm``).
+    As every arm body's (``ppsframework.plugins.bodies.sapien_arm``).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from ppsframework.config import SceneConfig
 from ppsframework.hookspecs import hookimpl
-from plugins.bodies.sapien_arm import ArmLayout, ArmParams, SapienArmBody, description_dir
+from ppsframework.plugins.bodies.sapien_arm import ArmLayout, ArmParams, SapienArmBody, description_dir
 
 
 def baxter_description_dir() -> Path:
@@ -32,7 +32,7 @@ _RIGHT = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1"
 @dataclass
 class BaxterParams(ArmParams):
     """Parameters of the Baxter world (``conf/body/baxter.yaml``); the rest are
-    :class:`~plugins.bodies.sapien_arm.ArmParams`'."""
+    :class:`~ppsframework.plugins.bodies.sapien_arm.ArmParams`'."""
 
     rest_q: list[float] = field(default_factory=lambda: [-0.162, -0.67, -0.882, 1.526, 0.755, 1.082, -0.44])
     """The rest pose (left_s0 ... left_w2): hand in view at the table's near left."""

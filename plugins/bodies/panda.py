@@ -6,10 +6,10 @@ Description
     together (the URDF's mimic pair, as one opening).  A fixed RGB-D camera across the table
     looks back over it at the robot.  A break-beam between the fingers' rubber pads drives the
     Palmar reflex: when it breaks, the fingers close and (by default) the arm stops.  Everything
-    but the names and numbers of the robot is :class:`plugins.bodies.sapien_arm.SapienArmBody`,
+    but the names and numbers of the robot is :class:`ppsframework.plugins.bodies.sapien_arm.SapienArmBody`,
     as Baxter's is.
 Randomisations, ground truth
-    As every arm body's (``plugins.bodies.sapien_arm``).
+    As every arm body's (``ppsframework.plugins.bodies.sapien_arm``).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import numpy as np
 
 from ppsframework.config import SceneConfig
 from ppsframework.hookspecs import hookimpl
-from plugins.bodies.sapien_arm import ArmLayout, ArmParams, SapienArmBody, description_dir
+from ppsframework.plugins.bodies.sapien_arm import ArmLayout, ArmParams, SapienArmBody, description_dir
 
 
 def panda_description_dir() -> Path:
@@ -31,7 +31,7 @@ def panda_description_dir() -> Path:
 @dataclass
 class PandaParams(ArmParams):
     """Parameters of the Panda world (``conf/body/panda.yaml``); the rest are
-    :class:`~plugins.bodies.sapien_arm.ArmParams`'.  The robot's base stands at the world's
+    :class:`~ppsframework.plugins.bodies.sapien_arm.ArmParams`'.  The robot's base stands at the world's
     origin; the table top is at z = ``table_top_z``."""
 
     rest_q: list[float] = field(default_factory=lambda: [0.679, -0.124, -0.068, -2.571, 0.033, 2.4, 0.785])

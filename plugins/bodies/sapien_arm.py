@@ -4,7 +4,7 @@ safety checks, free motion and ground truth (:class:`SapienArmBody`).
 
 A robot is added by naming its parts (:class:`ArmLayout`: URDF, arm and finger joints, finger
 pads, hand links) and giving its parameters (:class:`ArmParams`: camera, table, rest pose,
-drive); ``plugins.bodies.baxter`` and ``plugins.bodies.panda`` are the two built on it.
+drive); ``ppsframework.plugins.bodies.baxter`` and ``ppsframework.plugins.bodies.panda`` are the two built on it.
 
 Description
     The arm's joints move above a table; joints that are neither the arm's nor the fingers' stay
@@ -31,8 +31,8 @@ from ppsframework.body import (Body, BodyInfo, BlockTruth, GroundTruth, Motion, 
                                check_aperture, check_joint_targets, check_speed)
 from ppsframework.config import SceneConfig, bounded, check_bounds
 from ppsframework.senses import SafetyVerdict, Senses
-from plugins.bodies import sapien_world as sw
-from plugins.bodies.meshes import decimated_urdf
+from ppsframework.plugins.bodies import sapien_world as sw
+from ppsframework.plugins.bodies.meshes import decimated_urdf
 
 
 def description_dir(name: str, urdf: str) -> Path:

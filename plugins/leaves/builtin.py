@@ -1,12 +1,12 @@
-"""The built-in leaves (``actions.behaviours``), registered under their class names for XML trees."""
+"""The built-in leaves (``ppsframework.actions.behaviours``), registered under their class names for XML trees."""
 from __future__ import annotations
 
-from actions import behaviours
+from ppsframework.actions import behaviours
 from ppsframework.hookspecs import hookimpl
 
 
 def builtin_leaves() -> dict[str, type]:
-    """Every concrete leaf class of ``actions.behaviours`` by class name."""
+    """Every concrete leaf class of ``ppsframework.actions.behaviours`` by class name."""
     return behaviours.leaf_classes()
 
 

@@ -28,7 +28,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.representation import (HandRep, ObjectRep, Perception, SolidObjectRep, centre,
                                          depth_range, major_axis_vector)
 from ppsframework.senses import Senses
-from plugins.perception.color import ColorParams, ColorPerception, hand_around_palm
+from ppsframework.plugins.perception.color import ColorParams, ColorPerception, hand_around_palm
 
 
 @dataclass

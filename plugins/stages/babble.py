@@ -27,7 +27,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.records import decode_mask, decode_rep, encode_rep, floats
 from ppsframework.representation import HandRep
 from ppsframework.senses import SAFETY_REASONS
-from plugins.stages.common import records_of
+from ppsframework.plugins.stages.common import records_of
 
 
 @dataclass
@@ -152,7 +152,7 @@ class BabbleStage(Stage):
                 "graph_bytes_per_node": round(graph.nbytes() / max(graph.n_nodes, 1), 1)}
 
     def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
-        from plugins.stages.babble_figures import graph_figures
+        from ppsframework.plugins.stages.babble_figures import graph_figures
 
         figs = graph_figures(run_dir, name, records)
         lines = [f"## {name}: the PPS graph", "", "| figure | value |", "|---|---|"]
@@ -352,7 +352,7 @@ class FocusedBabbleStage(BabbleStage):
         return "whose palm is seen where blocks appeared"
 
     def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
-        from plugins.stages.babble_figures import graph_figures
+        from ppsframework.plugins.stages.babble_figures import graph_figures
 
         lines = [f"## {name}: {self.heading}", "",
                  f"{summary['added']} nodes added in steps of σ = {self.params.sigma_fraction} · range "
@@ -413,7 +413,7 @@ class ApproachBabbleStage(FocusedBabbleStage):
                          for o in rec.get("objects", [])])
 
     def _seed_rule(self, ctx: StageContext, region: np.ndarray, depth: np.ndarray):
-        from actions.behaviours import cosine
+        from ppsframework.actions.behaviours import cosine
 
         rule = float(ctx.artifacts.learned(self.params.approach_from)["approach"]["g_f~o"])
         blocks = [(floats(o["centre"]), floats(o["o"])) for rec in records_of(ctx, self.params.region_from)

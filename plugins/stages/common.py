@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from actions.services import Services, WatchParams
+from ppsframework.actions.services import Services, WatchParams
 from ppsframework.body import Placement
 from ppsframework.curriculum import StageContext
 from ppsframework.features import Situation

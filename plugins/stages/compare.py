@@ -55,7 +55,7 @@ class CompareStage(Stage):
         return rows
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         rows = summary["rows"]
         p = self.params

@@ -24,16 +24,16 @@ from typing import Optional
 
 import numpy as np
 
-from actions.behaviours import TIE_BREAKS, cosine
-from actions.services import WatchParams
-from actions.trees import create_grasp_tree, create_reach_tree, write_tree
+from ppsframework.actions.behaviours import TIE_BREAKS, cosine
+from ppsframework.actions.services import WatchParams
+from ppsframework.actions.trees import create_grasp_tree, create_reach_tree, write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
-from plugins.stages import common
-from plugins.stages.reach import obstacle_summary
-from plugins.stages.trials import outcome_counts, run_trials, set_up_trial
+from ppsframework.plugins.stages import common
+from ppsframework.plugins.stages.reach import obstacle_summary
+from ppsframework.plugins.stages.trials import outcome_counts, run_trials, set_up_trial
 
 COS_VALUES = (-1.0, -0.5, 0.0, 0.5, 1.0)
 VECTORS = ("g_p", "g_f", "m_pf", "m_pt", "m_ft", "o")
@@ -225,7 +225,7 @@ class ApertureSweepStage(Stage):
                 "learned": {"aperture": float(best)}}
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
+        from ppsframework.plugins.stages import grasp_figures
 
         rel = grasp_figures.aperture_sweep(run_dir, name, summary["per_aperture"])
         return [f"## {name}", "", f"Learned aperture: **{summary['aperture']}** (most Palmar bumps).",
@@ -312,7 +312,7 @@ class LearnCosineStage(Stage):
                 "learned": {"approach": rule, "best": best, "table": table}}
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
+        from ppsframework.plugins.stages import grasp_figures
 
         learned = Artifacts(run_dir).learned(name)
         rel = grasp_figures.cosine_heatmap(run_dir, name, learned["table"])
@@ -354,7 +354,7 @@ class GraspStage(Stage):
         return out
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
+        from ppsframework.plugins.stages import grasp_figures
 
         rel = grasp_figures.grasp_map(run_dir, name, records)
         strip = grasp_figures.frame_strip(run_dir, name)
@@ -374,8 +374,8 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
     pose (every joint but the wrist roll) lies from the nearest of its wrist examples; the
     farthest ``n`` are kept.  A placement where the plan fails (no target seen, no pre-shape)
     comes last: a trial there fails before it moves, and teaches nothing."""
-    from actions.behaviours import PlanPath
-    from actions.trees import run_tree
+    from ppsframework.actions.behaviours import PlanPath
+    from ppsframework.actions.trees import run_tree
 
     examples = learned.get("wrist_examples") or []
     if not examples:
@@ -502,7 +502,7 @@ class CompareApproachesParams(GraspParams):
     tree, placements and aperture): its records are copied for that value instead of running
     the trials again.  Empty: every value's trials are run."""
     tie_breaks: list[str] = field(default_factory=list)
-    """Further ways to choose among the candidates (``actions.behaviours.TIE_BREAKS``), each
+    """Further ways to choose among the candidates (``ppsframework.actions.behaviours.TIE_BREAKS``), each
     tried with the best value on the same placements after the values are compared; the one
     with the most grasps (the order of ``best_approach``; the paper's ``cosine`` on a tie) is
     learned.  Empty: the paper's choice, the candidate nearest the rule."""
@@ -828,7 +828,7 @@ class FineTuneStage(Stage):
                              learned=learned)
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages import grasp_figures
+        from ppsframework.plugins.stages import grasp_figures
 
         learned = Artifacts(run_dir).learned(name)
         best = [k for k, c in enumerate(learned["configs"]) if c["stop_on_reflex"] == learned["stop_on_reflex"]

@@ -7,7 +7,7 @@ import numpy as np
 
 from ppsframework.records import TrialRecord, trial_records
 
-from plugins.stages.reach_figures import _plt, _save, placement_map
+from ppsframework.plugins.stages.reach_figures import _plt, _save, placement_map
 
 GRASP_COLOURS = {"grasp": "tab:green", "palmar_bump": "tab:purple", "bump": "tab:orange",
                  "miss": "tab:red"}

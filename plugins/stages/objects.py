@@ -14,17 +14,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from actions.trees import write_tree
+from ppsframework.actions.trees import write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
-from plugins.stages import common
-from plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy,
+from ppsframework.plugins.stages import common
+from ppsframework.plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy,
                                   best_option, extra_examples, grasp_params, grasp_summary, learned_policy,
                                   sweep_rolls, wrist_example)
-from plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
-from plugins.stages.trials import outcome_counts, run_trials
+from ppsframework.plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
+from ppsframework.plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
 
@@ -69,7 +69,7 @@ def object_rows(names: list[str], records: list[dict]) -> dict[str, list[TrialRe
 def object_table(run_dir, name: str, summary: dict, skill: str, columns: list[str], cells) -> tuple[str, list[str]]:
     """A per-object stage's chart (its relative path) and the report's table: a row per object
     of the ``generalisation`` table, ``cells(row, trials)`` giving the ``columns``' cells."""
-    from plugins.stages import grasp_figures
+    from ppsframework.plugins.stages import grasp_figures
 
     rel = grasp_figures.generalisation_chart(run_dir, name, summary["generalisation"], skill=skill)
     lines = [f"## {name}", "", f"The learned {skill}, unchanged, on other objects ({summary['placements']} "
@@ -386,7 +386,7 @@ class LearnGripperLengthStage(Stage):
                 "learned": {"min_gripper_length": shortest}}
 
     def report(self, run_dir, name, summary, records):
-        from plugins.stages.reach_figures import _plt, _save
+        from ppsframework.plugins.stages.reach_figures import _plt, _save
 
         plt = _plt()
         fig, ax = plt.subplots(figsize=(6, 3.4))

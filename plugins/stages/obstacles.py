@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from actions.behaviours import hand_groups, swept_groups
+from ppsframework.actions.behaviours import hand_groups, swept_groups
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.features import GROUP_NAMES
@@ -26,7 +26,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import group_table
 from ppsframework.records import decode_rep
 from ppsframework.representation import ObjectRep
-from plugins.stages import common
+from ppsframework.plugins.stages import common
 
 
 @dataclass

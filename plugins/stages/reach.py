@@ -14,17 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-from actions.services import WatchParams
-from actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
+from ppsframework.actions.services import WatchParams
+from ppsframework.actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
 from ppsframework.records import decode_mask, encode_rep, jsonable, trial_records
-from plugins.stages import common
-from plugins.stages.obstacles import obstacles_seen_bumped
-from plugins.stages.trials import outcome_counts, parallel_calls, run_trials
+from ppsframework.plugins.stages import common
+from ppsframework.plugins.stages.obstacles import obstacles_seen_bumped
+from ppsframework.plugins.stages.trials import outcome_counts, parallel_calls, run_trials
 
 
 # ---------------------------------------------------------------------------- observe_bumps
@@ -120,7 +120,7 @@ class ObserveBumpsStage(Stage):
                 "learned": {"bump_detector": clusters.as_dict()}}
 
     def report(self, run_dir: Path, name: str, summary: dict, records: list[dict]) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         rel = reach_figures.iou_clusters(run_dir, name, records, summary)
         return [f"## {name}: observing bumps", "",
@@ -291,7 +291,7 @@ class ReachStage(Stage):
         return out
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         rel = reach_figures.placement_map(run_dir, name, records)
         return [f"## {name}", "", f"method: selection={summary['selection']}, "
@@ -381,7 +381,7 @@ class PushSweepStage(Stage):
         return {**per[str(best)], "push": best, "per_length": table, "learned": {"push": best}}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         rel = reach_figures.placement_map(run_dir, name, [r for r in records if r["push"] == summary["push"]])
         lines = [f"## {name}", "", f"Learned push-through: **{summary['push']}** target major-axis "
@@ -446,7 +446,7 @@ class SpeedSweepStage(Stage):
         return {**out, "speed": best, "per_speed": table, "learned": {"speed": best}}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         rel = reach_figures.placement_map(run_dir, name, [r for r in records if r["speed"] == summary["speed"]])
         lines = [f"## {name}", "", f"Learned pace: **{summary['speed']}** of the body's own (most reaches "
@@ -523,7 +523,7 @@ class LearnNearestStage(Stage):
                             "curves": curves}}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        from plugins.stages import reach_figures
+        from ppsframework.plugins.stages import reach_figures
 
         learned = Artifacts(run_dir).learned(name)
         rel = reach_figures.feature_curves(run_dir, name, learned["curves"])

@@ -2,7 +2,7 @@
 leaves), run on a placement set with no Python: ``{type: tree, params: {tree: skills/my.xml,
 arguments: {...}}}``.
 
-Its trials run through :func:`plugins.stages.trials.run_trials` like the built-in reach and
+Its trials run through :func:`ppsframework.plugins.stages.trials.run_trials` like the built-in reach and
 grasp stages' (records, resume, workers, ground truth for evaluation only); the learned choices
 its leaves need come from the finished stages named in ``learned_from`` ({choice: stage}).
 """
@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
-from actions.services import WatchParams
-from actions.tree_xml import load_tree
-from actions.trees import write_tree
+from ppsframework.actions.services import WatchParams
+from ppsframework.actions.tree_xml import load_tree
+from ppsframework.actions.trees import write_tree
 from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
-from plugins.stages.common import PLACEMENT_STREAMS
-from plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
+from ppsframework.plugins.stages.common import PLACEMENT_STREAMS
+from ppsframework.plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
 
 
 @dataclass
@@ -64,7 +64,7 @@ class TreeStage(Stage):
 
     def __init__(self, params: TreeParams):
         super().__init__(params)
-        from ppsframework.plugins import build_plugin_manager
+        from ppsframework.plugin_manager import build_plugin_manager
 
         self.path = Path(params.tree).expanduser().resolve()
         # the file is checked (and built once) now, before the run does any work

@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed, parallel_config
 
-from actions.trees import run_tree
+from ppsframework.actions.trees import run_tree
 from ppsframework.curriculum import StageContext
 from ppsframework.errors import WorkerLost, is_worker_lost
 from ppsframework.records import Observed, TrialRecord, Truth, encode_rep, jsonable, trial_records
-from plugins.stages import common
-from plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
+from ppsframework.plugins.stages import common
+from ppsframework.plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
 
 
 def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,

@@ -7,15 +7,15 @@ from pathlib import Path
 import py_trees
 from py_trees.common import Status
 
-from actions import behaviours as b
-from actions.behaviours import leaf_classes
-from actions.tree_xml import load_tree
+from ppsframework.actions import behaviours as b
+from ppsframework.actions.behaviours import leaf_classes
+from ppsframework.actions.tree_xml import load_tree
 from ppsframework.config import bounded
 from ppsframework.curriculum import Stage
 from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
-from plugins.stages.reach import ReachParams
-from plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
+from ppsframework.plugins.stages.reach import ReachParams
+from ppsframework.plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
 
 
 class DepthGap(FeatureFunction):
