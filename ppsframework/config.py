@@ -275,6 +275,15 @@ def stage_ref(default: Any = "", *, default_factory: Any = None):
     return field(default=default, metadata={"stage_ref": True})
 
 
+def artifact_ref(artifact: str, *, when: str = ""):
+    """A field naming the stage whose learned ``artifact`` (a type: ``approach``, ``aperture``,
+    ``wrist_examples``, ...) this stage uses.  Left out (None), the curriculum wires it: the
+    latest earlier stage whose type produces one (none if no earlier stage does; with ``when``,
+    only while that boolean field of the params is true).  "" is none; a stage's name, that stage
+    (which must produce one).  ``pps-run --validate`` prints the wiring."""
+    return field(default=None, metadata={"stage_ref": True, "artifact": artifact, "when": when})
+
+
 _RELATION = {"ge": (">=", lambda x, b: x >= b), "gt": (">", lambda x, b: x > b),
              "le": ("<=", lambda x, b: x <= b), "lt": ("<", lambda x, b: x < b)}
 

@@ -16,6 +16,7 @@ Run directory layout::
 from __future__ import annotations
 
 import abc
+import dataclasses
 import json
 import sys
 import time
@@ -174,6 +175,8 @@ class PlannedStage:
     name: str
     type: str
     stage: Stage
+    wiring: dict = field(default_factory=dict)
+    """{params field: (artifact type, the stage it comes from, "wired" or "named")}"""
 
 
 def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
@@ -206,22 +209,75 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             validate_params(ParallelConfig, cfg.parallel, "parallel")
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-    specs = _stage_specs(cfg)
+    return plan_stages(_stage_specs(cfg), plugins)
+
+
+def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
+    """Each stage of ``specs`` (:func:`ppsframework.config.stage_specs`) created, its params
+    validated and its artifacts wired (:func:`wire_artifacts`), every stage it names an earlier
+    one; a :class:`ConfigError` names the stage, the field and what is allowed."""
     names = [s["name"] for s in specs]
-    planned = []
+    planned: list[PlannedStage] = []
+    produced: list[tuple[str, tuple[str, ...]]] = []  # (stage, the artifact types its type produces)
     for k, spec in enumerate(specs):
         where = f"curriculum stage {k} {spec['name']!r} (type {spec['type']})"
         try:
-            stage = plugins.create("stage", spec["type"], spec.get("params") or {})
+            entry = plugins.get("stage", spec["type"])
+            params = plugins.params_for("stage", spec["type"], spec.get("params") or {})
+            params, wiring = wire_artifacts(params, produced, where)
+            stage = entry.obj(params)
         except (UnknownPluginError, ValueError, TypeError) as exc:
-            raise ConfigError(f"{where}: {exc}") from None
+            raise ConfigError(exc if str(exc).startswith(where) else f"{where}: {exc}") from None
         for field_name, ref in stage_references(stage.params):
             if ref not in names[:k]:
                 earlier = ", ".join(names[:k]) or "none, it is the first stage"
                 raise ConfigError(f"{where}: params.{field_name} = {ref!r} names no earlier stage of "
                                   f"this curriculum; allowed: {earlier}")
-        planned.append(PlannedStage(k, spec["name"], spec["type"], stage))
+        planned.append(PlannedStage(k, spec["name"], spec["type"], stage, wiring))
+        produced.append((spec["name"], entry.produces))
     return planned
+
+
+def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]], where: str) -> tuple[Any, dict]:
+    """``params`` with each ``artifact_ref`` field left out (None) set to the latest stage of
+    ``produced`` (the earlier stages, in order, with the artifact types each produces) that
+    produces its type, or "" when none does (or its ``when`` field is false); a stage named by
+    hand must produce the type.  Returns the params and the wiring (:attr:`PlannedStage.wiring`)."""
+    if not dataclasses.is_dataclass(params):
+        return params, {}
+    kinds = dict(produced)
+    changes, wiring = {}, {}
+    for f in dataclasses.fields(params):
+        artifact = f.metadata.get("artifact")
+        if not artifact:
+            continue
+        value = getattr(params, f.name)
+        producers = [name for name, types in produced if artifact in types]
+        if value is None:
+            wanted = not f.metadata["when"] or bool(getattr(params, f.metadata["when"]))
+            value = changes[f.name] = producers[-1] if producers and wanted else ""
+            how = "wired"
+        else:
+            how = "named"
+            if value in kinds and kinds[value] and artifact not in kinds[value]:
+                raise ValueError(f"{where}: params.{f.name} = {value!r}, which produces no {artifact} (it "
+                                 f"produces {', '.join(kinds[value])}); allowed: "
+                                 f"{', '.join(producers) or 'none: no earlier stage produces one'}")
+        if value:
+            wiring[f.name] = (artifact, value, how)
+    return (dataclasses.replace(params, **changes) if changes else params), wiring
+
+
+def wiring_lines(planned: list[PlannedStage]) -> list[str]:
+    """What each stage takes from which earlier stage: ``  grasp_wrist: approach <- compare_tie_breaks,
+    wrist_examples <- wrist_search (named)``; a stage named by hand is marked so."""
+    lines = ["wiring (artifact <- the stage it comes from; the latest earlier producer unless named):"]
+    for p in planned:
+        if p.wiring:
+            parts = [f"{art} <- {src}" + (" (named)" if how == "named" else "")
+                     for art, src, how in p.wiring.values()]
+            lines.append(f"  {p.name}: {', '.join(parts)}")
+    return lines if len(lines) > 1 else []
 
 
 def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
@@ -231,6 +287,7 @@ def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
     names = [p.name for p in planned]
     lines = [f"valid: {len(planned)} stages ({', '.join(names)}); body {cfg.body.name}, "
              f"perception {cfg.perception.name}, seed {cfg.seed}"]
+    lines += wiring_lines(planned)
     run_dir = Path(run_dir)
     who = writer(run_dir)
     if who:
@@ -327,13 +384,11 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
 def stage_reports(run_dir: Path, cfg_stages: list[dict], plugins: Plugins) -> list[str]:
     """Markdown of every finished stage (figures rebuilt from records and the graph)."""
     lines: list[str] = []
-    for spec in cfg_stages:
-        name = spec["name"]
-        ckpt = checkpoint_path(run_dir, name)
+    for step in plan_stages(cfg_stages, plugins):
+        ckpt = checkpoint_path(run_dir, step.name)
         if not ckpt.exists():
             continue
         data = json.loads(ckpt.read_text())
-        stage = plugins.create("stage", spec["type"], spec.get("params") or {})
-        records = read_records(records_path(run_dir, name))
-        lines += stage.report(run_dir, name, data["summary"], records)
+        records = read_records(records_path(run_dir, step.name))
+        lines += step.stage.report(run_dir, step.name, data["summary"], records)
     return lines

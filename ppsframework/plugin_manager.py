@@ -136,6 +136,11 @@ def describe_plugin(plugins: Plugins, name: str) -> str:
             lines += ["  parameters: none", ""]
             continue
         docs = field_docs(e.params)
+        if e.kind == "stage":
+            consumes = sorted({f.metadata["artifact"] for f in dataclasses.fields(e.params) if f.metadata.get("artifact")})
+            lines += [f"  produces: {', '.join(e.produces) or 'no artifact'}",
+                      f"  consumes: {', '.join(consumes) or 'no artifact'} (each from the latest earlier stage "
+                      "that produces it, unless its *_from names one)"]
         where = {"stage": "a curriculum stage's params.NAME"}.get(e.kind, f"{e.kind}.params.NAME")
         lines.append(f"  parameters ({e.params.__name__}; set as {where}):")
         for f in dataclasses.fields(e.params):
@@ -149,7 +154,11 @@ def describe_plugin(plugins: Plugins, name: str) -> str:
             allowed = []
             if f.metadata.get("bounds"):
                 allowed.append(describe_bounds(f.metadata["bounds"]))
-            if f.metadata.get("stage_ref"):
+            if f.metadata.get("artifact"):
+                when = f" while {f.metadata['when']} is true" if f.metadata["when"] else ""
+                allowed.append(f"None: the latest earlier stage producing {f.metadata['artifact']}{when}; "
+                               "the name of an earlier stage that produces one; or '' for none")
+            elif f.metadata.get("stage_ref"):
                 allowed.append("the name of an earlier stage" + ("" if default not in ("''", '""') else ", or '' for none"))
             lines.append(f"    {f.name}: {kind} = {default}" + (f"   [allowed: {'; '.join(allowed)}]" if allowed else ""))
             if f.name in docs:

@@ -36,6 +36,9 @@ class Entry:
     plugin: str
     distribution: str
     doc: str = ""
+    produces: tuple[str, ...] = ()
+    """(stages) The artifact types the stage learns, which later stages' ``artifact_ref`` fields
+    are wired to (:func:`ppsframework.config.artifact_ref`)."""
 
 
 class Registry:
@@ -56,6 +59,7 @@ class Registry:
         return ScopedRegistry(self, plugin, distribution)
 
     def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
+            produces: tuple[str, ...] = (),
             _source: tuple[str, str] = ("(direct)", "(not installed)")) -> None:
         """Register ``obj`` under ``name``.  ``params``, when given, must be a dataclass type; a
         factory must take the kind's documented arguments (:data:`CONTRACTS`); a feature must
@@ -78,7 +82,9 @@ class Registry:
         if not doc:
             lines = (getattr(obj, "__doc__", None) or "").strip().splitlines()
             doc = lines[0] if lines else ""
-        self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc)
+        if produces and self.kind != "stage":
+            raise ValueError(f"{where}: only a stage produces artifacts (produces={produces!r})")
+        self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc, tuple(produces))
 
     def get(self, name: str) -> Entry:
         try:
@@ -107,9 +113,10 @@ class ScopedRegistry:
         self._registry, self._source = registry, (plugin, distribution)
         self.kind = registry.kind
 
-    def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "") -> None:
+    def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
+            produces: tuple[str, ...] = ()) -> None:
         """Register ``obj`` under ``name`` (see :meth:`Registry.add`)."""
-        self._registry.add(name, obj, params=params, doc=doc, _source=self._source)
+        self._registry.add(name, obj, params=params, doc=doc, produces=produces, _source=self._source)
 
     def names(self) -> list[str]:
         return self._registry.names()

@@ -60,7 +60,11 @@ def test_pps_plugins_name_shows_parameters_with_types_defaults_bounds_and_docs()
     assert out.returncode == 0, out.stderr
     assert "stage reach: " in out.stdout and "from plugin 'reach' (ppsframework 0.1.0)" in out.stdout
     assert "    trials: int = 40   [allowed: >= 1]" in out.stdout
-    assert "    detector_from: str = 'observe_bumps'   [allowed: the name of an earlier stage]" in out.stdout
+    assert "    detector_from: Optional[str] = None   [allowed: None: the latest earlier stage producing " \
+        "bump_detector; the name of an earlier stage that produces one; or '' for none]" in out.stdout
+    assert "  produces: no artifact" in out.stdout and "  consumes: bump_detector, intersection, obstacles, push, " \
+        "selection, speed (each from" in out.stdout
+    assert "  produces: approach\n" in _run(["pps-plugins", "learn_cosine"]).stdout
     assert "Repeats after an occlusion" in out.stdout  # the field's own docstring
     out = _run(["pps-plugins", "nope"])
     assert out.returncode == 2 and "unknown plugin 'nope'; registered plugin names: " in out.stderr

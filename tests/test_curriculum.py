@@ -479,3 +479,25 @@ def test_pps_report_rebuilds_from_records_and_graph(tiny_run, tmp_path):
     assert (d / "figures" / "reach_random_placements.png").exists()
     assert "## One trial's tree, tick by tick" in report and "Trial 0 of grasp_test" in report
     assert (d / "figures" / "trace_grasp_test_0.png").stat().st_size > 0
+
+
+def test_artifacts_are_wired_to_the_latest_earlier_producer_unless_named():
+    """An artifact_ref left out takes the latest earlier stage whose type produces that artifact
+    (none when there is none, or while its ``when`` field is false); "" is none; a name is kept."""
+    from ppsframework.curriculum import wire_artifacts
+    from ppsframework.plugins.stages.grasp import GraspParams
+
+    produced = [("observe_bumps", ("bump_detector",)), ("learn_cosine", ("approach",)),
+                ("babble", ()), ("compare_approaches", ("approach",)), ("wrist_search", ("wrist_examples",))]
+    params, wiring = wire_artifacts(GraspParams(), produced, "here")
+    assert (params.detector_from, params.approach_from, params.wrist_from, params.aperture_from) == \
+        ("observe_bumps", "compare_approaches", "", "")  # wrist is off, no aperture was learned
+    assert wiring["approach_from"] == ("approach", "compare_approaches", "wired") and "wrist_from" not in wiring
+    params, wiring = wire_artifacts(GraspParams(wrist=True, approach_from="learn_cosine", detector_from=""),
+                                    produced, "here")
+    assert (params.approach_from, params.wrist_from, params.detector_from) == ("learn_cosine", "wrist_search", "")
+    assert wiring["approach_from"] == ("approach", "learn_cosine", "named") and "detector_from" not in wiring
+    with pytest.raises(ValueError, match=r"here: params\.approach_from = 'wrist_search'.*allowed: learn_cosine, "
+                                         r"compare_approaches") as err:
+        wire_artifacts(GraspParams(approach_from="wrist_search"), produced, "here")
+    assert "which produces no approach (it produces wrist_examples)" in str(err.value)

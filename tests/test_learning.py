@@ -145,7 +145,7 @@ def test_a_new_intersection_feature_plugin_takes_part_and_wins(tmp_path):
     write_json_atomic(tmp_path / "checkpoints" / "observe_bumps.json",
                       {"learned": {"bump_detector": TwoClusters(0.5, 20, 100, 0.1, 1.0).as_dict()}})
     plugins = build_plugin_manager([_plugin(Oracle("intersection", truth), "oracle_b")])
-    out = LearnIntersectionStage(LearnIntersectionParams()).run(_ctx(tmp_path, plugins, graph))
+    out = LearnIntersectionStage(LearnIntersectionParams(detector_from="observe_bumps")).run(_ctx(tmp_path, plugins, graph))
     assert set(out["learned"]["tables"]) == {"p_f", "h_f", "s_pf", "oracle_b"}
     assert out["feature"] == "oracle_b" and out["best_p"] == 1.0
     assert out["learned"]["intersection"]["order"][0] == 3

@@ -31,7 +31,8 @@ from ppsframework.plugin_manager import build_plugin_manager
 def test_bad_objects_are_refused_naming_what_is_allowed(params, message):
     params = dict(params)
     kind = params.pop("type", "grasp_objects")
-    base = {} if kind == "reach_objects" else \
+    base = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest", "push_from": "push_sweep"} \
+        if kind == "reach_objects" else \
         {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
     with pytest.raises((ConfigError, ValueError), match=message):
         build_plugin_manager().create("stage", kind, {**base, **params})

@@ -74,7 +74,7 @@ def test_learn_obstacles_tables_the_records_and_keeps_plans_off_what_bumped(tmp_
 
     graph, _ = linear_graph(200, seed=5)
     _obstacle_records(tmp_path, graph)
-    out = LearnObstaclesStage(LearnObstaclesParams()).run(_ctx(tmp_path, build_plugin_manager(), graph))
+    out = LearnObstaclesStage(LearnObstaclesParams(detector_from="observe_bumps")).run(_ctx(tmp_path, build_plugin_manager(), graph))
     assert out["trials"] == 30 and out["examples"] == 30 and out["obstacle_bumps"] == 15
     assert out["table"]["mask and depth"] == {"trials": 15, "bumps": 15, "p": 1.0}
     assert out["table"]["neither"] == {"trials": 15, "bumps": 0, "p": 0.0}
@@ -95,7 +95,7 @@ def test_learn_obstacles_refuses_records_without_obstacles(tmp_path):
     write_json_atomic(tmp_path / "checkpoints" / "observe_bumps.json",
                       {"learned": {"bump_detector": TwoClusters(0.5, 20, 100, 0.1, 1.0).as_dict()}})
     with pytest.raises(LookupError, match="hold no obstacles .*n_blocks > 1"):
-        LearnObstaclesStage(LearnObstaclesParams()).run(_ctx(tmp_path, build_plugin_manager(), graph))
+        LearnObstaclesStage(LearnObstaclesParams(detector_from="observe_bumps")).run(_ctx(tmp_path, build_plugin_manager(), graph))
 
 
 def test_a_learned_rule_decides_which_candidates_and_edges_keep_off():

@@ -43,11 +43,14 @@ def _records(run_dir):
      r"curriculum stage 2 'reach_random' \(type reach\): stage\.reach\.params\.trials = -2; allowed: >= 1"),
     ("curriculum.stages.aperture_sweep.params.apertures=[0,1.5]",
      r"stage 12 'aperture_sweep' .*apertures = \[0\.0, 1\.5\]; allowed: >= 0\.0 and <= 1\.0 \(each\)"),
-    ("curriculum.stages.learn_intersection.params.from_stage=reach_nope",
+    ("+curriculum.stages.learn_intersection.params.from_stage=reach_nope",
      r"stage 3 'learn_intersection' .*from_stage = 'reach_nope' names no earlier stage of this "
      r"curriculum; allowed: babble, observe_bumps, reach_random"),
-    ("curriculum.stages.learn_intersection.params.from_stage=learn_nearest",  # a stage that comes later
+    ("+curriculum.stages.learn_intersection.params.from_stage=learn_nearest",  # a stage that comes later
      r"from_stage = 'learn_nearest' names no earlier stage"),
+    ("+curriculum.stages.grasp_wrist.params.approach_from=aperture_sweep",  # names a stage of another artifact
+     r"stage 19 'grasp_wrist' .*params\.approach_from = 'aperture_sweep', which produces no approach \(it produces "
+     r"aperture\); allowed: learn_cosine, compare_approaches, compare_tie_breaks"),
     ("+curriculum.stages.grasp_methods.params.trails=3",
      r"curriculum stage 22 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
     ("body.name=baxterr", r"body: unknown body 'baxterr'; registered body names: baxter"),

@@ -17,31 +17,29 @@ stages:
     paper: {reliability_final: 0.2, reliability_true: null}
   learn_intersection:
     type: learn_intersection
-    params: {from_stage: observe_bumps}
     paper: {feature: p_f, best_group: mask and depth, best_p: 0.64}
   reach_candidates:
     type: reach
-    params: {selection: candidates, trials: 40, intersection_from: learn_intersection}
+    params: {selection: candidates, trials: 40}
     paper: {reliability_final: 0.525, reliability_true: null}
   learn_nearest:
     type: learn_nearest
-    params: {from_stage: reach_candidates}
     paper: {feature: f_c}
   reach_nearest:
     type: reach
-    params: {selection: nearest, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, trials: 40}
     paper: {reliability_final: 0.775, reliability_true: null}
   reach_jacobian:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 40}
     paper: {reliability_final: 1.0, reliability_true: null}
   push_sweep:
     type: push_sweep
-    params: {trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {trials: 40}
     paper: {reliability_final: null, reliability_true: null}
   reach_test:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
+    params: {selection: nearest, jacobian: true, trials: 40, placements: test, push: true}
     paper: {reliability_final: null, reliability_true: null}
   reach_methods:
     type: compare
@@ -55,7 +53,6 @@ stages:
         - {stage: reach_test, label: "(5) on test placements", paper: null}
   palmar_monitoring:
     type: palmar_monitoring
-    params: {from_stage: reach_jacobian}
     paper: {palmar_bumps_total: 12, grasp: 5}
   aperture_sweep:
     type: aperture_sweep
@@ -63,35 +60,34 @@ stages:
     paper: {aperture: 1.0}
   learn_cosine:
     type: learn_cosine
-    params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
   grasp_cosine:
     type: grasp
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 40}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   compare_approaches:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
+    params: {approach: cosine, preshape: true, trials: 40, learned_trials_from: grasp_cosine}
   approach_babble:
     type: approach_babble
     params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
   compare_tie_breaks:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
+    params: {approach: cosine, preshape: true, trials: 40, tie_breaks: [longest_g]}
   wrist_search:
     type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps}
   grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {wrist: true, trials: 40}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   grasp_methods:
     type: compare

@@ -18,23 +18,21 @@ stages:
     paper: {reliability_final: 0.2, reliability_true: null}
   learn_intersection:
     type: learn_intersection
-    params: {from_stage: observe_bumps}
     paper: {feature: p_f, best_group: mask and depth, best_p: 0.64}
   reach_candidates:
     type: reach
-    params: {selection: candidates, trials: 40, intersection_from: learn_intersection}
+    params: {selection: candidates, trials: 40}
     paper: {reliability_final: 0.525, reliability_true: null}
   learn_nearest:
     type: learn_nearest
-    params: {from_stage: reach_candidates}
     paper: {feature: f_c}
   reach_nearest:
     type: reach
-    params: {selection: nearest, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, trials: 40}
     paper: {reliability_final: 0.775, reliability_true: null}
   reach_jacobian:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 40}
     paper: {reliability_final: 1.0, reliability_true: null}
   reach_methods:
     type: compare
@@ -46,7 +44,6 @@ stages:
         - {stage: reach_jacobian, label: "(4) local Jacobian", paper: 1.0}
   palmar_monitoring:
     type: palmar_monitoring
-    params: {from_stage: reach_jacobian}
     paper: {palmar_bumps_total: 12, grasp: 5}
   aperture_sweep:
     type: aperture_sweep
@@ -54,26 +51,25 @@ stages:
     paper: {aperture: 1.0}
   learn_cosine:
     type: learn_cosine
-    params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
   grasp_cosine:
     type: grasp
-    params: {approach: cosine, preshape: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 40}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   wrist_search:
     type: wrist_search
-    params: {from_stage: grasp_cosine, values: 17, examples_from: grasps, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {values: 17, examples_from: grasps}
   grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 40}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search}
+    params: {wrist: true, trials: 40}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: learn_cosine, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   grasp_methods:
     type: compare

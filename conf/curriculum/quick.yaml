@@ -11,25 +11,23 @@ stages:
     params: {selection: random, trials: 6}
   learn_intersection:
     type: learn_intersection
-    params: {from_stage: observe_bumps}
   reach_candidates:
     type: reach
-    params: {selection: candidates, trials: 6, intersection_from: learn_intersection}
+    params: {selection: candidates, trials: 6}
   learn_nearest:
     type: learn_nearest
-    params: {from_stage: reach_candidates}
   reach_nearest:
     type: reach
-    params: {selection: nearest, trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, trials: 6}
   reach_jacobian:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 6}
   push_sweep:
     type: push_sweep
-    params: {trials: 6, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {trials: 6}
   reach_test:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 6, placements: test, intersection_from: learn_intersection, selection_from: learn_nearest, push: true, push_from: push_sweep}
+    params: {selection: nearest, jacobian: true, trials: 6, placements: test, push: true}
   reach_methods:
     type: compare
     params:
@@ -42,37 +40,35 @@ stages:
         - {stage: reach_test, label: "(5) on test placements", paper: null}
   palmar_monitoring:
     type: palmar_monitoring
-    params: {from_stage: reach_jacobian}
   aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.0, 0.5, 1.0], trials: 6}
   learn_cosine:
     type: learn_cosine
-    params: {from_stages: [reach_candidates, reach_nearest, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep}
   grasp_cosine:
     type: grasp
-    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 6}
   compare_approaches:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
+    params: {approach: cosine, preshape: true, trials: 6, learned_trials_from: grasp_cosine}
   approach_babble:
     type: approach_babble
     params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
   compare_tie_breaks:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
+    params: {approach: cosine, preshape: true, trials: 6, tie_breaks: [longest_g]}
   wrist_search:
     type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
   grasp_wrist:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {approach: cosine, preshape: true, wrist: true, trials: 6}
   fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine, grasp_wrist], wrist: true, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {wrist: true, trials: 6}
   grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6}
   grasp_methods:
     type: compare
     params:

@@ -17,46 +17,45 @@ stages:
     params: {selection: random, trials: 3}
   learn_intersection:
     type: learn_intersection
-    params: {from_stage: observe_bumps, min_trials: 1}
+    params: {min_trials: 1}
   reach_candidates:
     type: reach
-    params: {selection: candidates, trials: 4, intersection_from: learn_intersection}
+    params: {selection: candidates, trials: 4}
   learn_nearest:
     type: learn_nearest
-    params: {from_stage: reach_candidates, min_trials: 1}
+    params: {min_trials: 1}
   reach_jacobian:
     type: reach
-    params: {selection: nearest, jacobian: true, trials: 3, intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {selection: nearest, jacobian: true, trials: 3}
   push_sweep:
     type: push_sweep
-    params: {trials: 2, lengths: [0.0, 0.5], intersection_from: learn_intersection, selection_from: learn_nearest}
+    params: {trials: 2, lengths: [0.0, 0.5]}
   palmar_monitoring:
     type: palmar_monitoring
-    params: {from_stage: reach_jacobian}
   aperture_sweep:
     type: aperture_sweep
     params: {apertures: [0.5, 1.0], trials: 2}
   learn_cosine:
     type: learn_cosine
-    params: {from_stages: [reach_candidates, reach_jacobian, aperture_sweep], aperture_from: aperture_sweep, min_trials: 1}
+    params: {from_stages: [reach_candidates, reach_jacobian, aperture_sweep], min_trials: 1}
   grasp_cosine:
     type: grasp
-    params: {approach: cosine, preshape: true, trials: 3, aperture_from: aperture_sweep, approach_from: learn_cosine}
+    params: {approach: cosine, preshape: true, trials: 3}
   compare_approaches:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, aperture_from: aperture_sweep, approach_from: learn_cosine, learned_trials_from: grasp_cosine}
+    params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, learned_trials_from: grasp_cosine}
   approach_babble:
     type: approach_babble
     params: {nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
   compare_tie_breaks:
     type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 2, aperture_from: aperture_sweep, approach_from: compare_approaches, tie_breaks: [longest_g]}
+    params: {approach: cosine, preshape: true, trials: 2, tie_breaks: [longest_g]}
   wrist_search:
     type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
   fine_tune:
     type: fine_tune
-    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: [], aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search}
+    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: []}
   grasp_test:
     type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2}

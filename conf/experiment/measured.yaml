@@ -6,7 +6,7 @@ curriculum:
   stages:
     measure_jacobians:
       type: measure_jacobians
-      params: {delta: 0.03, region_from: observe_bumps}
+      params: {delta: 0.03}
     wrist_search: {params: {from_stage: compare_approaches, approach_from: compare_approaches}}
     grasp_wrist: {params: {approach_from: compare_approaches}}
     fine_tune: {params: {approach_from: compare_approaches}}

@@ -8,4 +8,4 @@ curriculum:
   stages:
     grasp_objects:
       type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40}

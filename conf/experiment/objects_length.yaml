@@ -15,4 +15,4 @@ curriculum:
       params: {from_stages: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along], max_rate: 0.05, min_trials: 20}
     grasp_objects_length:
       type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_along, gripper_length_from: learn_gripper_length, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}

@@ -12,4 +12,4 @@ curriculum:
   stages:
     reach_objects:
       type: reach_objects
-      params: {trials: 40, placements: eval, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {trials: 40, placements: eval}

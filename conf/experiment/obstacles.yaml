@@ -10,10 +10,10 @@ curriculum:
   stages:
     reach_among_blocks:
       type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green}
     reach_avoiding_blocks:
       type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     reach_avoiding_blocks_gently:
       type: reach
-      params: {selection: nearest, jacobian: true, push: false, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, intersection_from: learn_intersection, selection_from: learn_nearest}
+      params: {selection: nearest, jacobian: true, push: false, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

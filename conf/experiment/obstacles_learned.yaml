@@ -12,19 +12,19 @@ curriculum:
   stages:
     reach_among_blocks_practice:
       type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: practice, trials: 40, n_blocks: 3, target: green, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: practice, trials: 40, n_blocks: 3, target: green}
     learn_obstacles:
       type: learn_obstacles
       params: {from_stage: reach_among_blocks_practice}
     reach_avoiding_learned:
       type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, obstacles_from: learn_obstacles, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     grasp_among_blocks:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green}
     grasp_avoiding_blocks:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {obstacles_from: "", approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     grasp_avoiding_learned:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, obstacles_from: learn_obstacles, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

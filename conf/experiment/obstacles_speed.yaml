@@ -12,7 +12,7 @@ curriculum:
   stages:
     speed_sweep_among_blocks:
       type: speed_sweep
-      params: {selection: nearest, jacobian: true, push: true, placements: practice2, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, speeds: [1.0, 0.7, 0.4], obstacles_from: learn_obstacles, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: practice2, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, speeds: [1.0, 0.7, 0.4]}
     reach_avoiding_learned_paced:
       type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, obstacles_from: learn_obstacles, speed_from: speed_sweep_among_blocks, intersection_from: learn_intersection, selection_from: learn_nearest, push_from: push_sweep}
+      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

@@ -10,13 +10,13 @@ curriculum:
   stages:
     grasp_eval:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
     grasp_practice:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: practice, keep_learning: true, trials: 80, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: practice, keep_learning: true, trials: 80}
     grasp_test_practised:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice]}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, extra_examples_from: [grasp_practice]}
     grasp_eval_practised:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice]}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, extra_examples_from: [grasp_practice]}

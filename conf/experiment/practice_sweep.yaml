@@ -11,10 +11,10 @@ curriculum:
   stages:
     wrist_practice:
       type: wrist_search
-      params: {from_stage: grasp_practice, placements: practice, trials: 80, values: 17, examples_from: failures, aperture_from: aperture_sweep, approach_from: compare_tie_breaks}
+      params: {fine_from: "", from_stage: grasp_practice, placements: practice, trials: 80, values: 17, examples_from: failures}
     grasp_test_swept:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice]}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
     grasp_eval_swept:
       type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, aperture_from: aperture_sweep, approach_from: compare_tie_breaks, wrist_from: wrist_search, fine_from: fine_tune, extra_examples_from: [grasp_practice, wrist_practice]}
+      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}

@@ -17,10 +17,11 @@ import collections
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.graph import PPSGraph
 from ppsframework.hookspecs import hookimpl
@@ -369,7 +370,7 @@ class FocusedBabbleStage(BabbleStage):
 @dataclass
 class ApproachBabbleParams(FocusedBabbleParams):
     nodes: int = 1000
-    approach_from: str = stage_ref("compare_approaches")
+    approach_from: Optional[str] = artifact_ref("approach")
     """The stage whose approach rule (its C(g_f, o)) the new nodes should offer."""
     tolerance: float = 0.25
     """A node is a seed when |C(g, o) - rule| is at most this, o being the major axis of the

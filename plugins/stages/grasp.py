@@ -27,7 +27,7 @@ import numpy as np
 from ppsframework.actions.behaviours import TIE_BREAKS, cosine
 from ppsframework.actions.services import WatchParams
 from ppsframework.actions.trees import create_grasp_tree, create_reach_tree, write_tree
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
@@ -94,17 +94,17 @@ class GraspParams:
     stop_on_reflex: Optional[bool] = None
     """None: what ``fine_from`` learned, else carry on after the reflex (see
     ``common.services``); True / False: stop the arm or not."""
-    detector_from: str = stage_ref("observe_bumps")
-    intersection_from: str = stage_ref("learn_intersection")
-    selection_from: str = stage_ref("learn_nearest")
-    aperture_from: str = stage_ref("")
-    approach_from: str = stage_ref("")
-    wrist_from: str = stage_ref("")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
+    intersection_from: Optional[str] = artifact_ref("intersection")
+    selection_from: Optional[str] = artifact_ref("selection")
+    aperture_from: Optional[str] = artifact_ref("aperture")
+    approach_from: Optional[str] = artifact_ref("approach")
+    wrist_from: Optional[str] = artifact_ref("wrist_examples", when="wrist")
     extra_examples_from: list[str] = stage_ref(default_factory=list)
     """(``grasp`` stages) Finished stages whose examples join ``wrist_from``'s: a grasp stage's
     grasps (the agent's verdict; the paper: "any time new successes are achieved, they can be
     treated as new example grasps"), a wrist sweep's examples."""
-    fine_from: str = stage_ref("")
+    fine_from: Optional[str] = artifact_ref("fine_tune")
     n_blocks: int = bounded(1, ge=1)
     """(``grasp`` stages) Blocks placed per trial; the first is the target unless ``target``
     names one (beyond the paper: grasping among obstacles)."""
@@ -120,18 +120,18 @@ class GraspParams:
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
     examples' takes its roll from examples of objects seen like it); 0: the joints only (the
     paper)."""
-    approach_by_shape_from: str = stage_ref("")
+    approach_by_shape_from: Optional[str] = artifact_ref("approaches_by_shape")
     """(cosine approach) The stage that learned a cosine per object seen (``practice_objects``
     with ``cosines``): each target's C(g_f, o) is the one learned on the object whose o was
     nearest its own (beyond the paper); empty: the approach rule's for every target."""
     near_band: float = bounded(0.0, ge=0.0, le=2.0)
     """With ``near_examples``: the band about the rule's cosine it chooses in (0: the rule's
     own, the cosine table's bin)."""
-    gripper_length_from: str = stage_ref("")
+    gripper_length_from: Optional[str] = artifact_ref("min_gripper_length")
     """(cosine approach) The stage that learned the shortest gripper vector worth choosing
     (``learn_gripper_length``): candidates seen shorter are left out while a longer one remains
     (beyond the paper); empty: every candidate."""
-    obstacles_from: str = stage_ref("")
+    obstacles_from: Optional[str] = artifact_ref("obstacles", when="avoid_obstacles")
     """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
     (``learn_obstacles``); empty: what meets one in mask and depth."""
     choose_from: int = bounded(0, ge=0)
@@ -184,9 +184,9 @@ class ApertureSweepParams:
     trials: int = bounded(40, ge=1)
     retries: int = bounded(12, ge=0)
     aperture: float = bounded(1.0, ge=0.0, le=1.0)
-    detector_from: str = stage_ref("observe_bumps")
-    intersection_from: str = stage_ref("learn_intersection")
-    selection_from: str = stage_ref("learn_nearest")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
+    intersection_from: Optional[str] = artifact_ref("intersection")
+    selection_from: Optional[str] = artifact_ref("selection")
     watch: WatchParams = field(default_factory=WatchParams)
 
 
@@ -239,7 +239,7 @@ class LearnCosineParams:
         "reach_candidates", "reach_nearest", "reach_jacobian", "aperture_sweep"])
     """The records so far: every training reach at the learned aperture (repeats counted once)."""
     min_trials: int = bounded(3, ge=1)
-    aperture_from: str = stage_ref("aperture_sweep")
+    aperture_from: Optional[str] = artifact_ref("aperture")
 
 
 def trial_vectors(graph, rec: TrialRecord) -> dict | None:
@@ -883,9 +883,10 @@ def make_compare_approaches(params: CompareApproachesParams) -> CompareApproache
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
-    registry.add("aperture_sweep", make_sweep, params=ApertureSweepParams)
-    registry.add("learn_cosine", make_cosine, params=LearnCosineParams)
+    registry.add("aperture_sweep", make_sweep, params=ApertureSweepParams, produces=("aperture",))
+    registry.add("learn_cosine", make_cosine, params=LearnCosineParams, produces=("approach",))
     registry.add("grasp", make_grasp, params=GraspParams)
-    registry.add("compare_approaches", make_compare_approaches, params=CompareApproachesParams)
-    registry.add("wrist_search", make_wrist, params=WristSearchParams)
-    registry.add("fine_tune", make_fine, params=FineTuneParams)
+    registry.add("compare_approaches", make_compare_approaches, params=CompareApproachesParams,
+                 produces=("approach",))
+    registry.add("wrist_search", make_wrist, params=WristSearchParams, produces=("wrist_examples",))
+    registry.add("fine_tune", make_fine, params=FineTuneParams, produces=("fine_tune",))

@@ -10,12 +10,13 @@ orientations" as future work.
 from __future__ import annotations
 
 import dataclasses
+from typing import Optional
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ppsframework.actions.trees import write_tree
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
@@ -433,9 +434,9 @@ class ReachObjectsParams(ReachParams):
     selection: str = "nearest"
     jacobian: bool = True
     push: bool = True
-    intersection_from: str = stage_ref("learn_intersection")
-    selection_from: str = stage_ref("learn_nearest")
-    push_from: str = stage_ref("push_sweep")
+    intersection_from: Optional[str] = artifact_ref("intersection")
+    selection_from: Optional[str] = artifact_ref("selection")
+    push_from: Optional[str] = artifact_ref("push", when="push")
     objects: list[str] = field(default_factory=lambda: list(OBJECTS))
     """Scenes of ``conf/scene/``, one object each, as for ``grasp_objects``."""
     placements: str = "eval"
@@ -491,6 +492,8 @@ def make_reach_objects(params: ReachObjectsParams) -> ReachObjectsStage:
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
-    registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams)
+    registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams,
+                 produces=("wrist_examples", "approaches_by_shape"))
     registry.add("reach_objects", make_reach_objects, params=ReachObjectsParams)
-    registry.add("learn_gripper_length", make_learn_gripper_length, params=LearnGripperLengthParams)
+    registry.add("learn_gripper_length", make_learn_gripper_length, params=LearnGripperLengthParams,
+                 produces=("min_gripper_length",))

@@ -14,12 +14,13 @@ its neighbour), as the paper leaves out of a reach's path the edges it had seen 
 """
 from __future__ import annotations
 
+from typing import Optional
 from dataclasses import dataclass
 
 import numpy as np
 
 from ppsframework.actions.behaviours import hand_groups, swept_groups
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.features import GROUP_NAMES
 from ppsframework.hookspecs import hookimpl
@@ -33,7 +34,7 @@ from ppsframework.plugins.stages import common
 class LearnObstaclesParams:
     from_stage: str = stage_ref("reach_among_blocks")
     """A stage of trials among several objects, made with no avoidance."""
-    detector_from: str = stage_ref("observe_bumps")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
     min_trials: int = bounded(3, ge=1)
     """A group is judged on this many examples; one with fewer is left out of plans (nothing
     says it is safe)."""
@@ -131,4 +132,5 @@ def make_learn_obstacles(params: LearnObstaclesParams) -> LearnObstaclesStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("learn_obstacles", make_learn_obstacles, params=LearnObstaclesParams)
+    registry.add("learn_obstacles", make_learn_obstacles, params=LearnObstaclesParams,
+                 produces=("obstacles",))

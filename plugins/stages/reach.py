@@ -11,12 +11,13 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
 from ppsframework.actions.services import WatchParams
 from ppsframework.actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
-from ppsframework.config import bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded, stage_ref
 from ppsframework.curriculum import Artifacts, Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
 from ppsframework.hookspecs import hookimpl
@@ -138,7 +139,7 @@ class ObserveBumpsStage(Stage):
 @dataclass
 class LearnIntersectionParams:
     from_stage: str = stage_ref("observe_bumps")
-    detector_from: str = stage_ref("observe_bumps")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
     min_trials: int = bounded(3, ge=1)
     """A group needs this many examples to be chosen."""
     prefer: list[str] = field(default_factory=lambda: ["p_f"])
@@ -224,13 +225,13 @@ class ReachParams:
     aperture: float = bounded(1.0, ge=0.0, le=1.0)
     retries: int = bounded(12, ge=0)
     """Repeats after an occlusion (each replays the path up to where the last pass stopped)."""
-    detector_from: str = stage_ref("observe_bumps")
-    intersection_from: str = stage_ref("")
-    selection_from: str = stage_ref("")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
+    intersection_from: Optional[str] = artifact_ref("intersection")
+    selection_from: Optional[str] = artifact_ref("selection")
     push: bool = False
     """Carry the final motion on through the target by the length ``push_from`` learned
     (beyond the paper)."""
-    push_from: str = stage_ref("")
+    push_from: Optional[str] = artifact_ref("push", when="push")
     n_blocks: int = bounded(1, ge=1)
     """Blocks placed per trial; the first is the target unless ``target`` names one."""
     target: str = ""
@@ -238,10 +239,10 @@ class ReachParams:
     avoid_obstacles: bool = False
     """Keep the final hand and the path off every object but the target (beyond the paper);
     the summary then counts the trials that moved an obstacle (ground truth)."""
-    obstacles_from: str = stage_ref("")
+    obstacles_from: Optional[str] = artifact_ref("obstacles", when="avoid_obstacles")
     """With ``avoid_obstacles``: the stage that learned what keeps off an obstacle
     (``learn_obstacles``); empty: what meets one in mask and depth."""
-    speed_from: str = stage_ref("")
+    speed_from: Optional[str] = artifact_ref("speed")
     """The stage that learned the pace the motions go at (``speed_sweep``); empty: the body's
     own (beyond the paper)."""
     watch: WatchParams = field(default_factory=WatchParams)
@@ -481,7 +482,7 @@ def reach_summary(records: list[dict], p: ReachParams) -> dict:
 @dataclass
 class LearnNearestParams:
     from_stage: str = stage_ref("reach_candidates")
-    detector_from: str = stage_ref("observe_bumps")
+    detector_from: Optional[str] = artifact_ref("bump_detector")
     quantiles: list[float] = bounded(default_factory=lambda: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
                                      ge=0.0, le=1.0)
     """Thresholds k at these quantiles of each feature's values (features differ in units)."""
@@ -565,9 +566,10 @@ def make_push_sweep(params: PushSweepParams) -> PushSweepStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("observe_bumps", make_observe_bumps, params=ObserveBumpsParams)
-    registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams)
+    registry.add("observe_bumps", make_observe_bumps, params=ObserveBumpsParams, produces=("bump_detector",))
+    registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams,
+                 produces=("intersection",))
     registry.add("reach", make_reach, params=ReachParams)
-    registry.add("push_sweep", make_push_sweep, params=PushSweepParams)
-    registry.add("speed_sweep", make_speed_sweep, params=SpeedSweepParams)
-    registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams)
+    registry.add("push_sweep", make_push_sweep, params=PushSweepParams, produces=("push",))
+    registry.add("speed_sweep", make_speed_sweep, params=SpeedSweepParams, produces=("speed",))
+    registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams, produces=("selection",))
