@@ -307,7 +307,10 @@ def seeds_main(argv: list[str] | None = None) -> None:
             if who:
                 print(f"pps-seeds: {d} is being written now by {who}; its figures are those of the "
                       "stages finished so far", file=sys.stderr)
-        path = write_seeds_report(args.runs, out, unseen)
+        import shlex
+
+        command = " ".join(["pps-seeds", *map(shlex.quote, sys.argv[1:] if argv is None else argv)])
+        path = write_seeds_report(args.runs, out, unseen, command)
     except (FileNotFoundError, ValueError, RunDirectoryError) as e:
         print(f"pps-seeds: {e}", file=sys.stderr)
         raise SystemExit(2)

@@ -27,6 +27,7 @@ def load_run(run_dir: Path) -> dict:
     summary = read_run_file(run_dir / "summary.json", ("stages",))
     return {"dir": run_dir, "seed": cfg.get("seed"), "specs": _stage_specs(cfg),
             "stages": summary.get("stages", {}), "commit": started.get("commit", "?"),
+            "renderer": started.get("renderer", "?"), "started": str(started.get("started", "?"))[:10],
             "overrides": _no_seed(started.get("overrides", [])),
             "edits": [{"commit": e.get("commit", "?"), "overrides": _no_seed(e.get("overrides", []))}
                       for e in started.get("edits", [])]}
@@ -269,9 +270,11 @@ def plot(runs: list[dict], rows: list[dict], path: Path) -> Path | None:
     return path
 
 
-def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | None = None) -> Path:
+def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | None = None,
+                       command: str = "") -> Path:
     """``seeds.md`` (and ``figures/seeds.png``) in ``out_dir`` for the given runs; ``unseen``
-    names the stages pooled as the unseen figure (default: grasp_test and grasp_eval)."""
+    names the stages pooled as the unseen figure (default: grasp_test and grasp_eval);
+    ``command``, the command that made it, is named in its header with the renderer and dates."""
     if not run_dirs:
         raise ValueError("no run directories given")
     run_dirs = find_runs(run_dirs)
@@ -282,8 +285,14 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plot(runs, rows, out_dir / "figures" / "seeds.png")
-    lines = ["# ppsframework: runs side by side", "",
-             *[f"- seed {r['seed']}: `{r['dir']}` ({provenance(r)})" for r in runs], "",
+    renderers = sorted({r["renderer"] for r in runs})
+    dates = sorted({r["started"] for r in runs})
+    made = (f"Made by `{command}`; " if command else "") + \
+        (f"renderer {renderers[0]} (every run)" if len(renderers) == 1 else "renderers differ, named per run") + \
+        f"; runs started {dates[0]}" + (f" to {dates[-1]}" if len(dates) > 1 else "") + "."
+    lines = ["# ppsframework: runs side by side", "", made, "",
+             *[f"- seed {r['seed']}: `{r['dir']}` ({provenance(r)}"
+               + (f"; renderer {r['renderer']}" if len(renderers) > 1 else "") + ")" for r in runs], "",
              *table(runs, rows), "", *unseen_table(runs, unseen),
              *generalisation_tables(runs), *obstacle_table(runs)]
     if fig is not None:

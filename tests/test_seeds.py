@@ -217,3 +217,21 @@ def test_generalisation_and_obstacle_figures_are_pooled_over_the_runs(tmp_path):
     # 80 reaches, 6 moved an obstacle: 74 clear; the grasp among them also reports the held
     assert "| reach_avoiding | 80 | 95.0% (88%–98%) | 92.5% (85%–97%) | 90.0% (81%–95%) | – |" in text
     assert "| grasp_among | 80 | 92.5% (85%–97%) | 95.0% (88%–98%) | 87.5% (78%–93%) | 50.0% (39%–61%) |" in text
+
+
+def test_seeds_report_names_its_command_renderer_and_dates_once(tmp_path):
+    runs = []
+    for seed, renderer in ((0, "mesa 25"), (1, "mesa 25")):
+        d = _fake_run(tmp_path / f"seed={seed}", seed, {"grasp_test": {"grasp_rate": 0.5, "grasp": 20}})
+        started = json.loads((d / "run.json").read_text())
+        (d / "run.json").write_text(json.dumps({**started, "renderer": renderer,
+                                                "started": f"2026-12-2{seed}T10:00:00"}))
+        runs.append(d)
+    text = write_seeds_report(runs, tmp_path, command="pps-seeds seed=0 seed=1").read_text()
+    assert "Made by `pps-seeds seed=0 seed=1`; renderer mesa 25 (every run); runs started 2026-12-20 to " \
+           "2026-12-21." in text
+    assert text.count("mesa 25") == 1
+    (runs[1] / "run.json").write_text(json.dumps({**json.loads((runs[1] / "run.json").read_text()),
+                                                  "renderer": "swiftshader"}))
+    text = write_seeds_report(runs, tmp_path).read_text()
+    assert "renderers differ, named per run" in text and "; renderer swiftshader)" in text
