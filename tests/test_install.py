@@ -113,13 +113,20 @@ def test_wheel_holds_every_module_and_config_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_wheel_install_runs_from_another_directory(tmp_path):
+@pytest.mark.parametrize("cv2_build", ["headless", "gui"])
+def test_wheel_install_runs_from_another_directory(tmp_path, cv2_build):
     """``pip install`` of the wheel (not editable) into a fresh venv; ``pps-run`` from elsewhere
     (check-fresh runs the whole tiny curriculum so, in a venv of its own).
 
     The fresh venv gets the dependencies from this venv's site-packages through a path file
     (nothing is downloaded); ppsframework itself comes only from the wheel: this venv's editable
     install is not on the new venv's path (its finder is a .pth that only a site directory runs).
+
+    A plain ``pip install ppsframework`` brings both OpenCV builds: ``opencv-python`` (SAPIEN
+    requires it) and ``opencv-python-headless`` (this project's), which share the ``cv2``
+    package; pip installs the headless one first and the GUI one over it, so the GUI build's
+    ``cv2`` is the one imported.  ``gui`` puts that build in front (as that install leaves it);
+    ``headless`` is the set-up's own.  Either way ``cv2`` loads and the perception sees the palm.
     """
     wheel = _build_wheel(tmp_path)
     venv = tmp_path / "venv"
@@ -131,6 +138,12 @@ def test_wheel_install_runs_from_another_directory(tmp_path):
     out = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
+    if cv2_build == "gui":  # the pinned GUI build, in front of this venv's headless one
+        pin = next(line for line in (ROOT / "constraints.txt").read_text().splitlines()
+                   if line.startswith("opencv-python=="))
+        out = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", pin],
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
 
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -140,6 +153,9 @@ def test_wheel_install_runs_from_another_directory(tmp_path):
                            cwd=elsewhere, env=env, capture_output=True, text=True, check=True).stdout.split()
     assert all(Path(p).is_relative_to(site) for p in where), where
     assert where[1].endswith("ppsframework/conf")
+    cv2_at = subprocess.run([str(py), "-c", "import cv2; print(cv2.__file__)"], cwd=elsewhere, env=env,
+                            capture_output=True, text=True, check=True).stdout.strip()
+    assert Path(cv2_at).is_relative_to(site) == (cv2_build == "gui"), cv2_at
 
     run_dir = elsewhere / "run"  # a short run: the configs, the plugins and the world all load from the wheel
     out = subprocess.run([str(venv / "bin" / "pps-run"), "curriculum=babble", "curriculum.stages.babble.params.nodes=30",
@@ -151,4 +167,6 @@ def test_wheel_install_runs_from_another_directory(tmp_path):
 
     started = json.loads((run_dir / "run.json").read_text())
     assert list(started["config"]["curriculum"]["stages"]) == ["babble"]
+    babble = json.loads((run_dir / "summary.json").read_text())["stages"]["babble"]
+    assert babble["nodes_without_view"] < babble["nodes"], "the perception saw the palm"
     assert started["versions"]["sapien"] == "3.0.3" and started["versions"]["ppsframework"] == "0.1.0"
