@@ -131,3 +131,13 @@ def test_the_import_graph_has_no_cycle():
     assert len(graph) > 40 and "ppsframework.plugins.stages.trials" in graph["ppsframework.plugins.stages.reach"]
     assert _a_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]  # the check sees one
     assert _a_cycle(graph) is None
+
+
+def test_no_stage_module_imports_another_ones_private_names():
+    offenders = []
+    for f in _files("plugins"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("ppsframework.plugins"):
+                offenders += [(str(f.relative_to(ROOT)), node.module, a.name) for a in node.names
+                              if a.name.startswith("_")]
+    assert offenders == []

@@ -167,11 +167,11 @@ def _learned(ctx: StageContext, p: GraspParams) -> dict:
     return learned
 
 
-def _aperture(p, learned) -> float:
+def learned_aperture(p, learned) -> float:
     return float(learned.get("aperture", p.aperture))
 
 
-def _tree_factory(p: GraspParams):
+def grasp_tree_factory(p: GraspParams):
     return functools.partial(create_grasp_tree, p.approach, p.preshape, p.wrist, p.offset, p.retries,
                              p.target or None, p.avoid_obstacles, p.near_examples, p.near_band,
                              p.wrist_by_shape)
@@ -334,7 +334,7 @@ class GraspStage(Stage):
         p, learned = learned_policy(ctx, self.params)
         examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from,
                                                                              bool(p.wrist_by_shape))
-        make = _tree_factory(p)
+        make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, max(p.trials, p.choose_from), p.n_blocks)
         chosen = {}
@@ -342,11 +342,11 @@ class GraspStage(Stage):
             places, chosen = thinnest_experience(ctx, places, p.trials, make, {**learned, "wrist_examples": examples}, p)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
-                examples += _new_example(r, ctx.agent.info.wrist_joint)
+                examples += new_example(r, ctx.agent.info.wrist_joint)
         learned["wrist_examples"] = examples
         learn = p.wrist and p.keep_learning
-        run_trials(ctx, places, make, learned, p, aperture=_aperture(p, learned),
-                   after=(lambda rec: examples.extend(_new_example(TrialRecord.from_json(rec),
+        run_trials(ctx, places, make, learned, p, aperture=learned_aperture(p, learned),
+                   after=(lambda rec: examples.extend(new_example(TrialRecord.from_json(rec),
                                                                    ctx.agent.info.wrist_joint))) if learn else None)
         out = grasp_summary(ctx.records.records, method=make().name, placements=p.placements, **chosen)
         if p.n_blocks > 1:
@@ -382,7 +382,7 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
         raise LookupError(f"{ctx.name}: choose_from needs wrist examples to measure experience by")
     info = ctx.agent.info
     qs = info.without_wrist(np.array([e["q"] for e in examples], float))
-    aperture = _aperture(p, learned)
+    aperture = learned_aperture(p, learned)
     dist = []
     with ctx.progress(len(places)) as bar:
         bar.set_postfix_str("planning, to choose where to practise")
@@ -410,7 +410,7 @@ def thinnest_experience(ctx: StageContext, places: list, n: int, make, learned: 
 def check_policy(params: GraspParams) -> None:
     """Refuse, before any work, a grasp policy whose options do not fit together, naming what
     each needs (every stage that grasps with a ``GraspParams`` policy asks this)."""
-    _tree_factory(params)()  # validates the method
+    grasp_tree_factory(params)()  # validates the method
     if params.approach == "cosine" and not params.approach_from:
         raise ValueError("grasp approach 'cosine' needs approach_from (the stage that learned it)")
     if params.wrist and not params.wrist_from:
@@ -474,11 +474,11 @@ def extra_examples(ctx: StageContext, stages: list[str], axes: bool = False) -> 
             out += with_target_axes(ctx, stage, swept) if axes else list(swept)
             continue
         for r in common.trials_of(ctx, stage):
-            out += _new_example(r, ctx.agent.info.wrist_joint)
+            out += new_example(r, ctx.agent.info.wrist_joint)
     return out
 
 
-def _new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
+def new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
     """A grasp as a new wrist example (the paper: new successes are new example grasps)."""
     if not rec.observed.grasp:
         return []
@@ -569,7 +569,7 @@ class CompareApproachesStage(Stage):
         table = ctx.artifacts.learned(p.approach_from).get("table", {}).get("g_f~o", {})
         values = sorted({float(c) for c, row in table.items() if row["trials"] >= p.min_trials}
                         | {float(rule["g_f~o"])})
-        make = _tree_factory(p)
+        make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         n = len(places)
@@ -581,9 +581,9 @@ class CompareApproachesStage(Stage):
             if len(ctx.records) >= (b + 1) * n:
                 continue  # resumed: this value's trials are recorded
             if p.learned_trials_from and v == float(rule["g_f~o"]):
-                self._copy_trials(ctx, b * n, places, v, _aperture(p, learned), make().name)
+                self._copy_trials(ctx, b * n, places, v, learned_aperture(p, learned), make().name)
                 continue
-            run_trials(ctx, places, make, choices, p, aperture=_aperture(p, learned), first=b * n,
+            run_trials(ctx, places, make, choices, p, aperture=learned_aperture(p, learned), first=b * n,
                        extra=lambda i: {"g_f~o": values[i // n]})
         per = {}
         records = ctx.records.records
@@ -600,7 +600,7 @@ class CompareApproachesStage(Stage):
                 continue
             run_trials(ctx, places, make, lambda i, t=tie: {**learned, "approach": {**kept, "tie_break": t,
                                                                                    "band": band}},
-                       p, aperture=_aperture(p, learned), first=first,
+                       p, aperture=learned_aperture(p, learned), first=first,
                        extra=lambda i, t=tie: {"g_f~o": best, "tie_break": t})
         per_tie = {"cosine": per[str(best)]}
         records = ctx.records.records
@@ -689,7 +689,7 @@ class WristSearchStage(Stage):
                    and not (p.examples_from == "failures" and r.observed.grasp)]
         places = common.placements(ctx, p.placements, p.trials, 1)
         sweep = grasp_params(p, wrist=True)
-        write_tree(_tree_factory(sweep)(), ctx.run_dir / "trees", ctx.name)
+        write_tree(grasp_tree_factory(sweep)(), ctx.run_dir / "trees", ctx.name)
         outcomes = sweep_rolls(ctx, sources, [placement_of(r, places) for r in sources], values, learned, sweep,
                                extra=lambda j, src, roll: {"example": j, "wrist": roll, "source_trial": src.i})
         examples, any_roll = [], 0
@@ -719,8 +719,8 @@ def sweep_rolls(ctx: StageContext, sources: list[TrialRecord], places: list, rol
         j, roll = at(i)
         return {**learned, "wrist_examples": [{"q": sources[j].plan["q_corrected"], "wrist": roll}]}
 
-    run_trials(ctx, [place for place in places for _ in rolls], _tree_factory(p), choices, p,
-               aperture=_aperture(p, learned), first=first, scene=scene,
+    run_trials(ctx, [place for place in places for _ in rolls], grasp_tree_factory(p), choices, p,
+               aperture=learned_aperture(p, learned), first=first, scene=scene,
                extra=None if extra is None else (lambda i: extra(at(i)[0], sources[at(i)[0]], at(i)[1])))
     swept = ctx.records.records[first:first + nv * len(sources)]
     return [[bool(r["observed"]["grasp"]) for r in swept[j * nv:(j + 1) * nv]] for j in range(len(sources))]
@@ -796,10 +796,10 @@ class FineTuneStage(Stage):
             configs.append({"tag": tag, "stop_on_reflex": stop, "offset": offset})
             learned = {**base, "final_motion_limit": limit, "target_offset": offset}
             params = grasp_params(p, offset=True, stop_on_reflex=stop)
-            make = _tree_factory(params)
+            make = grasp_tree_factory(params)
             if k == 0:
                 write_tree(make(), ctx.run_dir / "trees", ctx.name)
-            run_trials(ctx, places, make, learned, params, aperture=_aperture(p, base),
+            run_trials(ctx, places, make, learned, params, aperture=learned_aperture(p, base),
                        first=k * p.trials, extra=lambda _i: {"config": k})
             grasps = sum(r.observed.grasp for r in trial_records(ctx.records.records) if r.extra["config"] == k)
             results[tag] = int(grasps)

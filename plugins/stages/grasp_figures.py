@@ -7,14 +7,14 @@ import numpy as np
 
 from ppsframework.records import TrialRecord, trial_records
 
-from ppsframework.plugins.stages.reach_figures import _plt, _save, placement_map
+from ppsframework.plugins.stages.reach_figures import pyplot, save_figure, placement_map
 
 GRASP_COLOURS = {"grasp": "tab:green", "palmar_bump": "tab:purple", "bump": "tab:orange",
                  "miss": "tab:red"}
 
 
 def aperture_sweep(run_dir: Path, name: str, per: dict) -> str:
-    plt = _plt()
+    plt = pyplot()
     a = sorted(per, key=float)
     x = np.array([float(k) for k in a])
     fig, ax = plt.subplots(figsize=(6, 3.6))
@@ -27,11 +27,11 @@ def aperture_sweep(run_dir: Path, name: str, per: dict) -> str:
     ax.set_ylim(0, 1.05)
     ax.set_title(f"{name}: the final reaches at each aperture")
     ax.legend(fontsize=8)
-    return _save(fig, run_dir, f"{name}_apertures")
+    return save_figure(fig, run_dir, f"{name}_apertures")
 
 
 def cosine_heatmap(run_dir: Path, name: str, table: dict) -> str:
-    plt = _plt()
+    plt = pyplot()
     pairs = sorted(table)
     values = ["-1.0", "-0.5", "0.0", "0.5", "1.0"]
     rate = np.full((len(pairs), len(values)), np.nan)
@@ -52,7 +52,7 @@ def cosine_heatmap(run_dir: Path, name: str, table: dict) -> str:
     ax.set_xlabel("rounded cosine similarity")
     ax.set_title(f"{name}: Palmar-bump rate (numbers: trials)")
     fig.colorbar(im, ax=ax, fraction=0.04)
-    return _save(fig, run_dir, f"{name}_cosine")
+    return save_figure(fig, run_dir, f"{name}_cosine")
 
 
 def grasp_outcome(r: TrialRecord) -> str:
@@ -68,7 +68,7 @@ def frame_strip(run_dir: Path, name: str) -> str | None:
     files = sorted((run_dir / "frames").glob(f"{name}_*.npz")) if (run_dir / "frames").exists() else []
     if not files:
         return None
-    plt = _plt()
+    plt = pyplot()
     with np.load(files[0]) as z:
         rows = [list(z["forward"]), list(z["back"])]
     n = max(len(r) for r in rows)
@@ -86,7 +86,7 @@ def frame_strip(run_dir: Path, name: str) -> str | None:
                 ax.imshow(row[j])
         axes[i][0].set_title(label, fontsize=8, loc="left")
     fig.suptitle(f"{name}: a successful grasp (trial {files[0].stem.rsplit('_', 1)[1]})", fontsize=9)
-    return _save(fig, run_dir, f"{name}_frames")
+    return save_figure(fig, run_dir, f"{name}_frames")
 
 
 TILT_BINS = (0.0, 20.0, 40.0, 180.0)
@@ -107,7 +107,7 @@ def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, 
     tilt = np.array([a["axis_tilt_deg"] for a in aims])
     dist = np.array([np.hypot(a["along_mm"], a["across_mm"]) for a in aims])
     ok = np.array([bool(r.observed.grasp) for r in recs])
-    plt = _plt()
+    plt = pyplot()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.6, 4.2))
     seen = set()
     for r, a, t, d in zip(recs, aims, tilt, dist):
@@ -138,7 +138,7 @@ def approach_truth(run_dir: Path, name: str, records: list[dict]) -> tuple[str, 
             cell = (t0 <= tilt) & (tilt < t1) & (d0 <= dist) & (dist < d1)
             row.append(f"{int(ok[cell].sum())} / {int(cell.sum())}")
         rows.append(row)
-    return _save(fig, run_dir, f"{name}_approach"), rows
+    return save_figure(fig, run_dir, f"{name}_approach"), rows
 
 
 def approach_lines(run_dir: Path, name: str, records: list[dict]) -> list[str]:
@@ -158,7 +158,7 @@ def generalisation_chart(run_dir: Path, name: str, table: dict, skill: str = "gr
     each rate with its 95% interval (Wilson) over the object's trials."""
     from ppsframework.learning import wilson_interval
 
-    plt = _plt()
+    plt = pyplot()
     objects = list(table)
     bars = (("bump", "bumped (agent)", "tab:orange"), ("true_bump", "bumped (truth)", "gold"))
     if skill == "grasp":
@@ -177,4 +177,4 @@ def generalisation_chart(run_dir: Path, name: str, table: dict, skill: str = "gr
     ax.set_ylabel("fraction of trials")
     ax.set_title(f"{name}: the learned {skill} on other objects (unseen placements)")
     ax.legend(fontsize=7, ncol=2)
-    return _save(fig, run_dir, f"{name}_objects")
+    return save_figure(fig, run_dir, f"{name}_objects")

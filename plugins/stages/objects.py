@@ -21,10 +21,10 @@ from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from ppsframework.plugins.stages import common
-from ppsframework.plugins.stages.grasp import (GraspParams, _aperture, _new_example, _tree_factory, check_policy,
-                                  best_option, extra_examples, grasp_params, grasp_summary, learned_policy,
-                                  sweep_rolls, wrist_example)
-from ppsframework.plugins.stages.reach import ReachParams, _reach_factory, _reach_learned, check_reach
+from ppsframework.plugins.stages.grasp import (GraspParams, best_option, check_policy, extra_examples,
+                                               grasp_params, grasp_summary, grasp_tree_factory, learned_aperture,
+                                               learned_policy, new_example, sweep_rolls, wrist_example)
+from ppsframework.plugins.stages.reach import ReachParams, reach_tree_factory, reach_learned, check_reach
 from ppsframework.plugins.stages.trials import outcome_counts, run_trials
 
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
@@ -111,11 +111,11 @@ class GraspObjectsStage(Stage):
         p, learned = learned_policy(ctx, self.params)
         learned["wrist_examples"] = list(learned.get("wrist_examples", [])) + \
             extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
-        make = _tree_factory(p)
+        make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         for_each_object(ctx, self._scenes, self.params.trials, self.params.placements,
                         lambda first, places, scene, name: run_trials(
-                            ctx, places, make, learned, p, aperture=_aperture(p, learned), first=first,
+                            ctx, places, make, learned, p, aperture=learned_aperture(p, learned), first=first,
                             extra=lambda _i: {"object": name}, scene=scene))
         return self.summarise(ctx.records.records)
 
@@ -200,7 +200,7 @@ class PracticeObjectsStage(GraspObjectsStage):
         per_object: dict[str, int] = {}
         lim = ctx.agent.info.limits[joint]
         rolls = np.linspace(lim[0], lim[1], self.params.values)
-        make = _tree_factory(p)
+        make = grasp_tree_factory(p)
         sweep = grasp_params(p, wrist=True)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         n, offset = self.params.trials, 0
@@ -224,7 +224,7 @@ class PracticeObjectsStage(GraspObjectsStage):
                     for key, approach in options.items():
                         run_trials(ctx, places, make, {**mine, "approach": approach,
                                                        "wrist_examples": examples + new}, p,
-                                   aperture=_aperture(p, learned), first=offset, scene=scene,
+                                   aperture=learned_aperture(p, learned), first=offset, scene=scene,
                                    extra=lambda _i, name=name, key=key: {"object": name, "phase": "compare",
                                                                          **_option_fields(key)})
                         per[key] = grasp_summary(ctx.records.records[offset:offset + n])
@@ -242,13 +242,13 @@ class PracticeObjectsStage(GraspObjectsStage):
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
                 for r in done:
-                    new += _new_example(r, joint)
+                    new += new_example(r, joint)
 
                 def learn(rec):
-                    new.extend(_new_example(TrialRecord.from_json(rec), joint))
+                    new.extend(new_example(TrialRecord.from_json(rec), joint))
 
                 run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new}, p,
-                           aperture=_aperture(p, learned), first=start, scene=scene,
+                           aperture=learned_aperture(p, learned), first=start, scene=scene,
                            after=learn if self.params.keep_learning else None,
                            extra=lambda _i, name=name: {"object": name, "phase": "practice"})
                 practice = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
@@ -387,9 +387,9 @@ class LearnGripperLengthStage(Stage):
                 "learned": {"min_gripper_length": shortest}}
 
     def report(self, run_dir, name, summary, records):
-        from ppsframework.plugins.stages.reach_figures import _plt, _save
+        from ppsframework.plugins.stages.reach_figures import pyplot, save_figure
 
-        plt = _plt()
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(6, 3.4))
         b = summary["bins"]
         x = [r["from"] for r in b]
@@ -402,7 +402,7 @@ class LearnGripperLengthStage(Stage):
         ax.set_ylim(0, 1)
         ax.legend(fontsize=8)
         ax.set_title(f"{name}: the grasps that reached their target")
-        rel = _save(fig, run_dir, f"{name}_lengths")
+        rel = save_figure(fig, run_dir, f"{name}_lengths")
         return [f"## {name}: the shortest gripper vector worth choosing", "",
                 f"Of {summary['grasps']} grasps that bumped their target, {summary['shorter']} ended at a node "
                 f"whose gripper vector was seen shorter than {summary['min_gripper_length']} px; they held "
@@ -460,8 +460,8 @@ class ReachObjectsStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _reach_learned(ctx, p)
-        make = _reach_factory(p)
+        learned = reach_learned(ctx, p)
+        make = reach_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         for_each_object(ctx, self._scenes, p.trials, p.placements,
                         lambda first, places, scene, name: run_trials(

@@ -248,22 +248,22 @@ class ReachParams:
     watch: WatchParams = field(default_factory=WatchParams)
 
 
-def _reach_learned(ctx: StageContext, p: ReachParams) -> dict:
+def reach_learned(ctx: StageContext, p: ReachParams) -> dict:
     return common.learned_choices(ctx, {"bump_detector": p.detector_from, "intersection": p.intersection_from,
                                         "selection": p.selection_from, "push": p.push_from if p.push else "",
                                         "obstacles": p.obstacles_from, "speed": p.speed_from})
 
 
-def _reach_factory(p: ReachParams, push: bool | None = None):
+def reach_tree_factory(p: ReachParams, push: bool | None = None):
     return functools.partial(create_reach_tree, p.selection, p.jacobian, p.retries, p.target or None,
                              p.push if push is None else push, p.avoid_obstacles)
 
 
 def _set_up_reaches(ctx: StageContext, p: ReachParams):
     """A reach stage's learned choices, tree factory (its tree written) and placements."""
-    make = _reach_factory(p)
+    make = reach_tree_factory(p)
     write_tree(make(), ctx.run_dir / "trees", ctx.name)
-    return _reach_learned(ctx, p), make, common.placements(ctx, p.placements, p.trials, p.n_blocks)
+    return reach_learned(ctx, p), make, common.placements(ctx, p.placements, p.trials, p.n_blocks)
 
 
 def reaches_summary(records: list[dict], p: ReachParams) -> dict:
@@ -369,8 +369,8 @@ class PushSweepStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _reach_learned(ctx, p)
-        make = _reach_factory(p, push=True)
+        learned = reach_learned(ctx, p)
+        make = reach_tree_factory(p, push=True)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
         lengths = [float(v) for v in p.lengths]

@@ -9,7 +9,7 @@ import numpy as np
 from ppsframework.records import TrialRecord, trial_records
 
 
-def _plt():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,18 +18,18 @@ def _plt():
     return plt
 
 
-def _save(fig, run_dir: Path, name: str) -> str:
+def save_figure(fig, run_dir: Path, name: str) -> str:
     d = run_dir / "figures"
     d.mkdir(exist_ok=True)
     path = d / f"{name}.png"
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    _plt().close(fig)
+    pyplot().close(fig)
     return str(path.relative_to(run_dir))
 
 
 def iou_clusters(run_dir: Path, name: str, records: list[dict], summary: dict) -> str:
-    plt = _plt()
+    plt = pyplot()
     ious = np.array([v for r in records for v in r["observed"]["ious"].values()])
     b = summary["iou_boundary"]
     fig, ax = plt.subplots(figsize=(6.4, 3.4))
@@ -42,11 +42,11 @@ def iou_clusters(run_dir: Path, name: str, records: list[dict], summary: dict) -
     ax.set_ylabel("count")
     ax.set_title(f"{name}: {len(ious)} IOU values from {len(records)} trajectories")
     ax.legend(fontsize=8)
-    return _save(fig, run_dir, f"{name}_iou")
+    return save_figure(fig, run_dir, f"{name}_iou")
 
 
 def feature_curves(run_dir: Path, name: str, curves: dict) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for feat, curve in sorted(curves.items()):
         q = [c["quantile"] for c in curve]
@@ -57,7 +57,7 @@ def feature_curves(run_dir: Path, name: str, curves: dict) -> str:
     ax.set_ylim(0, 1.05)
     ax.set_title(f"{name}: bump probability by centre feature")
     ax.legend()
-    return _save(fig, run_dir, f"{name}_features")
+    return save_figure(fig, run_dir, f"{name}_features")
 
 
 OUTCOME_COLOURS = {"bump at final node": "tab:green", "bump on the way": "tab:olive",
@@ -74,7 +74,7 @@ def reach_outcome(r: TrialRecord) -> str:
 
 def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_outcome,
                   colours=OUTCOME_COLOURS) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.6, 4.6))
     seen = set()
     for r in trial_records(records):
@@ -88,14 +88,14 @@ def placement_map(run_dir: Path, name: str, records: list[dict], outcome=reach_o
     ax.set_aspect("equal")
     ax.set_title(f"{name}: target placements by outcome (top view)")
     ax.legend(fontsize=7, loc="best")
-    return _save(fig, run_dir, f"{name}_placements")
+    return save_figure(fig, run_dir, f"{name}_placements")
 
 
 def reliability_bars(run_dir: Path, name: str, rows: list[dict],
                      labels=("observed at final node", "observed anywhere", "ground truth"),
                      title: str = "Reach reliability by method") -> str:
     """rows: {label, trials, final, any, true, paper} -> grouped bars, the paper's beside."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.4, 3.8))
     x = np.arange(len(rows))
     w = 0.2
@@ -110,4 +110,4 @@ def reliability_bars(run_dir: Path, name: str, rows: list[dict],
     ax.set_ylabel("reliability")
     ax.set_title(title)
     ax.legend(fontsize=7, loc="upper left")
-    return _save(fig, run_dir, f"{name}_reliability")
+    return save_figure(fig, run_dir, f"{name}_reliability")
