@@ -1,6 +1,8 @@
 """Shared machinery of trial stages: the skill's services, placements, records of objects."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ppsframework.actions.services import Services, WatchParams
@@ -34,20 +36,35 @@ def placements(ctx: StageContext, kind: str, n: int, n_blocks: int) -> list[Plac
     return out
 
 
+#: The keys of a stage's ``learned`` dict an artifact type is read from, where they are not the
+#: type itself (``fine_tune``: the choices the fine-tuning learned, each only where it learned one).
+ARTIFACT_KEYS = {"fine_tune": ("final_motion_limit", "target_offset", "stop_on_reflex")}
+
+
 def learned_choices(ctx: StageContext, sources: dict[str, str]) -> dict:
-    """Collect learned choices from finished stages: {key: stage name}."""
+    """The artifacts finished stages learned: ``sources`` {artifact type: stage}, "" none; the
+    bump detector as a :class:`~ppsframework.learning.TwoClusters`."""
     out = {}
     for key, stage in sources.items():
         if not stage:
             continue
         data = ctx.artifacts.learned(stage)
-        if key == "bump_detector":
+        if key in ARTIFACT_KEYS:
+            out.update({k: data[k] for k in ARTIFACT_KEYS[key] if k in data})
+        elif key == "bump_detector":
             out[key] = TwoClusters.from_dict(data["bump_detector"])
         elif key in data:
             out[key] = data[key]
         else:
             raise LookupError(f"stage {stage!r} learned no {key!r} (it learned: {', '.join(data) or 'nothing'})")
     return out
+
+
+def learned_artifacts(ctx: StageContext, params) -> dict:
+    """Every artifact a stage's params are wired to (their ``artifact_ref`` fields, in order), read
+    by :func:`learned_choices`: the one way a stage gathers what earlier stages learned."""
+    return learned_choices(ctx, {f.metadata["artifact"]: getattr(params, f.name) or ""
+                                 for f in dataclasses.fields(params) if f.metadata.get("artifact")})
 
 
 def services(ctx: StageContext, trial: int, learned: dict, watch: WatchParams,

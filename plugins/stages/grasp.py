@@ -148,22 +148,9 @@ class GraspParams:
 
 
 def _learned(ctx: StageContext, p: GraspParams) -> dict:
-    learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
-                                           "intersection": p.intersection_from,
-                                           "selection": p.selection_from})
-    for key, stage in (("aperture", p.aperture_from), ("approach", p.approach_from),
-                       ("wrist_examples", p.wrist_from), ("obstacles", p.obstacles_from),
-                       ("approaches_by_shape", p.approach_by_shape_from),
-                       ("min_gripper_length", p.gripper_length_from)):
-        if stage:
-            learned.update(common.learned_choices(ctx, {key: stage}))
+    learned = common.learned_artifacts(ctx, p)
     if p.wrist_by_shape and learned.get("wrist_examples"):
         learned["wrist_examples"] = with_target_axes(ctx, p.wrist_from, learned["wrist_examples"])
-    if p.fine_from:
-        fine = ctx.artifacts.learned(p.fine_from)
-        for key in ("final_motion_limit", "target_offset", "stop_on_reflex"):
-            if key in fine:
-                learned[key] = fine[key]
     return learned
 
 
@@ -202,9 +189,7 @@ class ApertureSweepStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = common.learned_choices(ctx, {"bump_detector": p.detector_from,
-                                               "intersection": p.intersection_from,
-                                               "selection": p.selection_from})
+        learned = common.learned_artifacts(ctx, p)
         make = functools.partial(create_reach_tree, "nearest", True, p.retries)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, "train", p.trials, 1)

@@ -91,7 +91,7 @@ class LearnObstaclesStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        detector = common.learned_choices(ctx, {"bump_detector": p.detector_from})["bump_detector"]
+        detector = common.learned_artifacts(ctx, p)["bump_detector"]
         groups, bumps, trials = [], [], 0
         for rec in common.records_of(ctx, p.from_stage):
             others = rec.get("obstacles") or []

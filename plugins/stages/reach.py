@@ -153,7 +153,7 @@ class LearnIntersectionStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        detector = common.learned_choices(ctx, {"bump_detector": p.detector_from})["bump_detector"]
+        detector = common.learned_artifacts(ctx, p)["bump_detector"]
         records = common.records_of(ctx, p.from_stage)
         pred = graph.predecessors()
         feats = features_of_kind(ctx.plugins, "intersection")
@@ -249,9 +249,11 @@ class ReachParams:
 
 
 def reach_learned(ctx: StageContext, p: ReachParams) -> dict:
-    return common.learned_choices(ctx, {"bump_detector": p.detector_from, "intersection": p.intersection_from,
-                                        "selection": p.selection_from, "push": p.push_from if p.push else "",
-                                        "obstacles": p.obstacles_from, "speed": p.speed_from})
+    """What a reach uses of what earlier stages learned (a push only when it pushes)."""
+    learned = common.learned_artifacts(ctx, p)
+    if not p.push:
+        learned.pop("push", None)
+    return learned
 
 
 def reach_tree_factory(p: ReachParams, push: bool | None = None):
