@@ -75,10 +75,15 @@ def figure_rows(runs: list[dict]) -> list[dict]:
         if names[0] != names[1]:
             raise ValueError(f"the runs have different curricula: {first['dir']} has stages "
                              f"{', '.join(names[0])}; {r['dir']} has {', '.join(names[1])}")
-        for a, b in zip(first["specs"], r["specs"]):
-            if _spec(a) != _spec(b):
-                raise ValueError(f"the runs have different curricula: stage {a['name']!r} is "
-                                 f"{_spec(a)} in {first['dir']} and {_spec(b)} in {r['dir']}")
+        for a, b, ma, mb in zip(first["specs"], r["specs"], _meanings(first["specs"]), _meanings(r["specs"])):
+            if ma != mb:
+                differ = {k: (ma["params"].get(k), mb["params"].get(k))
+                          for k in sorted(set(ma["params"]) | set(mb["params"]))
+                          if ma["params"].get(k) != mb["params"].get(k)}
+                what = f"type {ma['type']} against {mb['type']}" if ma["type"] != mb["type"] else \
+                    "; ".join(f"{k} = {x!r} against {y!r}" for k, (x, y) in differ.items())
+                raise ValueError(f"the runs have different curricula: stage {a['name']!r} differs between "
+                                 f"{first['dir']} and {r['dir']}: {what}")
     rows = []
     for spec in runs[0]["specs"]:
         for key, paper in (spec.get("paper") or {}).items():
@@ -92,6 +97,25 @@ def figure_rows(runs: list[dict]) -> list[dict]:
 
 def _spec(stage: dict) -> dict:
     return {"type": stage["type"], "params": stage.get("params") or {}}
+
+
+def _meanings(specs: list[dict]) -> list[dict]:
+    """What each stage of ``specs`` does: its type and its params as the curriculum validates and
+    wires them (so a config that spells out a default, or names the producer the wiring picks
+    anyway, means the same as one that leaves it out); as written where they cannot be planned
+    (a stage type no longer registered)."""
+    import dataclasses
+
+    from ppsframework.config import ConfigError
+    from ppsframework.curriculum import plan_stages
+    from ppsframework.plugin_manager import build_plugin_manager
+
+    try:
+        planned = plan_stages(specs, build_plugin_manager())
+    except (ConfigError, LookupError, ValueError, TypeError):
+        return [_spec(s) for s in specs]
+    return [{"type": p.type, "params": dataclasses.asdict(p.stage.params)
+             if dataclasses.is_dataclass(p.stage.params) else {}} for p in planned]
 
 
 def _number(v) -> bool:

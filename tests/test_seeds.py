@@ -85,8 +85,22 @@ def test_seeds_finds_the_runs_below_a_sweep_directory_whatever_their_names(tmp_p
 def test_seeds_report_rejects_mixed_curricula_and_non_runs(tmp_path):
     a = _fake_run(tmp_path / "a", 0, {}, "default")
     b = _fake_run(tmp_path / "b", 1, {}, "quick")
-    with pytest.raises(ValueError, match="different curricula: stage 'babble' is"):
+    with pytest.raises(ValueError, match=r"different curricula: stage 'babble' differs between .*: "
+                                         r"densify_factor = 1\.0 against 1\.5; nodes = 3000 against 300"):
         write_seeds_report([a, b], tmp_path)
+    # a config that spells out what the wiring and the defaults give anyway means the same curriculum
+    c = _fake_run(tmp_path / "c", 2, {}, "default")
+    started = json.loads((c / "run.json").read_text())
+    stages = started["config"]["curriculum"]["stages"]
+    stages["learn_intersection"]["params"] = {"from_stage": "observe_bumps", "detector_from": "observe_bumps"}
+    stages["grasp_wrist"]["params"]["approach_from"] = "compare_tie_breaks"
+    (c / "run.json").write_text(json.dumps(started))
+    write_seeds_report([a, c], tmp_path)
+    stages["grasp_wrist"]["params"]["approach_from"] = "learn_cosine"  # not what the wiring gives
+    (c / "run.json").write_text(json.dumps(started))
+    with pytest.raises(ValueError, match=r"stage 'grasp_wrist' differs .*: approach_from = 'compare_tie_breaks' "
+                                         r"against 'learn_cosine'"):
+        write_seeds_report([a, c], tmp_path)
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="holds no run directory"):
         write_seeds_report([tmp_path / "empty"], tmp_path)
