@@ -160,7 +160,9 @@ def test_the_skills_on_other_objects_add_generalisation_tables(tiny_run, tmp_pat
                        "bump": sum(r["observed"]["bump_any"] for r in mine),
                        "true_bump": sum(r["truth"]["bump"] for r in mine)}
     assert "PushThrough" in (d / "trees" / "reach_objects.txt").read_text()
-    stage = build_plugin_manager().create("stage", "reach_objects", {"objects": ["block_lying", "one_block"]})
+    stage = build_plugin_manager().create("stage", "reach_objects", {  # outside a curriculum: named, not wired
+        "objects": ["block_lying", "one_block"], "intersection_from": "learn_intersection",
+        "selection_from": "learn_nearest", "push_from": "push_sweep"})
     lines = stage.report(d, "reach_objects", summary, recs)
     assert sum(line.startswith("| block_lying | 2 |") or line.startswith("| one_block | 2 |") for line in lines) == 2
     assert (d / "figures" / "reach_objects_objects.png").exists()
