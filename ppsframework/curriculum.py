@@ -238,6 +238,22 @@ def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
     return planned
 
 
+def stage_meanings(specs: list[dict], plugins: Plugins | None) -> list[dict]:
+    """What each stage of ``specs`` does: name, type and params as the curriculum validates and
+    wires them (:func:`plan_stages`), so a config that spells out a default, or names the producer
+    the wiring picks anyway, means the same as one that leaves it out; each spec as written where
+    the stages cannot be planned (no plugins given, or a stage type no longer registered)."""
+    raw = [{"name": s["name"], "type": s["type"], "params": s.get("params") or {}} for s in specs]
+    if plugins is None:
+        return raw
+    try:
+        planned = plan_stages(specs, plugins)
+    except (ConfigError, LookupError, ValueError, TypeError):
+        return raw
+    return [{"name": p.name, "type": p.type, "params": dataclasses.asdict(p.stage.params)
+             if dataclasses.is_dataclass(p.stage.params) else {}} for p in planned]
+
+
 def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]], where: str) -> tuple[Any, dict]:
     """``params`` with each ``artifact_ref`` field left out (None) set to the latest stage of
     ``produced`` (the earlier stages, in order, with the artifact types each produces) that
@@ -303,6 +319,7 @@ def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
     resume = cfg.get("resume") or {}
     notes: list[str] = []
     check_resume(cfg, run_dir, plugins, stages_to_run=len(done) < len(names) or bool(damages),
+                 meanings=lambda specs: stage_meanings(specs, plugins),
                  allow_version_change=bool(resume.get("allow_version_change", False)),
                  log=notes.append, write=False)
     return lines + notes + [f"{d}; the stage would run again" for d in damages] + [
@@ -333,6 +350,7 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
     to_run = damages or [p for p in planned if not checkpoint_path(run_dir, p.name).exists()]
     resume = cfg.get("resume") or {}
     check_resume(cfg, run_dir, plugins, stages_to_run=bool(to_run),
+                 meanings=lambda specs: stage_meanings(specs, plugins),
                  allow_version_change=bool(resume.get("allow_version_change", False)), log=log,
                  overrides=overrides)
     repair_or_refuse(run_dir, damages, log)

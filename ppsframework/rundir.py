@@ -271,7 +271,8 @@ def file_digest(path: Path) -> dict:
 
 def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_to_run: bool = True,
                  allow_version_change: bool = False, log: Callable[[str], None] = print,
-                 write: bool = True, overrides: list[str] | None = None) -> None:
+                 write: bool = True, overrides: list[str] | None = None,
+                 meanings: Callable[[list[dict]], list[dict]] | None = None) -> None:
     """Write ``run.json`` on the first run; on a resume, refuse what would change finished work.
 
     Everything outside the curriculum must be as it was.  In the curriculum, every stage that has
@@ -279,7 +280,9 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     change, and stages may be appended (``run.json`` then records the new curriculum, and under
     ``edits`` when, at which commit and with which overrides).  Library
     versions other than those the run started with are refused while stages remain to run, unless
-    ``allow_version_change``.
+    ``allow_version_change``.  ``meanings`` turns stage specs into what they do
+    (:func:`ppsframework.curriculum.stage_meanings`): a begun stage spelled otherwise but meaning
+    the same is the same stage; without it the specs are compared as written.
     """
     path = Path(run_dir) / "run.json"
     fp = fingerprint(cfg)
@@ -300,12 +303,16 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
             "use another hydra.run.dir or the original overrides")
     old_stages = _recorded_stages(old)
     new_stages = _recorded_stages(fp)
+    if new_stages != old_stages and meanings is not None:  # spelled otherwise: compare what they do
+        old_meant, new_meant = meanings(old_stages), meanings(new_stages)
+    else:
+        old_meant, new_meant = old_stages, new_stages
     for k, spec in enumerate(old_stages):
         state = begun(run_dir, spec["name"])
         if state is None:
             continue
         mine = new_stages[k] if k < len(new_stages) else None
-        if mine != spec:
+        if mine != spec and (k >= len(new_meant) or new_meant[k] != old_meant[k]):
             what = ("is no longer in the curriculum" if mine is None else
                     f"is now {mine['name']!r} ({mine['type']})" if mine.get("name") != spec["name"] else
                     "has other params" if mine.get("type") == spec["type"] else "has another type")
@@ -317,8 +324,12 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
         _check_versions(started.get("versions"), installed_versions(plugins), run_dir,
                         allow_version_change, log)
     if new_stages != old_stages and write:
-        changed = [s["name"] for k, s in enumerate(new_stages) if k >= len(old_stages) or old_stages[k] != s]
-        log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
+        changed = [s["name"] for k, s in enumerate(new_meant) if k >= len(old_meant) or old_meant[k] != s]
+        if changed or len(new_stages) < len(old_stages):
+            log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
+        else:
+            log("resume: this configuration spells some stages otherwise, meaning the same; run.json "
+                "records the new spelling")
         started["config"] = fp
         started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": _commit(),
                                                 "stages": changed, "overrides": list(overrides or [])})

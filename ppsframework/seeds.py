@@ -100,22 +100,11 @@ def _spec(stage: dict) -> dict:
 
 
 def _meanings(specs: list[dict]) -> list[dict]:
-    """What each stage of ``specs`` does: its type and its params as the curriculum validates and
-    wires them (so a config that spells out a default, or names the producer the wiring picks
-    anyway, means the same as one that leaves it out); as written where they cannot be planned
-    (a stage type no longer registered)."""
-    import dataclasses
-
-    from ppsframework.config import ConfigError
-    from ppsframework.curriculum import plan_stages
+    """What each stage does (:func:`ppsframework.curriculum.stage_meanings`)."""
+    from ppsframework.curriculum import stage_meanings
     from ppsframework.plugin_manager import build_plugin_manager
 
-    try:
-        planned = plan_stages(specs, build_plugin_manager())
-    except (ConfigError, LookupError, ValueError, TypeError):
-        return [_spec(s) for s in specs]
-    return [{"type": p.type, "params": dataclasses.asdict(p.stage.params)
-             if dataclasses.is_dataclass(p.stage.params) else {}} for p in planned]
+    return stage_meanings(specs, build_plugin_manager())
 
 
 def _number(v) -> bool:

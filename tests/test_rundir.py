@@ -147,6 +147,21 @@ def test_a_run_recorded_before_the_object_fields_resumes_and_a_changed_object_is
         run_curriculum(cfg, tmp_path, _plugins(), FakeWorld, **QUIET)
 
 
+def test_a_stage_spelled_otherwise_but_meaning_the_same_resumes(tmp_path):
+    """A finished stage whose params the configuration now leaves at their defaults (or wires as
+    they were named) is the same stage: the run resumes, and run.json records the new spelling."""
+    _run([_count("a", trials=5), _count("b")], tmp_path)
+    said = []
+    spelled = [{"name": "a", "type": "count", "params": {}}, _count("b"), _count("c")]  # trials=5 is the default
+    run_curriculum(_cfg(spelled), tmp_path, _plugins(), FakeWorld, log=said.append)
+    assert (tmp_path / "checkpoints" / "c.json").exists()
+    assert any("stages not yet begun changed or added: c" in m for m in said)
+    started = json.loads((tmp_path / "run.json").read_text())
+    assert started["config"]["curriculum"]["stages"]["a"]["params"] == {}
+    with pytest.raises(ResumeMismatchError, match="stage 0 'a' has finished there, .*has other params"):
+        _run([_count("a", trials=4), _count("b"), _count("c")], tmp_path)
+
+
 @pytest.mark.parametrize("change, what", [
     ([_count("a", trials=4), _count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 has other params"),
     ([_count("b")], "stage 0 'a' has finished there, and in this configuration stage 0 is now 'b'"),
