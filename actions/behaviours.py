@@ -183,7 +183,14 @@ class Leaf(py_trees.behaviour.Behaviour):
     @classmethod
     def ports_of(cls) -> dict[str, Port]:
         """The leaf's input ports by name: ``ports`` (with its bases'), or, for a leaf whose own
-        ``__init__`` names its parameters, those parameters (type from the annotation)."""
+        ``__init__`` names its parameters, those parameters (type from the annotation).  Worked out
+        once per class (every leaf made, from a file or in Python, asks)."""
+        if "_ports_of" not in cls.__dict__:
+            cls._ports_of = cls._declared_ports()
+        return dict(cls._ports_of)
+
+    @classmethod
+    def _declared_ports(cls) -> dict[str, Port]:
         named = {k: v for k, v in inspect.signature(cls.__init__).parameters.items()
                  if k not in ("self", "name") and v.kind in (v.POSITIONAL_OR_KEYWORD, v.KEYWORD_ONLY)}
         if not named:

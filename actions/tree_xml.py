@@ -45,6 +45,7 @@ deterministic.  Files in py_trees' own dialect (``Sequence memory=``, ``Parallel
 """
 from __future__ import annotations
 
+import operator
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -159,6 +160,10 @@ _MODEL_TYPES = {"bool": bool, "int": int, "double": float, "std::string": str}
 _CONDITIONS = ("_skipIf", "_successIf", "_failureIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post")
 
 
+_COMPARISONS = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, ">": operator.gt,
+                "<=": operator.le, ">=": operator.ge}
+
+
 def _tokens(text: str) -> list[str]:
     out, i = [], 0
     while i < len(text):
@@ -228,27 +233,23 @@ def evaluate_script(text: str, scope: dict):
 
     def compare():
         v = atom()
-        ops = {"==": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
-               ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}
-        while peek() in ops:
-            v = ops[take()](v, atom())
+        while peek() in _COMPARISONS:
+            v = _COMPARISONS[take()](v, atom())
+        return v
+
+    def joined(op: str, operand, combine):
+        """``operand (op operand)*``, combined as booleans (one operand alone keeps its value)."""
+        v = operand()
+        while peek() == op:
+            take()
+            v = combine(bool(v), bool(operand()))
         return v
 
     def both():
-        v = compare()
-        while peek() == "&&":
-            take()
-            w = compare()
-            v = bool(v) and bool(w)
-        return v
+        return joined("&&", compare, lambda a, b: a and b)
 
     def either():
-        v = both()
-        while peek() == "||":
-            take()
-            w = both()
-            v = bool(v) or bool(w)
-        return v
+        return joined("||", both, lambda a, b: a or b)
 
     value = either()
     if peek() is not None:
@@ -256,18 +257,42 @@ def evaluate_script(text: str, scope: dict):
     return value
 
 
+#: The files read so far, each as its reader left it (trees, arguments, element lines), with the
+#: stamp of every file it read: a tree is built once per trial, its file parsed once per process
+#: while no file of it changes.  Building reads the parsed elements and never changes them.
+_DOCUMENTS: dict[Path, tuple[dict, tuple]] = {}
+
+
+def _stamp(path: Path) -> tuple | None:
+    """What tells a file changed: its modification time and size (None: it is gone)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
 class _Reader:
     """One file's trees (and its includes'), built with every element checked and named as it goes."""
 
     def __init__(self, path: Path, leaves: dict[str, type]):
         self.path, self.leaves = path, leaves
+        key = path.resolve()
+        cached = _DOCUMENTS.get(key)
+        if cached is not None and all(_stamp(f) == stamp for f, stamp in cached[0].items()):
+            self.lines, self.trees, self.arguments, self.root = cached[1]
+            return
         self.lines: dict[int, tuple[Path, int]] = {}
         self.trees: dict[str, ET.Element] = {}
         self.arguments: dict[str, dict[str, Port]] = {}
-        self.root = self._read(path, set())
+        stamps: dict[Path, tuple | None] = {}
+        self.root = self._read(path, stamps)
+        _DOCUMENTS[key] = (stamps, (self.lines, self.trees, self.arguments, self.root))
 
-    def _read(self, path: Path, seen: set) -> ET.Element:
-        """Read ``path`` and what it includes; returns its document element."""
+    def _read(self, path: Path, seen: dict) -> ET.Element:
+        """Read ``path`` and what it includes (``seen``: each file read, with its stamp); returns
+        its document element."""
+        seen[path.resolve()] = _stamp(path)
         root, lines = _parse(path)
         self.lines.update({k: (path, v) for k, v in lines.items()})
         if root.tag != "root":
@@ -277,7 +302,6 @@ class _Reader:
         if fmt != "4":
             raise TreeFileError(f"tree file {path}: <root BTCPP_format={fmt!r}>; allowed: \"4\" "
                                 "(BehaviorTree.CPP v4's format)")
-        seen.add(path.resolve())
         for bt in root.findall("BehaviorTree"):
             if bt.get("ID") in self.trees:
                 raise TreeFileError(f"{self.where(bt, str(bt.get('ID')))}: a second BehaviorTree with ID "
@@ -433,7 +457,7 @@ class _Reader:
         remap = el.get("_autoremap", "false").lower()
         if remap not in ("true", "false"):
             raise TreeFileError(f"{self.where(el, here)}: attribute _autoremap = {remap!r}; allowed: true, false")
-        inner = {k: v for k, v in scope.items()} if remap == "true" else {}
+        inner = dict(scope) if remap == "true" else {}
         given = self._resolved(el, here, scope, skip=("name", "ID"))
         for key, spec in declared.items():
             if key in given:

@@ -306,3 +306,20 @@ def test_a_missing_include_or_a_bad_subtree_argument_is_named(tmp_path):
                                             r"num_cycles='\{n\}': 'n' is not an argument"):
         (tmp_path / "lib" / "again.xml").write_text(LIBRARY.replace('<input_port name="n" type="int" default="2">how often</input_port>', ""))
         load_tree(_write(tmp_path, USES.replace("{how}", "")), builtin_leaves())
+
+
+def test_a_file_changed_since_it_was_read_is_read_again(tmp_path):
+    """A file is parsed once while neither it nor what it includes changes; a change to either is
+    seen at the next build, and every build is a tree of its own."""
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "again.xml").write_text(LIBRARY)
+    path = _write(tmp_path, USES.replace("{how}", ""))
+    first, second = (load_tree(path, builtin_leaves(), arguments={"keep": True}) for _ in range(2))
+    assert first is not second and first.children[0] is not second.children[0]
+    assert [n.name for n in first.iterate()] == [n.name for n in second.iterate()]
+    (tmp_path / "lib" / "again.xml").write_text(LIBRARY.replace("<ObserveScene/>", "<ObserveScene/><SelectTarget/>")
+                                                .replace("<Repeat", "<Sequence").replace("</Repeat>", "</Sequence>")
+                                                .replace(' num_cycles="{n}"', ""))
+    assert [n.name for n in load_tree(path, builtin_leaves()).children[0].children] == ["ObserveScene", "SelectTarget"]
+    path.write_text(USES.replace("{how}", "").replace('<SelectTarget name="Skipped" _skipIf="n &gt; 3 &amp;&amp; !keep"/>', ""))
+    assert [n.name for n in load_tree(path, builtin_leaves()).children] == ["Again"]
