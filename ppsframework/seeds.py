@@ -70,12 +70,13 @@ def figure_rows(runs: list[dict]) -> list[dict]:
     """One row per (stage, figure) the curriculum pairs with a paper number: each run's value
     (None where the run has not got there), and the paper's.  The runs must share a curriculum."""
     first = runs[0]
-    for r in runs[1:]:
+    meant = _meanings([r["specs"] for r in runs]) if len(runs) > 1 else []
+    for r, mine in zip(runs[1:], meant[1:]):
         names = ([s["name"] for s in first["specs"]], [s["name"] for s in r["specs"]])
         if names[0] != names[1]:
             raise ValueError(f"the runs have different curricula: {first['dir']} has stages "
                              f"{', '.join(names[0])}; {r['dir']} has {', '.join(names[1])}")
-        for a, b, ma, mb in zip(first["specs"], r["specs"], _meanings(first["specs"]), _meanings(r["specs"])):
+        for a, ma, mb in zip(first["specs"], meant[0], mine):
             if ma != mb:
                 differ = {k: (ma["params"].get(k), mb["params"].get(k))
                           for k in sorted(set(ma["params"]) | set(mb["params"]))
@@ -95,16 +96,13 @@ def figure_rows(runs: list[dict]) -> list[dict]:
     return rows
 
 
-def _spec(stage: dict) -> dict:
-    return {"type": stage["type"], "params": stage.get("params") or {}}
-
-
-def _meanings(specs: list[dict]) -> list[dict]:
-    """What each stage does (:func:`ppsframework.curriculum.stage_meanings`)."""
+def _meanings(curricula: list[list[dict]]) -> list[list[dict]]:
+    """What each stage of each curriculum does (:func:`ppsframework.curriculum.stage_meanings`)."""
     from ppsframework.curriculum import stage_meanings
     from ppsframework.plugin_manager import build_plugin_manager
 
-    return stage_meanings(specs, build_plugin_manager())
+    plugins = build_plugin_manager()
+    return [stage_meanings(specs, plugins) for specs in curricula]
 
 
 def _number(v) -> bool:
