@@ -224,10 +224,10 @@ def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
         try:
             entry = plugins.get("stage", spec["type"])
             params = plugins.params_for("stage", spec["type"], spec.get("params") or {})
-            params, wiring = wire_artifacts(params, produced, where)
+            params, wiring = wire_artifacts(params, produced)
             stage = entry.obj(params)
         except (UnknownPluginError, ValueError, TypeError) as exc:
-            raise ConfigError(exc if str(exc).startswith(where) else f"{where}: {exc}") from None
+            raise ConfigError(f"{where}: {exc}") from None
         for field_name, ref in stage_references(stage.params):
             if ref not in names[:k]:
                 earlier = ", ".join(names[:k]) or "none, it is the first stage"
@@ -254,7 +254,7 @@ def stage_meanings(specs: list[dict], plugins: Plugins | None) -> list[dict]:
              if dataclasses.is_dataclass(p.stage.params) else {}} for p in planned]
 
 
-def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]], where: str) -> tuple[Any, dict]:
+def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]]) -> tuple[Any, dict]:
     """``params`` with each ``artifact_ref`` field left out (None) set to the latest stage of
     ``produced`` (the earlier stages, in order, with the artifact types each produces) that
     produces its type, or "" when none does (or its ``when`` field is false); a stage named by
@@ -276,7 +276,7 @@ def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]], whe
         else:
             how = "named"
             if value in kinds and kinds[value] and artifact not in kinds[value]:
-                raise ValueError(f"{where}: params.{f.name} = {value!r}, which produces no {artifact} (it "
+                raise ValueError(f"params.{f.name} = {value!r}, which produces no {artifact} (it "
                                  f"produces {', '.join(kinds[value])}); allowed: "
                                  f"{', '.join(producers) or 'none: no earlier stage produces one'}")
         if value:

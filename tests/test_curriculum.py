@@ -489,15 +489,15 @@ def test_artifacts_are_wired_to_the_latest_earlier_producer_unless_named():
 
     produced = [("observe_bumps", ("bump_detector",)), ("learn_cosine", ("approach",)),
                 ("babble", ()), ("compare_approaches", ("approach",)), ("wrist_search", ("wrist_examples",))]
-    params, wiring = wire_artifacts(GraspParams(), produced, "here")
+    params, wiring = wire_artifacts(GraspParams(), produced)
     assert (params.detector_from, params.approach_from, params.wrist_from, params.aperture_from) == \
         ("observe_bumps", "compare_approaches", "", "")  # wrist is off, no aperture was learned
     assert wiring["approach_from"] == ("approach", "compare_approaches", "wired") and "wrist_from" not in wiring
     params, wiring = wire_artifacts(GraspParams(wrist=True, approach_from="learn_cosine", detector_from=""),
-                                    produced, "here")
+                                    produced)
     assert (params.approach_from, params.wrist_from, params.detector_from) == ("learn_cosine", "wrist_search", "")
     assert wiring["approach_from"] == ("approach", "learn_cosine", "named") and "detector_from" not in wiring
-    with pytest.raises(ValueError, match=r"here: params\.approach_from = 'wrist_search'.*allowed: learn_cosine, "
+    with pytest.raises(ValueError, match=r"^params\.approach_from = 'wrist_search'.*allowed: learn_cosine, "
                                          r"compare_approaches") as err:
-        wire_artifacts(GraspParams(approach_from="wrist_search"), produced, "here")
+        wire_artifacts(GraspParams(approach_from="wrist_search"), produced)
     assert "which produces no approach (it produces wrist_examples)" in str(err.value)
