@@ -223,14 +223,45 @@ def register_configs() -> None:
     cs.store(name="schema", node=Config)
 
 
-def validate_params(schema: type | None, values: Any, where: str) -> Any:
+@dataclass
+class Variants:
+    """The params schema of a stage type that does one thing several ways (a sweep's ``choice``,
+    a babble's ``seeding``): the ``key`` field picks the way, and the rest of the params are that
+    way's own dataclass.  Filled as plugins register the ways (:meth:`Registry.add` with
+    ``variant=``); ``default`` is the way a stage that leaves the key out gets ("": none, the key
+    is required)."""
+
+    key: str
+    options: dict[str, type]
+    default: str = ""
+
+    def pick(self, values: dict, where: str) -> tuple[str, type]:
+        """The way ``values`` name (its key left in ``values``), or a :class:`ConfigError` that
+        names the allowed ones."""
+        name = values.get(self.key, self.default)
+        if name in self.options:
+            return name, self.options[name]
+        given = f"= {name!r}" if self.key in values else "is required"
+        raise ConfigError(f"{where}.params.{self.key} {given}; allowed: {', '.join(self.options)}")
+
+    def name_of(self, params: Any) -> str:
+        """The way whose dataclass ``params`` is an instance of."""
+        return next(n for n, cls in self.options.items() if type(params) is cls)
+
+
+def validate_params(schema: "type | Variants | None", values: Any, where: str) -> Any:
     """Return an instance of ``schema`` built from ``values``; errors name ``where.field``.
 
-    ``schema=None`` means the plugin takes no parameters, so any given value is an error.
+    ``schema=None`` means the plugin takes no parameters, so any given value is an error.  A
+    :class:`Variants` schema validates the rest of ``values`` against the way its key picks.
     """
     if isinstance(values, DictConfig):
         values = OmegaConf.to_container(values, resolve=True)
     values = dict(values or {})
+    if isinstance(schema, Variants):
+        name, chosen = schema.pick(values, where)
+        values.pop(schema.key, None)
+        return validate_params(chosen, values, f"{where}[{schema.key}={name}]")
     if schema is None:
         if values:
             raise ConfigError(f"{where} takes no parameters, got: {', '.join(sorted(values))}")

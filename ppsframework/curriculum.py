@@ -224,6 +224,12 @@ def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
         try:
             entry = plugins.get("stage", spec["type"])
             params = plugins.params_for("stage", spec["type"], spec.get("params") or {})
+        except UnknownPluginError as exc:
+            hint = retired_type_hint(spec["type"])
+            raise ConfigError(f"{where}: {exc}" + (f" ({hint})" if hint else "")) from None
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        try:
             params, wiring = wire_artifacts(params, produced)
             stage = entry.obj(params)
         except (UnknownPluginError, ValueError, TypeError) as exc:
@@ -234,7 +240,7 @@ def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
                 raise ConfigError(f"{where}: params.{field_name} = {ref!r} names no earlier stage of "
                                   f"this curriculum; allowed: {earlier}")
         planned.append(PlannedStage(k, spec["name"], spec["type"], stage, wiring))
-        produced.append((spec["name"], entry.produces))
+        produced.append((spec["name"], entry.produces_for(params)))
     return planned
 
 
@@ -247,11 +253,57 @@ def stage_meanings(specs: list[dict], plugins: Plugins | None) -> list[dict]:
     if plugins is None:
         return raw
     try:
-        planned = plan_stages(specs, plugins)
+        planned = plan_stages([as_current_type(s) for s in specs], plugins)
     except (ConfigError, LookupError, ValueError, TypeError):
         return raw
-    return [{"name": p.name, "type": p.type, "params": dataclasses.asdict(p.stage.params)
-             if dataclasses.is_dataclass(p.stage.params) else {}} for p in planned]
+    out = []
+    for p in planned:
+        params = dataclasses.asdict(p.stage.params) if dataclasses.is_dataclass(p.stage.params) else {}
+        entry = plugins.get("stage", p.type)
+        if entry.key:
+            params = {entry.key: entry.variant_of(p.stage.params).name, **params}
+        out.append({"name": p.name, "type": p.type, "params": params})
+    return out
+
+
+#: Stage types that became a way of another (issue 36): old type -> (type, its key, the way, the
+#: params renamed).  A run directory begun before resumes (:func:`stage_meanings` reads its stages
+#: as the current types), and a config that still names an old type is told the new spelling.
+RETIRED_TYPES: dict[str, tuple[str, str, str, dict[str, str]]] = {
+    "focused_babble": ("babble", "seeding", "focused", {}),
+    "approach_babble": ("babble", "seeding", "approach", {}),
+    "measure_jacobians": ("babble", "seeding", "jacobians", {}),
+    "reach": ("trials", "skill", "reach", {}),
+    "grasp": ("trials", "skill", "grasp", {}),
+    "tree": ("trials", "skill", "tree", {}),
+    "reach_objects": ("objects", "skill", "reach", {}),
+    "grasp_objects": ("objects", "skill", "grasp", {}),
+    "practice_objects": ("objects", "skill", "practice", {}),
+    "aperture_sweep": ("sweep", "choice", "aperture", {"apertures": "values"}),
+    "push_sweep": ("sweep", "choice", "push", {"lengths": "values"}),
+    "speed_sweep": ("sweep", "choice", "pace", {"speeds": "values"}),
+    "compare_approaches": ("sweep", "choice", "approach", {}),
+    "wrist_search": ("sweep", "choice", "wrist", {}),
+    "fine_tune": ("sweep", "choice", "fine_tune", {}),
+}
+
+
+def as_current_type(spec: dict) -> dict:
+    """``spec`` with a retired stage type (:data:`RETIRED_TYPES`) spelled as its current one."""
+    if spec["type"] not in RETIRED_TYPES:
+        return spec
+    new, key, way, renamed = RETIRED_TYPES[spec["type"]]
+    params = {renamed.get(k, k): v for k, v in dict(spec.get("params") or {}).items()}
+    return {**spec, "type": new, "params": {key: way, **params}}
+
+
+def retired_type_hint(name: str) -> str:
+    """How a retired stage type is written now, or ""."""
+    if name not in RETIRED_TYPES:
+        return ""
+    new, key, way, renamed = RETIRED_TYPES[name]
+    moved = "".join(f", params.{a} is params.{b}" for a, b in renamed.items())
+    return f"{name!r} is now type: {new} with params.{key}: {way}{moved}"
 
 
 def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]]) -> tuple[Any, dict]:

@@ -88,6 +88,11 @@ def describe(plugins: Plugins) -> str:
         reg = plugins.registry(kind)
         lines.append(f"{kind} ({len(reg)}):")
         for e in reg.entries():
+            if e.key:  # a type of several ways: each way, from whichever plugin added it
+                lines.append(f"  {e.name:<22} {e.key}: {' | '.join(e.variants)}")
+                for v in e.variants.values():
+                    lines.append(f"    {e.key}={v.name:<15} {v.distribution:<26} [{v.plugin}] {v.doc}")
+                continue
             lines.append(f"  {e.name:<22} {e.distribution:<26} [{e.plugin}] {e.doc}")
     return "\n".join(lines)
 
@@ -117,51 +122,62 @@ def field_docs(schema: type) -> dict[str, str]:
 
 def describe_plugin(plugins: Plugins, name: str) -> str:
     """``pps-plugins NAME``: each plugin of that name, with its parameters (type, default, what is
-    allowed, doc), as ``--help`` shows a command's options."""
-    import dataclasses
-
-    from ppsframework.config import describe_bounds
-
+    allowed, doc), as ``--help`` shows a command's options; a stage type of several ways, each
+    way with its own."""
     entries = [plugins.registry(kind).get(name) for kind in KINDS if name in plugins.registry(kind)]
     if not entries:
         known = sorted({n for kind in KINDS for n in plugins.registry(kind).names()})
         raise UnknownPluginError("plugin", name, known)
     lines = []
-    for e in entries:
-        lines += [f"{e.kind} {e.name}: {e.doc}", f"  from plugin {e.plugin!r} ({e.distribution})"]
-        if callable(getattr(e.obj, "describe", None)):  # a leaf says its own ports and blackboard keys
-            lines += [*e.obj.describe(), ""]
+    for top in entries:
+        if not top.key:
+            lines += _describe_entry(e=top, title=f"{top.kind} {top.name}")
             continue
-        if e.params is None:
-            lines += ["  parameters: none", ""]
-            continue
-        docs = field_docs(e.params)
-        if e.kind == "stage":
-            consumes = sorted({f.metadata["artifact"] for f in dataclasses.fields(e.params) if f.metadata.get("artifact")})
-            lines += [f"  produces: {', '.join(e.produces) or 'no artifact'}",
-                      f"  consumes: {', '.join(consumes) or 'no artifact'} (each from the latest earlier stage "
-                      "that produces it, unless its *_from names one)"]
-        where = {"stage": "a curriculum stage's params.NAME"}.get(e.kind, f"{e.kind}.params.NAME")
-        lines.append(f"  parameters ({e.params.__name__}; set as {where}):")
-        for f in dataclasses.fields(e.params):
-            if f.default is not dataclasses.MISSING:
-                default = repr(f.default)
-            elif f.default_factory is not dataclasses.MISSING:
-                default = repr(f.default_factory())
-            else:
-                default = "(required)"
-            kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-            allowed = []
-            if f.metadata.get("bounds"):
-                allowed.append(describe_bounds(f.metadata["bounds"]))
-            if f.metadata.get("artifact"):
-                when = f" while {f.metadata['when']} is true" if f.metadata["when"] else ""
-                allowed.append(f"None: the latest earlier stage producing {f.metadata['artifact']}{when}; "
-                               "the name of an earlier stage that produces one; or '' for none")
-            elif f.metadata.get("stage_ref"):
-                allowed.append("the name of an earlier stage" + ("" if default not in ("''", '""') else ", or '' for none"))
-            lines.append(f"    {f.name}: {kind} = {default}" + (f"   [allowed: {'; '.join(allowed)}]" if allowed else ""))
-            if f.name in docs:
-                lines.append(f"        {docs[f.name]}")
-        lines.append("")
+        default = top.params.default
+        lines += [f"{top.kind} {top.name}: {len(top.variants)} ways, picked by params.{top.key} = "
+                  f"{' | '.join(top.variants)}" + (f" (left out: {default})" if default else " (required)"), ""]
+        for v in top.variants.values():
+            lines += _describe_entry(e=v, title=f"{top.kind} {top.name} {top.key}={v.name}")
     return "\n".join(lines).rstrip()
+
+
+def _describe_entry(e: Entry, title: str) -> list[str]:
+    """One plugin, or one way of a stage type, for :func:`describe_plugin`."""
+    import dataclasses
+
+    from ppsframework.config import describe_bounds
+
+    lines = [f"{title}: {e.doc}", f"  from plugin {e.plugin!r} ({e.distribution})"]
+    if callable(getattr(e.obj, "describe", None)):  # a leaf says its own ports and blackboard keys
+        return lines + [*e.obj.describe(), ""]
+    if e.params is None:
+        return lines + ["  parameters: none", ""]
+    docs = field_docs(e.params)
+    if e.kind == "stage":
+        consumes = sorted({f.metadata["artifact"] for f in dataclasses.fields(e.params) if f.metadata.get("artifact")})
+        lines += [f"  produces: {', '.join(e.produces) or 'no artifact'}",
+                  f"  consumes: {', '.join(consumes) or 'no artifact'} (each from the latest earlier stage "
+                  "that produces it, unless its *_from names one)"]
+    where = {"stage": "a curriculum stage's params.NAME"}.get(e.kind, f"{e.kind}.params.NAME")
+    lines.append(f"  parameters ({e.params.__name__}; set as {where}):")
+    for f in dataclasses.fields(e.params):
+        if f.default is not dataclasses.MISSING:
+            default = repr(f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            default = repr(f.default_factory())
+        else:
+            default = "(required)"
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        allowed = []
+        if f.metadata.get("bounds"):
+            allowed.append(describe_bounds(f.metadata["bounds"]))
+        if f.metadata.get("artifact"):
+            when = f" while {f.metadata['when']} is true" if f.metadata["when"] else ""
+            allowed.append(f"None: the latest earlier stage producing {f.metadata['artifact']}{when}; "
+                           "the name of an earlier stage that produces one; or '' for none")
+        elif f.metadata.get("stage_ref"):
+            allowed.append("the name of an earlier stage" + ("" if default not in ("''", '""') else ", or '' for none"))
+        lines.append(f"    {f.name}: {kind} = {default}" + (f"   [allowed: {'; '.join(allowed)}]" if allowed else ""))
+        if f.name in docs:
+            lines.append(f"        {docs[f.name]}")
+    return lines + [""]

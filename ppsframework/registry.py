@@ -39,6 +39,32 @@ class Entry:
     produces: tuple[str, ...] = ()
     """(stages) The artifact types the stage learns, which later stages' ``artifact_ref`` fields
     are wired to (:func:`ppsframework.config.artifact_ref`)."""
+    key: str = ""
+    """(a stage type that does one thing several ways) The params field that picks the way:
+    ``sweep``'s ``choice``, ``babble``'s ``seeding``; "" for a type of one way."""
+    variants: dict[str, "Entry"] = dataclasses.field(default_factory=dict)
+    """With ``key``: each way (``choice: aperture``, ...) as an entry of its own: its factory,
+    params, doc, artifacts and the plugin that registered it."""
+
+    def variant_of(self, params: Any) -> "Entry":
+        """The variant whose params ``params`` are (this entry itself for a type of one way)."""
+        if not self.key:
+            return self
+        for v in self.variants.values():
+            if type(params) is v.params:
+                return v
+        raise TypeError(f"{self.kind} {self.name!r}: {type(params).__name__} is the params of none of its "
+                        f"variants ({', '.join(self.variants)})")
+
+    def produces_for(self, params: Any) -> tuple[str, ...]:
+        """The artifact types a stage of this type with ``params`` produces (its variant's)."""
+        return self.variant_of(params).produces
+
+    def all_produces(self) -> tuple[str, ...]:
+        """Every artifact type some way of this type produces."""
+        if not self.key:
+            return self.produces
+        return tuple(dict.fromkeys(a for v in self.variants.values() for a in v.produces))
 
 
 class Registry:
@@ -59,12 +85,22 @@ class Registry:
         return ScopedRegistry(self, plugin, distribution)
 
     def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
-            produces: tuple[str, ...] = (),
+            produces: tuple[str, ...] = (), variant: tuple[str, str] | None = None,
+            default: bool = False,
             _source: tuple[str, str] = ("(direct)", "(not installed)")) -> None:
         """Register ``obj`` under ``name``.  ``params``, when given, must be a dataclass type; a
         factory must take the kind's documented arguments (:data:`CONTRACTS`); a feature must
-        say a known ``kind``.  Errors name the plugin and its distribution."""
+        say a known ``kind``.  Errors name the plugin and its distribution.
+
+        A stage type that does one thing several ways is registered a way at a time, by any
+        plugin: ``variant=("choice", "aperture")`` adds the way ``aperture`` to the type ``name``,
+        picked in a curriculum by ``params.choice: aperture``; ``default=True`` makes it the way a
+        stage that leaves the key out gets.  Each way has its own factory, params and artifacts."""
         plugin, dist = _source
+        if variant is not None:
+            self._add_variant(name, variant, obj, params=params, doc=doc, produces=produces,
+                              default=default, _source=_source)
+            return
         where = f"{self.kind} {name!r} of plugin {plugin!r} ({dist})"
         if not isinstance(name, str) or not name:
             raise ValueError(f"{self.kind} plugin name must be a non-empty string, got {name!r} "
@@ -85,6 +121,51 @@ class Registry:
         if produces and self.kind != "stage":
             raise ValueError(f"{where}: only a stage produces artifacts (produces={produces!r})")
         self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc, tuple(produces))
+
+    def _add_variant(self, name: str, variant: tuple[str, str], obj: Any, *, params, doc, produces,
+                     default, _source) -> None:
+        from ppsframework.config import Variants
+
+        plugin, dist = _source
+        if self.kind != "stage":
+            raise ValueError(f"{self.kind} {name!r} of plugin {plugin!r} ({dist}): only a stage type has "
+                             f"variants (variant={variant!r})")
+        key, value = variant
+        if not (isinstance(key, str) and key and isinstance(value, str) and value):
+            raise ValueError(f"stage {name!r} of plugin {plugin!r} ({dist}): variant must be (key, value), two "
+                             f"non-empty strings, got {variant!r}")
+        if params is None:
+            raise TypeError(f"stage {name!r} {key} {value!r} of plugin {plugin!r} ({dist}): a variant needs its "
+                            "params dataclass (the key picks it)")
+        one = Registry(self.kind)
+        one.add(f"{name}[{key}={value}]", obj, params=params, doc=doc, produces=produces, _source=_source)
+        entry = one.get(f"{name}[{key}={value}]")
+        entry = dataclasses.replace(entry, name=value)
+        base = self._entries.get(name)
+        if base is None:
+            base = self._entries[name] = Entry(self.kind, name, None, Variants(key, {}), plugin, dist,
+                                               key=key)
+            base = self._entries[name] = dataclasses.replace(base, obj=_dispatcher(base))
+        elif base.key != key:
+            how = f"its variants are picked by {base.key!r}" if base.key else "it is a type of one way"
+            raise DuplicatePluginError(f"stage {name!r} is already registered by plugin {base.plugin!r} "
+                                       f"({base.distribution}) and {how}; plugin {plugin!r} ({dist}) cannot add "
+                                       f"the variant {key} = {value!r}")
+        if value in base.variants:
+            prev = base.variants[value]
+            raise DuplicatePluginError(f"stage {name!r} {key} {value!r} is already registered by plugin "
+                                       f"{prev.plugin!r} ({prev.distribution}); plugin {plugin!r} ({dist}) "
+                                       "cannot register it again")
+        if any(v.params is params for v in base.variants.values()):
+            raise ValueError(f"stage {name!r} {key} {value!r} of plugin {plugin!r} ({dist}): its params "
+                             f"{params.__name__} are another variant's; each variant needs its own class")
+        if default and base.params.default:
+            raise DuplicatePluginError(f"stage {name!r}: {base.params.default!r} is already its default "
+                                       f"{key}; plugin {plugin!r} ({dist}) cannot make {value!r} the default too")
+        base.variants[value] = entry
+        base.params.options[value] = params
+        if default:
+            base.params.default = value
 
     def get(self, name: str) -> Entry:
         try:
@@ -114,12 +195,23 @@ class ScopedRegistry:
         self.kind = registry.kind
 
     def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
-            produces: tuple[str, ...] = ()) -> None:
+            produces: tuple[str, ...] = (), variant: tuple[str, str] | None = None,
+            default: bool = False) -> None:
         """Register ``obj`` under ``name`` (see :meth:`Registry.add`)."""
-        self._registry.add(name, obj, params=params, doc=doc, produces=produces, _source=self._source)
+        self._registry.add(name, obj, params=params, doc=doc, produces=produces, variant=variant,
+                           default=default, _source=self._source)
 
     def names(self) -> list[str]:
         return self._registry.names()
+
+
+def _dispatcher(entry: Entry):
+    """A variant type's factory: the factory of the variant its params belong to."""
+    def create(params):
+        return entry.variant_of(params).obj(params)
+
+    create.__doc__ = f"A {entry.name} stage, made by the factory of the variant its params pick."
+    return create
 
 
 def _check_contract(kind: str, obj: Any, where: str) -> None:

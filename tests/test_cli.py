@@ -56,9 +56,13 @@ def test_pps_report_usage_errors(tmp_path):
 
 
 def test_pps_plugins_name_shows_parameters_with_types_defaults_bounds_and_docs():
-    out = _run(["pps-plugins", "reach"])
+    out = _run(["pps-plugins", "trials"])
     assert out.returncode == 0, out.stderr
-    assert "stage reach: " in out.stdout and "from plugin 'reach' (ppsframework 0.1.0)" in out.stdout
+    assert "stage trials: 3 ways, picked by params.skill = " in out.stdout and " (required)" in out.stdout
+    assert "stage trials skill=reach: " in out.stdout and "from plugin 'reach' (ppsframework 0.1.0)" in out.stdout
+    assert "stage trials skill=tree: " in out.stdout and "stage trials skill=grasp: " in out.stdout
+    out.stdout = out.stdout[out.stdout.index("stage trials skill=reach"):]
+    out.stdout = out.stdout[:out.stdout.find("\nstage trials skill=", 1)]
     assert "    trials: int = 40   [allowed: >= 1]" in out.stdout
     assert "    detector_from: Optional[str] = None   [allowed: None: the latest earlier stage producing " \
         "bump_detector; the name of an earlier stage that produces one; or '' for none]" in out.stdout

@@ -141,11 +141,11 @@ def test_bad_push_settings_are_named():
     from ppsframework.plugins.stages.reach import PushSweepParams, PushSweepStage, ReachParams, ReachStage
 
     chosen = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
-    with pytest.raises(ValueError, match=r"push_sweep.params.lengths = \[0.0, -0.25\]; allowed: a non-empty list"):
-        PushSweepStage(PushSweepParams(lengths=[0.0, -0.25], **chosen))
-    with pytest.raises(ValueError, match=r"push_sweep.params.lengths = \[\]"):
-        PushSweepStage(PushSweepParams(lengths=[], **chosen))
-    with pytest.raises(ValueError, match="push_sweep needs intersection_from and selection_from"):
+    with pytest.raises(ValueError, match=r"values = \[0.0, -0.25\]; allowed: a non-empty list"):
+        PushSweepStage(PushSweepParams(values=[0.0, -0.25], **chosen))
+    with pytest.raises(ValueError, match=r"values = \[\]"):
+        PushSweepStage(PushSweepParams(values=[], **chosen))
+    with pytest.raises(ValueError, match="the push sweep needs intersection_from and selection_from"):
         PushSweepStage(PushSweepParams())
     with pytest.raises(ValueError, match="reach push needs push_from"):
         ReachStage(ReachParams(selection="nearest", jacobian=True, push=True, **chosen))

@@ -48,7 +48,7 @@ def test_the_example_takes_part_in_a_tiny_curriculum(installed, tmp_path):
     stage = ("+curriculum.stages.careful={type: careful_reach, params: {trials: 2, "
              "intersection_from: learn_intersection, selection_from: learn_nearest}}")
     xml = Path(installed["PYTHONPATH"]) / "pps_example_plugin" / "careful_reach.xml"
-    from_xml = ("+curriculum.stages.careful_xml={type: tree, params: {tree: '" + str(xml) + "', trials: 2, "
+    from_xml = ("+curriculum.stages.careful_xml={type: trials, params: {skill: tree, tree: '" + str(xml) + "', trials: 2, "
                 "learned_from: {bump_detector: observe_bumps, intersection: learn_intersection, "
                 "selection: learn_nearest}}}")
     order = ("curriculum.order=[babble,observe_bumps,reach_random,learn_intersection,reach_candidates,"

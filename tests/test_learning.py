@@ -546,7 +546,7 @@ def test_a_grasp_choosing_near_the_examples_is_checked_before_work(params, messa
 
     base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
     with pytest.raises((ConfigError, ValueError), match=message):
-        build_plugin_manager().create("stage", "grasp", {**base, **params})
+        build_plugin_manager().create("stage", "trials", {"skill": "grasp", **base, **params})
 
 
 @pytest.mark.slow
@@ -563,8 +563,8 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
     d = tmp_path / "run"
     run = appended_to_tiny_run(tiny_run, d, {
         # the reference: all four grasped with the examples it starts with (none of its own join)
-        "grasp_all": {"type": "grasp", "params": {**policy, "trials": 4, "choose_from": 4, "keep_learning": False}},
-        "grasp_thin": {"type": "grasp", "params": {**policy, "trials": 2, "choose_from": 4}}})
+        "grasp_all": {"type": "trials", "params": {"skill": "grasp", **policy, "trials": 4, "choose_from": 4, "keep_learning": False}},
+        "grasp_thin": {"type": "trials", "params": {"skill": "grasp", **policy, "trials": 2, "choose_from": 4}}})
     # the agent's past successes: the poses of two of its graph's viewed nodes
     g = PPSGraph.load(d / "graph.npz")
     viewed = np.flatnonzero(g.has_view)

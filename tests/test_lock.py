@@ -190,7 +190,7 @@ def test_a_sweep_refuses_each_job_whose_directory_is_in_use_one_line_each(tmp_pa
     (["pps-run", "--validate", "nokey=1"], 2, "pps-run: Could not override 'nokey'."),
     (["pps-run", "--validate", "hydra.run.dir=["], 2, "pps-run: no viable alternative at input '['"),
     (["pps-run", "--validate", "curriculum.stages.reach_random.params.trials=abc"], 2,
-     "pps-run: curriculum stage 2 'reach_random' (type reach): stage.reach.params.trials"),
+     "pps-run: curriculum stage 2 'reach_random' (type trials): stage.trials[skill=reach].params.trials"),
     (["pps-run", "body=nobody"], 1, "Could not find 'body/nobody'"),  # Hydra's own message
     (["pps-run", "seed=abc"], 1, "Value 'abc' of type 'str' could not be converted to Integer"),
     (["pps-look", "body.name=nobody"], 2, "pps-look: unknown body 'nobody'"),

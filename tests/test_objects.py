@@ -17,25 +17,25 @@ from ppsframework.plugin_manager import build_plugin_manager
     ({"objects": ["cylinder", "cylinder"]}, r"allowed: distinct scene names"),
     ({"keep_learning": True}, r"keep_learning = True; allowed: False"),
     ({"wrist_by_shape": 0.01, "wrist": False}, r"wrist_by_shape needs wrist: true"),
-    ({"type": "practice_objects", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
-    ({"type": "practice_objects", "values": 1}, r"values"),
-    ({"type": "practice_objects", "choose_from": 400}, r"practice_objects choose_from = 400; allowed: 0"),
-    ({"type": "practice_objects", "along_from": ["practice_objects"]},
+    ({"skill": "practice", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
+    ({"skill": "practice", "values": 1}, r"values"),
+    ({"skill": "practice", "choose_from": 400}, r"choose_from = 400; allowed: 0"),
+    ({"skill": "practice", "along_from": ["practice_objects"]},
      r"along_from = \['practice_objects'\] needs cosines"),
-    ({"choose_from": 400}, r"grasp_objects choose_from = 400; allowed: 0"),
-    ({"type": "reach_objects", "objects": ["three_blocks"]}, r"reach_objects objects: scene 'three_blocks' has 3"),
-    ({"type": "reach_objects", "n_blocks": 3}, r"reach_objects n_blocks = 3; allowed: 1"),
-    ({"type": "reach_objects", "selection": "closest"}, r"reach selection 'closest'; allowed: random, candidates"),
-    ({"type": "reach_objects", "push_from": ""}, r"reach push needs push_from"),
+    ({"choose_from": 400}, r"choose_from = 400; allowed: 0"),
+    ({"skill": "reach", "objects": ["three_blocks"]}, r"objects: scene 'three_blocks' has 3"),
+    ({"skill": "reach", "n_blocks": 3}, r"n_blocks = 3; allowed: 1"),
+    ({"skill": "reach", "selection": "closest"}, r"reach selection 'closest'; allowed: random, candidates"),
+    ({"skill": "reach", "push_from": ""}, r"reach push needs push_from"),
 ])
 def test_bad_objects_are_refused_naming_what_is_allowed(params, message):
     params = dict(params)
-    kind = params.pop("type", "grasp_objects")
+    skill = params.setdefault("skill", "grasp")
     base = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest", "push_from": "push_sweep"} \
-        if kind == "reach_objects" else \
+        if skill == "reach" else \
         {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
     with pytest.raises((ConfigError, ValueError), match=message):
-        build_plugin_manager().create("stage", kind, {**base, **params})
+        build_plugin_manager().create("stage", "objects", {**base, **params})
 
 
 def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_path):
@@ -129,11 +129,11 @@ def test_the_skills_on_other_objects_add_generalisation_tables(tiny_run, tmp_pat
 
     d = tmp_path / "run"
     run = appended_to_tiny_run(tiny_run, d, {
-        "grasp_objects": {"type": "grasp_objects", "params": {
+        "grasp_objects": {"type": "objects", "params": {"skill": "grasp",
             "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "trials": 2,
             "objects": ["one_block", "block_6cm"], "aperture_from": "aperture_sweep",
             "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}},
-        "reach_objects": {"type": "reach_objects", "params": {"trials": 2, "objects": ["block_lying", "one_block"]}}})
+        "reach_objects": {"type": "objects", "params": {"skill": "reach", "trials": 2, "objects": ["block_lying", "one_block"]}}})
     before = {p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl")}
 
     def scene_back(world):
@@ -160,7 +160,7 @@ def test_the_skills_on_other_objects_add_generalisation_tables(tiny_run, tmp_pat
                        "bump": sum(r["observed"]["bump_any"] for r in mine),
                        "true_bump": sum(r["truth"]["bump"] for r in mine)}
     assert "PushThrough" in (d / "trees" / "reach_objects.txt").read_text()
-    stage = build_plugin_manager().create("stage", "reach_objects", {  # outside a curriculum: named, not wired
+    stage = build_plugin_manager().create("stage", "objects", {"skill": "reach",   # outside a curriculum: named, not wired
         "objects": ["block_lying", "one_block"], "intersection_from": "learn_intersection",
         "selection_from": "learn_nearest", "push_from": "push_sweep"})
     lines = stage.report(d, "reach_objects", summary, recs)
@@ -181,9 +181,9 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
               "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
               "wrist_from": "wrist_search", "fine_from": "fine_tune"}
     run = appended_to_tiny_run(tiny_run, d, {
-        "practice_objects": {"type": "practice_objects", "params": {**policy, "trials": 2, "values": 3,
+        "practice_objects": {"type": "objects", "params": {"skill": "practice", **policy, "trials": 2, "values": 3,
                                                                     "cosines": [-1.0, 0.0]}},
-        "grasp_objects": {"type": "grasp_objects", "params": {**policy, "trials": 1,
+        "grasp_objects": {"type": "objects", "params": {"skill": "grasp", **policy, "trials": 1,
                                                               "extra_examples_from": ["practice_objects"],
                                                               "approach_by_shape_from": "practice_objects"}}})
     out = run()

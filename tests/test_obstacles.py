@@ -138,7 +138,7 @@ def test_obstacles_from_without_avoiding_is_refused():
                                     "selection_from": "learn_nearest"}),
                         ("grasp", {"approach_from": "compare_tie_breaks"})):
         with pytest.raises(ValueError, match="obstacles_from needs avoid_obstacles: true"):
-            build_plugin_manager().create("stage", kind, {**extra, "obstacles_from": "learn_obstacles"})
+            build_plugin_manager().create("stage", "trials", {"skill": kind, **extra, "obstacles_from": "learn_obstacles"})
 
 
 @pytest.mark.slow
@@ -153,19 +153,19 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
     among = {"n_blocks": 3, "target": "green", "trials": 2}
     reach_choices = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
     run = appended_to_tiny_run(tiny_run, d, {
-        "reach_among": {"type": "reach", "params": {
+        "reach_among": {"type": "trials", "params": {"skill": "reach",
             "selection": "nearest", "jacobian": True, "placements": "practice", "intersection_from": "learn_intersection",
             "selection_from": "learn_nearest", **among}},
         "learn_obstacles": {"type": "learn_obstacles", "params": {"from_stage": "reach_among", "min_trials": 1}},
-        "grasp_among": {"type": "grasp", "params": {
+        "grasp_among": {"type": "trials", "params": {"skill": "grasp",
             "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "eval",
             "keep_learning": False, "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
             "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search",
             "fine_from": "fine_tune", **among}},
-        "sweep": {"type": "speed_sweep", "params": {
-            "placements": "practice2", "speeds": [1.0, 0.5], "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
+        "sweep": {"type": "sweep", "params": {"choice": "pace",
+            "placements": "practice2", "values": [1.0, 0.5], "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
             **reach_choices, **among, "trials": 1}},
-        "paced": {"type": "reach", "params": {
+        "paced": {"type": "trials", "params": {"skill": "reach",
             "selection": "nearest", "jacobian": True, "placements": "eval", "avoid_obstacles": True,
             "obstacles_from": "learn_obstacles", "speed_from": "sweep", **reach_choices, **among, "trials": 1}}})
     out = run()
@@ -241,14 +241,14 @@ def test_the_obstacles_seen_bumped_are_those_whose_iou_the_detector_calls_rare()
 
 
 @pytest.mark.parametrize("params, match", [
-    ({"speeds": []}, r"speeds = \[\]; allowed: a non-empty list"),
-    ({"speeds": [1.0, 0.0]}, r"allowed: a non-empty list of distinct fractions > 0 and <= 1"),
-    ({"speeds": [1.5]}, r"speeds = \[1.5\]"),
-    ({"speeds": [0.4, 0.4]}, r"distinct"),
+    ({"values": []}, r"values = \[\]; allowed: a non-empty list"),
+    ({"values": [1.0, 0.0]}, r"allowed: a non-empty list of distinct fractions > 0 and <= 1"),
+    ({"values": [1.5]}, r"values = \[1.5\]"),
+    ({"values": [0.4, 0.4]}, r"distinct"),
     ({"speed_from": "speed_sweep"}, r"speed_from must be empty"),
     ({"intersection_from": ""}, r"needs intersection_from"),
 ])
 def test_a_speed_sweep_refuses_bad_params_before_any_trial(params, match):
     base = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest"}
     with pytest.raises(ValueError, match=match):
-        build_plugin_manager().create("stage", "speed_sweep", {**base, **params})
+        build_plugin_manager().create("stage", "sweep", {"choice": "pace", **base, **params})

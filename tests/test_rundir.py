@@ -40,9 +40,9 @@ def _records(run_dir):
 
 @pytest.mark.parametrize("override, message", [
     ("curriculum.stages.reach_random.params.trials=-2",
-     r"curriculum stage 2 'reach_random' \(type reach\): stage\.reach\.params\.trials = -2; allowed: >= 1"),
-    ("curriculum.stages.aperture_sweep.params.apertures=[0,1.5]",
-     r"stage 12 'aperture_sweep' .*apertures = \[0\.0, 1\.5\]; allowed: >= 0\.0 and <= 1\.0 \(each\)"),
+     r"curriculum stage 2 'reach_random' \(type trials\): stage\.trials\[skill=reach\]\.params\.trials = -2; allowed: >= 1"),
+    ("curriculum.stages.aperture_sweep.params.values=[0,1.5]",
+     r"stage 12 'aperture_sweep' .*values = \[0\.0, 1\.5\]; allowed: >= 0\.0 and <= 1\.0 \(each\)"),
     ("+curriculum.stages.learn_intersection.params.from_stage=reach_nope",
      r"stage 3 'learn_intersection' .*from_stage = 'reach_nope' names no earlier stage of this "
      r"curriculum; allowed: babble, observe_bumps, reach_random"),

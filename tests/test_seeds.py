@@ -63,7 +63,7 @@ def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
     run = json.loads((a / "run.json").read_text())
     stages = run["config"]["curriculum"]["stages"]
     del stages["compare_approaches"]
-    stages["mine"] = {"type": "grasp", "params": {}}
+    stages["mine"] = {"type": "trials", "params": {"skill": "grasp"}}
     (a / "run.json").write_text(json.dumps(run))
     text = write_seeds_report([a], tmp_path / "out").read_text()
     assert "| reach_jacobian | reliability_final | 90.0% | 90.0% | 90.0% – 90.0% | 100.0% |" in text

@@ -143,8 +143,8 @@ def test_the_tree_stage_checks_the_stages_it_learns_from(tmp_path):
     from tests.test_curriculum import _cfg
 
     path = _write(tmp_path, tree_to_xml(create_reach_tree("random")))
-    cfg = _cfg([{"name": "mine", "type": "tree",
-                 "params": {"tree": str(path), "learned_from": {"bump_detector": "observe_bump"}}}])
+    cfg = _cfg([{"name": "mine", "type": "trials",
+                 "params": {"skill": "tree", "tree": str(path), "learned_from": {"bump_detector": "observe_bump"}}}])
     with pytest.raises(ConfigError, match=r"params.learned_from.bump_detector = 'observe_bump' names no earlier stage"):
         plan_run(cfg, build_plugin_manager())
 
@@ -221,7 +221,7 @@ def test_validate_refuses_a_bad_port_value_naming_the_file_line_node_and_attribu
     path = _write(tmp_path, MINIMAL.format(extra='<RetryUntilSuccessful num_attempts="two"><ObserveScene/>'
                                                  '</RetryUntilSuccessful>'))
     out = subprocess.run([str(Path(sys.executable).parent / "pps-run"), "--validate", "curriculum=tiny",
-                          "+curriculum.stages.mine={type: tree, params: {tree: '" + str(path) + "'}}"],
+                          "+curriculum.stages.mine={type: trials, params: {skill: tree, tree: '" + str(path) + "'}}"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 2, out.stderr[-2000:]
     assert (f"{path}:7: <RetryUntilSuccessful> at Look/Sequence/RetryUntilSuccessful: attribute num_attempts = "

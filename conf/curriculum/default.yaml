@@ -12,34 +12,34 @@ stages:
     params: {min_rare: 20, max_trials: 1000, n_blocks: 3}
     paper: {trajectories: 102, iou_values: 306, rare_cluster: 21}
   reach_random:
-    type: reach
-    params: {selection: random, trials: 40}
+    type: trials
+    params: {skill: reach, selection: random, trials: 40}
     paper: {reliability_final: 0.2, reliability_true: null}
   learn_intersection:
     type: learn_intersection
     paper: {feature: p_f, best_group: mask and depth, best_p: 0.64}
   reach_candidates:
-    type: reach
-    params: {selection: candidates, trials: 40}
+    type: trials
+    params: {skill: reach, selection: candidates, trials: 40}
     paper: {reliability_final: 0.525, reliability_true: null}
   learn_nearest:
     type: learn_nearest
     paper: {feature: f_c}
   reach_nearest:
-    type: reach
-    params: {selection: nearest, trials: 40}
+    type: trials
+    params: {skill: reach, selection: nearest, trials: 40}
     paper: {reliability_final: 0.775, reliability_true: null}
   reach_jacobian:
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 40}
+    type: trials
+    params: {skill: reach, selection: nearest, jacobian: true, trials: 40}
     paper: {reliability_final: 1.0, reliability_true: null}
   push_sweep:
-    type: push_sweep
-    params: {trials: 40}
+    type: sweep
+    params: {choice: push, trials: 40}
     paper: {reliability_final: null, reliability_true: null}
   reach_test:
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 40, placements: test, push: true}
+    type: trials
+    params: {skill: reach, selection: nearest, jacobian: true, trials: 40, placements: test, push: true}
     paper: {reliability_final: null, reliability_true: null}
   reach_methods:
     type: compare
@@ -55,39 +55,39 @@ stages:
     type: palmar_monitoring
     paper: {palmar_bumps_total: 12, grasp: 5}
   aperture_sweep:
-    type: aperture_sweep
-    params: {apertures: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 40}
+    type: sweep
+    params: {choice: aperture, values: [0.0, 0.25, 0.5, 0.75, 1.0], trials: 40}
     paper: {aperture: 1.0}
   learn_cosine:
     type: learn_cosine
     paper: {rule_gf_o: 0.0, rule_gf_mpf: 1.0, preshape_length: 21}
   grasp_cosine:
-    type: grasp
-    params: {approach: cosine, preshape: true, trials: 40}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, trials: 40}
     paper: {grasp: 14, grasp_rate: 0.35, true_grasp_rate: null}
   compare_approaches:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, learned_trials_from: grasp_cosine}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 40, learned_trials_from: grasp_cosine}
   approach_babble:
-    type: approach_babble
-    params: {nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
+    type: babble
+    params: {seeding: approach, nodes: 1000, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0}
   compare_tie_breaks:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 40, tie_breaks: [longest_g]}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 40, tie_breaks: [longest_g]}
   wrist_search:
-    type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 17, examples_from: bumps}
+    type: sweep
+    params: {choice: wrist, from_stage: compare_tie_breaks, values: 17, examples_from: bumps}
   grasp_wrist:
-    type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 40}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, trials: 40}
     paper: {grasp: 20, grasp_rate: 0.5, true_grasp_rate: null}
   fine_tune:
-    type: fine_tune
-    params: {wrist: true, trials: 40}
+    type: sweep
+    params: {choice: fine_tune, wrist: true, trials: 40}
     paper: {grasp: 29, grasp_rate: 0.725, true_grasp_rate: null, final_motion_limit: 21, target_offset: [0.125, -0.25, -0.125]}
   grasp_test:
-    type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
   grasp_methods:
     type: compare

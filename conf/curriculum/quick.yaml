@@ -7,27 +7,27 @@ stages:
     type: observe_bumps
     params: {min_rare: 5, max_trials: 8, n_blocks: 3}
   reach_random:
-    type: reach
-    params: {selection: random, trials: 6}
+    type: trials
+    params: {skill: reach, selection: random, trials: 6}
   learn_intersection:
     type: learn_intersection
   reach_candidates:
-    type: reach
-    params: {selection: candidates, trials: 6}
+    type: trials
+    params: {skill: reach, selection: candidates, trials: 6}
   learn_nearest:
     type: learn_nearest
   reach_nearest:
-    type: reach
-    params: {selection: nearest, trials: 6}
+    type: trials
+    params: {skill: reach, selection: nearest, trials: 6}
   reach_jacobian:
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 6}
+    type: trials
+    params: {skill: reach, selection: nearest, jacobian: true, trials: 6}
   push_sweep:
-    type: push_sweep
-    params: {trials: 6}
+    type: sweep
+    params: {choice: push, trials: 6}
   reach_test:
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 6, placements: test, push: true}
+    type: trials
+    params: {skill: reach, selection: nearest, jacobian: true, trials: 6, placements: test, push: true}
   reach_methods:
     type: compare
     params:
@@ -41,34 +41,34 @@ stages:
   palmar_monitoring:
     type: palmar_monitoring
   aperture_sweep:
-    type: aperture_sweep
-    params: {apertures: [0.0, 0.5, 1.0], trials: 6}
+    type: sweep
+    params: {choice: aperture, values: [0.0, 0.5, 1.0], trials: 6}
   learn_cosine:
     type: learn_cosine
   grasp_cosine:
-    type: grasp
-    params: {approach: cosine, preshape: true, trials: 6}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, trials: 6}
   compare_approaches:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 6, learned_trials_from: grasp_cosine}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 6, learned_trials_from: grasp_cosine}
   approach_babble:
-    type: approach_babble
-    params: {nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
+    type: babble
+    params: {seeding: approach, nodes: 100, sigma_fraction: 0.02, tolerance: 0.25, steer_px: 8.0, densify_factor: 1.5}
   compare_tie_breaks:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 6, tie_breaks: [longest_g]}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 6, tie_breaks: [longest_g]}
   wrist_search:
-    type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
+    type: sweep
+    params: {choice: wrist, from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
   grasp_wrist:
-    type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, trials: 6}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, trials: 6}
   fine_tune:
-    type: fine_tune
-    params: {wrist: true, trials: 6}
+    type: sweep
+    params: {choice: fine_tune, wrist: true, trials: 6}
   grasp_test:
-    type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6}
   grasp_methods:
     type: compare
     params:

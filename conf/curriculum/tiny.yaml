@@ -7,55 +7,55 @@ stages:
     type: observe_bumps
     params: {min_rare: 3, max_trials: 6, min_trials: 6, n_blocks: 3}
   focused_babble:
-    type: focused_babble
-    params: {nodes: 60, densify_factor: 1.5}
+    type: babble
+    params: {seeding: focused, nodes: 60, densify_factor: 1.5}
   measure_jacobians:
-    type: measure_jacobians
-    params: {delta: 0.03}
+    type: babble
+    params: {seeding: jacobians, delta: 0.03}
   reach_random:
-    type: reach
-    params: {selection: random, trials: 3}
+    type: trials
+    params: {skill: reach, selection: random, trials: 3}
   learn_intersection:
     type: learn_intersection
     params: {min_trials: 1}
   reach_candidates:
-    type: reach
-    params: {selection: candidates, trials: 4}
+    type: trials
+    params: {skill: reach, selection: candidates, trials: 4}
   learn_nearest:
     type: learn_nearest
     params: {min_trials: 1}
   reach_jacobian:
-    type: reach
-    params: {selection: nearest, jacobian: true, trials: 3}
+    type: trials
+    params: {skill: reach, selection: nearest, jacobian: true, trials: 3}
   push_sweep:
-    type: push_sweep
-    params: {trials: 2, lengths: [0.0, 0.5]}
+    type: sweep
+    params: {choice: push, trials: 2, values: [0.0, 0.5]}
   palmar_monitoring:
     type: palmar_monitoring
   aperture_sweep:
-    type: aperture_sweep
-    params: {apertures: [0.5, 1.0], trials: 2}
+    type: sweep
+    params: {choice: aperture, values: [0.5, 1.0], trials: 2}
   learn_cosine:
     type: learn_cosine
     params: {from_stages: [reach_candidates, reach_jacobian, aperture_sweep], min_trials: 1}
   grasp_cosine:
-    type: grasp
-    params: {approach: cosine, preshape: true, trials: 3}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, trials: 3}
   compare_approaches:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 2, min_trials: 1, learned_trials_from: grasp_cosine}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 2, min_trials: 1, learned_trials_from: grasp_cosine}
   approach_babble:
-    type: approach_babble
-    params: {nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
+    type: babble
+    params: {seeding: approach, nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
   compare_tie_breaks:
-    type: compare_approaches
-    params: {approach: cosine, preshape: true, trials: 2, tie_breaks: [longest_g]}
+    type: sweep
+    params: {choice: approach, approach: cosine, preshape: true, trials: 2, tie_breaks: [longest_g]}
   wrist_search:
-    type: wrist_search
-    params: {from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
+    type: sweep
+    params: {choice: wrist, from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
   fine_tune:
-    type: fine_tune
-    params: {from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: []}
+    type: sweep
+    params: {choice: fine_tune, from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: []}
   grasp_test:
-    type: grasp
-    params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2}
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 2}

@@ -7,5 +7,5 @@
 curriculum:
   stages:
     grasp_eval:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}

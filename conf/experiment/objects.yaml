@@ -7,5 +7,5 @@
 curriculum:
   stages:
     grasp_objects:
-      type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40}
+      type: objects
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, trials: 40}

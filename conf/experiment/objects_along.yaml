@@ -12,8 +12,8 @@ defaults:
 curriculum:
   stages:
     practice_objects_along:
-      type: practice_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, objects: [block_lying, block_5cm], trials: 40, values: 33, cosines: [-1.0, 0.0], along_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine], placements: practice7, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine]}
+      type: objects
+      params: {skill: practice, approach: cosine, preshape: true, wrist: true, offset: true, objects: [block_lying, block_5cm], trials: 40, values: 33, cosines: [-1.0, 0.0], along_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine], placements: practice7, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine]}
     grasp_objects_along:
-      type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}
+      type: objects
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}

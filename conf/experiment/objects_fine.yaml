@@ -11,8 +11,8 @@ defaults:
 curriculum:
   stages:
     practice_objects_fine:
-      type: practice_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, objects: [block_5cm, block_lying], trials: 40, values: 33, placements: practice6, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus]}
+      type: objects
+      params: {skill: practice, approach: cosine, preshape: true, wrist: true, offset: true, objects: [block_5cm, block_lying], trials: 40, values: 33, placements: practice6, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus]}
     grasp_objects_fine:
-      type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine]}
+      type: objects
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, approach_by_shape_from: practice_objects_shape, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine]}

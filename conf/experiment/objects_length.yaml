@@ -14,5 +14,5 @@ curriculum:
       type: learn_gripper_length
       params: {from_stages: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along], max_rate: 0.05, min_trials: 20}
     grasp_objects_length:
-      type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}
+      type: objects
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape, practice_objects_focus, practice_objects_fine, practice_objects_along]}

@@ -11,8 +11,8 @@ defaults:
 curriculum:
   stages:
     practice_objects:
-      type: practice_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 20, values: 9, wrist_by_shape: 0.01}
+      type: objects
+      params: {skill: practice, approach: cosine, preshape: true, wrist: true, offset: true, trials: 20, values: 9, wrist_by_shape: 0.01}
     grasp_objects_practised:
-      type: grasp_objects
-      params: {approach_by_shape_from: "", approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects]}
+      type: objects
+      params: {skill: grasp, approach_by_shape_from: "", approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects]}

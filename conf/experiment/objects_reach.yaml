@@ -11,5 +11,5 @@ defaults:
 curriculum:
   stages:
     reach_objects:
-      type: reach_objects
-      params: {trials: 40, placements: eval}
+      type: objects
+      params: {skill: reach, trials: 40, placements: eval}

@@ -12,8 +12,8 @@ defaults:
 curriculum:
   stages:
     practice_objects_shape:
-      type: practice_objects
-      params: {approach_by_shape_from: "", approach: cosine, preshape: true, wrist: true, offset: true, trials: 20, values: 9, cosines: [-1.0, 0.0], placements: practice2, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects]}
+      type: objects
+      params: {skill: practice, approach_by_shape_from: "", approach: cosine, preshape: true, wrist: true, offset: true, trials: 20, values: 9, cosines: [-1.0, 0.0], placements: practice2, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects]}
     grasp_objects_shape:
-      type: grasp_objects
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape]}
+      type: objects
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, trials: 40, wrist_by_shape: 0.01, wrist_from: wrist_search, extra_examples_from: [practice_objects, practice_objects_shape]}

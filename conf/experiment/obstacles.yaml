@@ -9,11 +9,11 @@
 curriculum:
   stages:
     reach_among_blocks:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green}
     reach_avoiding_blocks:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     reach_avoiding_blocks_gently:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: false, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: false, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

@@ -11,20 +11,20 @@ defaults:
 curriculum:
   stages:
     reach_among_blocks_practice:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: practice, trials: 40, n_blocks: 3, target: green}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: true, placements: practice, trials: 40, n_blocks: 3, target: green}
     learn_obstacles:
       type: learn_obstacles
       params: {from_stage: reach_among_blocks_practice}
     reach_avoiding_learned:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     grasp_among_blocks:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green}
     grasp_avoiding_blocks:
-      type: grasp
-      params: {obstacles_from: "", approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: grasp, obstacles_from: "", approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
     grasp_avoiding_learned:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

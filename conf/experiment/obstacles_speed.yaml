@@ -11,8 +11,8 @@ defaults:
 curriculum:
   stages:
     speed_sweep_among_blocks:
-      type: speed_sweep
-      params: {selection: nearest, jacobian: true, push: true, placements: practice2, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, speeds: [1.0, 0.7, 0.4]}
+      type: sweep
+      params: {choice: pace, selection: nearest, jacobian: true, push: true, placements: practice2, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true, values: [1.0, 0.7, 0.4]}
     reach_avoiding_learned_paced:
-      type: reach
-      params: {selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}
+      type: trials
+      params: {skill: reach, selection: nearest, jacobian: true, push: true, placements: eval, trials: 40, n_blocks: 3, target: green, avoid_obstacles: true}

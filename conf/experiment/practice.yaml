@@ -9,14 +9,14 @@
 curriculum:
   stages:
     grasp_eval:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
     grasp_practice:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: practice, keep_learning: true, trials: 80}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: practice, keep_learning: true, trials: 80}
     grasp_test_practised:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, extra_examples_from: [grasp_practice]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, extra_examples_from: [grasp_practice]}
     grasp_eval_practised:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, extra_examples_from: [grasp_practice]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, extra_examples_from: [grasp_practice]}

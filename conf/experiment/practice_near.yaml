@@ -8,8 +8,8 @@ defaults:
 curriculum:
   stages:
     grasp_test_near:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
     grasp_eval_near:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}

@@ -11,14 +11,14 @@ defaults:
 curriculum:
   stages:
     grasp_practice3:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: practice3, keep_learning: true, trials: 80, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: practice3, keep_learning: true, trials: 80, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
     wrist_practice3:
-      type: wrist_search
-      params: {fine_from: "", from_stage: grasp_practice3, placements: practice3, trials: 80, values: 17, near_examples: true, examples_from: failures}
+      type: sweep
+      params: {choice: wrist, fine_from: "", from_stage: grasp_practice3, placements: practice3, trials: 80, values: 17, near_examples: true, examples_from: failures}
     grasp_test_near2:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
     grasp_eval_near2:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, near_examples: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2, grasp_practice3, wrist_practice3]}

@@ -10,11 +10,11 @@ defaults:
 curriculum:
   stages:
     wrist_practice:
-      type: wrist_search
-      params: {fine_from: "", from_stage: grasp_practice, placements: practice, trials: 80, values: 17, examples_from: failures}
+      type: sweep
+      params: {choice: wrist, fine_from: "", from_stage: grasp_practice, placements: practice, trials: 80, values: 17, examples_from: failures}
     grasp_test_swept:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
     grasp_eval_swept:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}

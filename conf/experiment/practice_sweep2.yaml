@@ -9,14 +9,14 @@ defaults:
 curriculum:
   stages:
     grasp_practice2:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: practice2, keep_learning: true, trials: 80, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: practice2, keep_learning: true, trials: 80, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice]}
     wrist_practice2:
-      type: wrist_search
-      params: {fine_from: "", from_stage: grasp_practice2, placements: practice2, trials: 80, values: 17, examples_from: failures}
+      type: sweep
+      params: {choice: wrist, fine_from: "", from_stage: grasp_practice2, placements: practice2, trials: 80, values: 17, examples_from: failures}
     grasp_test_swept2:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
     grasp_eval_swept2:
-      type: grasp
-      params: {approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}
+      type: trials
+      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120, wrist_from: wrist_search, extra_examples_from: [grasp_practice, wrist_practice, grasp_practice2, wrist_practice2]}

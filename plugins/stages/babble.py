@@ -539,7 +539,7 @@ def make_babble(params: BabbleParams) -> BabbleStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("babble", make_babble, params=BabbleParams)
-    registry.add("focused_babble", make_focused_babble, params=FocusedBabbleParams)
-    registry.add("approach_babble", make_approach_babble, params=ApproachBabbleParams)
-    registry.add("measure_jacobians", make_measure_jacobians, params=MeasureJacobiansParams)
+    registry.add("babble", make_babble, params=BabbleParams, variant=("seeding", "plain"), default=True)
+    registry.add("babble", make_focused_babble, params=FocusedBabbleParams, variant=("seeding", "focused"))
+    registry.add("babble", make_approach_babble, params=ApproachBabbleParams, variant=("seeding", "approach"))
+    registry.add("babble", make_measure_jacobians, params=MeasureJacobiansParams, variant=("seeding", "jacobians"))

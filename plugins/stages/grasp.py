@@ -167,7 +167,7 @@ def grasp_tree_factory(p: GraspParams):
 # ---------------------------------------------------------------------------- aperture_sweep
 @dataclass
 class ApertureSweepParams:
-    apertures: list[float] = bounded(default_factory=lambda: [0.0, 0.25, 0.5, 0.75, 1.0], ge=0.0, le=1.0)
+    values: list[float] = bounded(default_factory=lambda: [0.0, 0.25, 0.5, 0.75, 1.0], ge=0.0, le=1.0)
     trials: int = bounded(40, ge=1)
     retries: int = bounded(12, ge=0)
     aperture: float = bounded(1.0, ge=0.0, le=1.0)
@@ -182,9 +182,9 @@ class ApertureSweepStage(Stage):
 
     def __init__(self, params: ApertureSweepParams):
         super().__init__(params)
-        bad = [a for a in params.apertures if not 0 <= a <= 1]
-        if bad or not params.apertures:
-            raise ValueError(f"aperture_sweep.params.apertures = {params.apertures}; allowed: "
+        bad = [a for a in params.values if not 0 <= a <= 1]
+        if bad or not params.values:
+            raise ValueError(f"values = {params.values}; allowed: "
                              "a non-empty list of values in [0, 1]")
 
     def run(self, ctx: StageContext) -> dict:
@@ -193,19 +193,19 @@ class ApertureSweepStage(Stage):
         make = functools.partial(create_reach_tree, "nearest", True, p.retries)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, "train", p.trials, 1)
-        for k, a in enumerate(p.apertures):
+        for k, a in enumerate(p.values):
             if len(ctx.records) >= (k + 1) * p.trials:
                 continue
             run_trials(ctx, places, make, learned, p, aperture=float(a), first=k * p.trials)
         per = {}
-        for a in p.apertures:
+        for a in p.values:
             recs = [r for r in trial_records(ctx.records.records) if r.aperture == float(a)]
             per[str(a)] = {"trials": len(recs),
                            "observed_bump": int(sum(r.observed.bump_any for r in recs)),
                            "true_bump": int(sum(r.truth.bump for r in recs)),
                            "palmar_bump": int(sum(r.observed.palmar_bump for r in recs)),
                            "grasp": int(sum(r.observed.grasp for r in recs))}
-        best = max(p.apertures, key=lambda a: (per[str(a)]["palmar_bump"], a))
+        best = max(p.values, key=lambda a: (per[str(a)]["palmar_bump"], a))
         return {"trials": len(ctx.records), "per_aperture": per, "aperture": best,
                 "learned": {"aperture": float(best)}}
 
@@ -868,10 +868,13 @@ def make_compare_approaches(params: CompareApproachesParams) -> CompareApproache
 @hookimpl
 def pps_register_stages(registry) -> None:
     registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
-    registry.add("aperture_sweep", make_sweep, params=ApertureSweepParams, produces=("aperture",))
     registry.add("learn_cosine", make_cosine, params=LearnCosineParams, produces=("approach",))
-    registry.add("grasp", make_grasp, params=GraspParams)
-    registry.add("compare_approaches", make_compare_approaches, params=CompareApproachesParams,
-                 produces=("approach",))
-    registry.add("wrist_search", make_wrist, params=WristSearchParams, produces=("wrist_examples",))
-    registry.add("fine_tune", make_fine, params=FineTuneParams, produces=("fine_tune",))
+    registry.add("trials", make_grasp, params=GraspParams, variant=("skill", "grasp"))
+    registry.add("sweep", make_sweep, params=ApertureSweepParams, produces=("aperture",),
+                 variant=("choice", "aperture"))
+    registry.add("sweep", make_compare_approaches, params=CompareApproachesParams, produces=("approach",),
+                 variant=("choice", "approach"))
+    registry.add("sweep", make_wrist, params=WristSearchParams, produces=("wrist_examples",),
+                 variant=("choice", "wrist"))
+    registry.add("sweep", make_fine, params=FineTuneParams, produces=("fine_tune",),
+                 variant=("choice", "fine_tune"))

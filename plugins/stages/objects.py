@@ -30,18 +30,18 @@ from ppsframework.plugins.stages.trials import outcome_counts, run_trials
 OBJECTS = ["block_3cm", "one_block", "block_5cm", "block_6cm", "cylinder", "block_lying", "block_rotated"]
 
 
-def object_scenes(stage: str, objects: list[str]) -> dict:
+def object_scenes(objects: list[str]) -> dict:
     """The scenes named by a stage's ``objects`` (``conf/scene/<name>.yaml``), each of one object;
     a repeated, unknown or many-object name raises, naming the field and what is allowed."""
     from ppsframework.world import load_scene
 
     if not objects or len(set(objects)) != len(objects):
-        raise ValueError(f"{stage} objects = {objects}; allowed: distinct scene names")
+        raise ValueError(f"objects = {objects}; allowed: distinct scene names")
     scenes = {}
     for name in objects:
         scene = load_scene(name)  # an unknown name raises, naming the known ones
         if len(scene.blocks) != 1:
-            raise ValueError(f"{stage} objects: scene {name!r} has {len(scene.blocks)} "
+            raise ValueError(f"objects: scene {name!r} has {len(scene.blocks)} "
                              "objects; allowed: scenes of one object")
         scenes[name] = scene
     return scenes
@@ -100,12 +100,12 @@ class GraspObjectsStage(Stage):
         super().__init__(params)
         check_policy(params)
         if params.keep_learning:
-            raise ValueError("grasp_objects keep_learning = True; allowed: False (an evaluation "
+            raise ValueError("keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
         if params.choose_from:
-            raise ValueError(f"grasp_objects choose_from = {params.choose_from}; allowed: 0 (an "
+            raise ValueError(f"choose_from = {params.choose_from}; allowed: 0 (an "
                              "evaluation grasps the stream's placements as they come, not chosen ones)")
-        self._scenes = object_scenes("grasp_objects", params.objects)
+        self._scenes = object_scenes(params.objects)
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
@@ -180,13 +180,13 @@ class PracticeObjectsStage(GraspObjectsStage):
 
     def __init__(self, params: PracticeObjectsParams):
         if params.placements == "eval":
-            raise ValueError("practice_objects placements = 'eval'; allowed: a stream other than eval "
+            raise ValueError("placements = 'eval'; allowed: a stream other than eval "
                              "(the unseen placements evaluations use)")
         if params.choose_from:
-            raise ValueError(f"practice_objects choose_from = {params.choose_from}; allowed: 0 (each "
+            raise ValueError(f"choose_from = {params.choose_from}; allowed: 0 (each "
                              "object's practice grasps its stream's placements as they come)")
         if params.along_from and not params.cosines:
-            raise ValueError(f"practice_objects along_from = {params.along_from} needs cosines (approaching "
+            raise ValueError(f"along_from = {params.along_from} needs cosines (approaching "
                              "along is compared beside them); allowed: cosines set, or along_from empty")
         super().__init__(dataclasses.replace(params, keep_learning=False))
         self.params = params
@@ -455,8 +455,8 @@ class ReachObjectsStage(Stage):
         super().__init__(params)
         check_reach(params)
         if params.n_blocks != 1:
-            raise ValueError(f"reach_objects n_blocks = {params.n_blocks}; allowed: 1 (each scene is one object)")
-        self._scenes = object_scenes("reach_objects", params.objects)
+            raise ValueError(f"n_blocks = {params.n_blocks}; allowed: 1 (each scene is one object)")
+        self._scenes = object_scenes(params.objects)
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -491,9 +491,9 @@ def make_reach_objects(params: ReachObjectsParams) -> ReachObjectsStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("grasp_objects", make_grasp_objects, params=GraspObjectsParams)
-    registry.add("practice_objects", make_practice_objects, params=PracticeObjectsParams,
-                 produces=("wrist_examples", "approaches_by_shape"))
-    registry.add("reach_objects", make_reach_objects, params=ReachObjectsParams)
+    registry.add("objects", make_reach_objects, params=ReachObjectsParams, variant=("skill", "reach"))
+    registry.add("objects", make_grasp_objects, params=GraspObjectsParams, variant=("skill", "grasp"))
+    registry.add("objects", make_practice_objects, params=PracticeObjectsParams,
+                 produces=("wrist_examples", "approaches_by_shape"), variant=("skill", "practice"))
     registry.add("learn_gripper_length", make_learn_gripper_length, params=LearnGripperLengthParams,
                  produces=("min_gripper_length",))

@@ -351,7 +351,7 @@ def run_sweep(ctx: StageContext, key: str, values: list[float], places, make, le
 class PushSweepParams(ReachParams):
     selection: str = "nearest"
     jacobian: bool = True
-    lengths: list[float] = field(default_factory=lambda: [0.0, 0.125, 0.25, 0.5])
+    values: list[float] = field(default_factory=lambda: [0.0, 0.125, 0.25, 0.5])
     """Push-through lengths tried, in the target's major-axis lengths."""
 
 
@@ -363,11 +363,11 @@ class PushSweepStage(Stage):
     def __init__(self, params: PushSweepParams):
         super().__init__(params)
         create_reach_tree(params.selection, params.jacobian)  # validates the method
-        if not params.lengths or any(not (v >= 0) for v in params.lengths):
-            raise ValueError(f"push_sweep.params.lengths = {params.lengths}; allowed: a non-empty "
+        if not params.values or any(not (v >= 0) for v in params.values):
+            raise ValueError(f"values = {params.values}; allowed: a non-empty "
                              "list of lengths >= 0 (target major-axis lengths)")
         if not (params.intersection_from and params.selection_from):
-            raise ValueError("push_sweep needs intersection_from and selection_from (the final reach's choices)")
+            raise ValueError("the push sweep needs intersection_from and selection_from (the final reach's choices)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -375,7 +375,7 @@ class PushSweepStage(Stage):
         make = reach_tree_factory(p, push=True)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, 1)
-        lengths = [float(v) for v in p.lengths]
+        lengths = [float(v) for v in p.values]
         run_sweep(ctx, "push", lengths, places, make, learned, p)
         per = {str(v): reach_summary([r for r in ctx.records.records if r["push"] == v], p) for v in lengths}
         best = max(lengths, key=lambda v: (per[str(v)]["observed_bump_final"], -v))
@@ -401,7 +401,7 @@ class SpeedSweepParams(ReachParams):
     selection: str = "nearest"
     jacobian: bool = True
     placements: str = "practice2"
-    speeds: list[float] = field(default_factory=lambda: [1.0, 0.7, 0.4])
+    values: list[float] = field(default_factory=lambda: [1.0, 0.7, 0.4])
     """The paces tried, fractions of the body's own (in (0, 1]); ties go to the first listed."""
 
 
@@ -414,7 +414,7 @@ def best_pace(per_speed: dict[str, dict], speeds: list[float]) -> float:
 
 class SpeedSweepStage(Stage):
     """The reach as configured (among obstacles, avoiding them, say) on fresh placements at each
-    pace in ``speeds`` (beyond the paper); keeps the pace whose reaches the agent saw bump the
+    pace in ``values`` (beyond the paper); keeps the pace whose reaches the agent saw bump the
     target at the final node while it saw no obstacle bumped most often (the first listed on
     ties).  Its summary is the chosen pace's reaches, with every pace's agent and ground-truth
     counts beside."""
@@ -423,16 +423,16 @@ class SpeedSweepStage(Stage):
         super().__init__(params)
         check_reach(params)
         if params.speed_from:
-            raise ValueError("speed_sweep.params.speed_from must be empty (the sweep sets the pace)")
-        if not params.speeds or any(not (0.0 < v <= 1.0) for v in params.speeds) \
-                or len(set(params.speeds)) != len(params.speeds):
-            raise ValueError(f"speed_sweep.params.speeds = {params.speeds}; allowed: a non-empty list "
+            raise ValueError("speed_from must be empty (the pace sweep sets the pace)")
+        if not params.values or any(not (0.0 < v <= 1.0) for v in params.values) \
+                or len(set(params.values)) != len(params.values):
+            raise ValueError(f"values = {params.values}; allowed: a non-empty list "
                              "of distinct fractions > 0 and <= 1 of the body's pace")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         learned, make, places = _set_up_reaches(ctx, p)
-        speeds = [float(v) for v in p.speeds]
+        speeds = [float(v) for v in p.values]
         run_sweep(ctx, "speed", speeds, places, make, learned, p)
         detector = learned["bump_detector"]
         table = {}
@@ -571,7 +571,7 @@ def pps_register_stages(registry) -> None:
     registry.add("observe_bumps", make_observe_bumps, params=ObserveBumpsParams, produces=("bump_detector",))
     registry.add("learn_intersection", make_learn_intersection, params=LearnIntersectionParams,
                  produces=("intersection",))
-    registry.add("reach", make_reach, params=ReachParams)
-    registry.add("push_sweep", make_push_sweep, params=PushSweepParams, produces=("push",))
-    registry.add("speed_sweep", make_speed_sweep, params=SpeedSweepParams, produces=("speed",))
+    registry.add("trials", make_reach, params=ReachParams, variant=("skill", "reach"))
+    registry.add("sweep", make_push_sweep, params=PushSweepParams, produces=("push",), variant=("choice", "push"))
+    registry.add("sweep", make_speed_sweep, params=SpeedSweepParams, produces=("speed",), variant=("choice", "pace"))
     registry.add("learn_nearest", make_learn_nearest, params=LearnNearestParams, produces=("selection",))

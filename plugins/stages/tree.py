@@ -104,4 +104,4 @@ def make_tree_stage(params: TreeParams) -> TreeStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("tree", make_tree_stage, params=TreeParams)
+    registry.add("trials", make_tree_stage, params=TreeParams, variant=("skill", "tree"))

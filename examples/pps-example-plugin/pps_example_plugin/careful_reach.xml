@@ -2,7 +2,7 @@
   <!-- The careful reach: the nearest candidate, corrected by the local Jacobian, no retries
        after an occlusion, and a forward motion that gives up after `budget` waypoints (a monitor
        in parallel with it).  The careful_reach stage builds it (create_careful_reach), and the
-       tree stage runs it with no Python: {type: tree, params: {tree: .../careful_reach.xml,
+       tree stage runs it with no Python: {type: trials, params: {skill: tree, tree: .../careful_reach.xml,
        arguments: {budget: 20}}} -->
   <BehaviorTree ID="CarefulReach">
     <Sequence name="CarefulReach">
