@@ -306,13 +306,19 @@ def stage_ref(default: Any = "", *, default_factory: Any = None):
     return field(default=default, metadata={"stage_ref": True})
 
 
-def artifact_ref(artifact: str, *, when: str = ""):
+def artifact_ref(artifact: str, *, when: str = "", gather: bool = False, records: bool = False):
     """A field naming the stage whose learned ``artifact`` (a type: ``approach``, ``aperture``,
-    ``wrist_examples``, ...) this stage uses.  Left out (None), the curriculum wires it: the
-    latest earlier stage whose type produces one (none if no earlier stage does; with ``when``,
-    only while that boolean field of the params is true).  "" is none; a stage's name, that stage
-    (which must produce one).  ``pps-run --validate`` prints the wiring."""
-    return field(default=None, metadata={"stage_ref": True, "artifact": artifact, "when": when})
+    ...) this stage uses.  Left out (None), the curriculum wires it: the latest earlier stage
+    whose type produces one (none if no earlier stage does; with ``when``, only while that
+    boolean field of the params is true).  "" is none; a stage's name, that stage (which must
+    produce one).  ``pps-run --validate`` prints the wiring.
+
+    With ``gather`` the artifact accumulates (``wrist_examples``): the field is a list, and left
+    out it is every earlier producer, in the curriculum's order; [] is none.  With ``records`` the
+    artifact is the producer's trial records (``grasp_trials``), which the stage reads itself;
+    any earlier stage may be named for it."""
+    return field(default=None, metadata={"stage_ref": True, "artifact": artifact, "when": when,
+                                         "gather": gather, "records": records})
 
 
 _RELATION = {"ge": (">=", lambda x, b: x >= b), "gt": (">", lambda x, b: x > b),

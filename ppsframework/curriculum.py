@@ -289,11 +289,21 @@ RETIRED_TYPES: dict[str, tuple[str, str, str, dict[str, str]]] = {
 
 
 def as_current_type(spec: dict) -> dict:
-    """``spec`` with a retired stage type (:data:`RETIRED_TYPES`) spelled as its current one."""
+    """``spec`` as the current types spell it: a retired stage type (:data:`RETIRED_TYPES`) as its
+    current one, and the wrist examples of ``wrist_from`` and ``extra_examples_from`` (issue 36)
+    as the one list ``wrist_from`` gathers."""
+    params = dict(spec.get("params") or {})
+    if params.get("along_from"):
+        params["along"] = True
+    if "extra_examples_from" in params or isinstance(params.get("wrist_from"), str):
+        first = params.get("wrist_from")
+        extra = list(params.pop("extra_examples_from", None) or [])
+        params["wrist_from"] = None if first is None and not extra else ([first] if first else []) + extra
+        spec = {**spec, "params": params}
     if spec["type"] not in RETIRED_TYPES:
-        return spec
+        return {**spec, "params": params} if params != dict(spec.get("params") or {}) else spec
     new, key, way, renamed = RETIRED_TYPES[spec["type"]]
-    params = {renamed.get(k, k): v for k, v in dict(spec.get("params") or {}).items()}
+    params = {renamed.get(k, k): v for k, v in params.items()}
     return {**spec, "type": new, "params": {key: way, **params}}
 
 
@@ -321,18 +331,23 @@ def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]]) -> 
             continue
         value = getattr(params, f.name)
         producers = [name for name, types in produced if artifact in types]
+        gather = f.metadata.get("gather", False)
         if value is None:
             wanted = not f.metadata["when"] or bool(getattr(params, f.metadata["when"]))
-            value = changes[f.name] = producers[-1] if producers and wanted else ""
+            if gather:
+                value = changes[f.name] = list(producers) if wanted else []
+            else:
+                value = changes[f.name] = producers[-1] if producers and wanted else ""
             how = "wired"
         else:
             how = "named"
-            if value in kinds and kinds[value] and artifact not in kinds[value]:
-                raise ValueError(f"params.{f.name} = {value!r}, which produces no {artifact} (it "
-                                 f"produces {', '.join(kinds[value])}); allowed: "
-                                 f"{', '.join(producers) or 'none: no earlier stage produces one'}")
+            for one in ([] if f.metadata.get("records") else value if gather else [value]):
+                if one in kinds and kinds[one] and artifact not in kinds[one]:
+                    raise ValueError(f"params.{f.name} = {value!r}, which produces no {artifact} (it "
+                                     f"produces {', '.join(kinds[one])}); allowed: "
+                                     f"{', '.join(producers) or 'none: no earlier stage produces one'}")
         if value:
-            wiring[f.name] = (artifact, value, how)
+            wiring[f.name] = (artifact, " + ".join(value) if gather else value, how)
     return (dataclasses.replace(params, **changes) if changes else params), wiring
 
 

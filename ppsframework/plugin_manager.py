@@ -155,7 +155,8 @@ def _describe_entry(e: Entry, title: str) -> list[str]:
     docs = field_docs(e.params)
     if e.kind == "stage":
         consumes = sorted({f.metadata["artifact"] for f in dataclasses.fields(e.params) if f.metadata.get("artifact")})
-        lines += [f"  produces: {', '.join(e.produces) or 'no artifact'}",
+        made = [a + (f" (while {e.produces_when[a]})" if a in e.produces_when else "") for a in e.produces]
+        lines += [f"  produces: {', '.join(made) or 'no artifact'}",
                   f"  consumes: {', '.join(consumes) or 'no artifact'} (each from the latest earlier stage "
                   "that produces it, unless its *_from names one)"]
     where = {"stage": "a curriculum stage's params.NAME"}.get(e.kind, f"{e.kind}.params.NAME")
@@ -171,7 +172,11 @@ def _describe_entry(e: Entry, title: str) -> list[str]:
         allowed = []
         if f.metadata.get("bounds"):
             allowed.append(describe_bounds(f.metadata["bounds"]))
-        if f.metadata.get("artifact"):
+        if f.metadata.get("artifact") and f.metadata.get("gather"):
+            when = f" while {f.metadata['when']} is true" if f.metadata["when"] else ""
+            allowed.append(f"None: every earlier stage producing {f.metadata['artifact']}{when}, in order; "
+                           "a list of earlier stages; or [] for none")
+        elif f.metadata.get("artifact"):
             when = f" while {f.metadata['when']} is true" if f.metadata["when"] else ""
             allowed.append(f"None: the latest earlier stage producing {f.metadata['artifact']}{when}; "
                            "the name of an earlier stage that produces one; or '' for none")

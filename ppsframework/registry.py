@@ -56,9 +56,15 @@ class Entry:
         raise TypeError(f"{self.kind} {self.name!r}: {type(params).__name__} is the params of none of its "
                         f"variants ({', '.join(self.variants)})")
 
+    produces_when: dict[str, str] = dataclasses.field(default_factory=dict)
+    """(stages) {artifact type: a boolean params field}: a type produced only while that field is
+    true (a grasp stage's successes are ``wrist_examples`` with ``share_examples``)."""
+
     def produces_for(self, params: Any) -> tuple[str, ...]:
         """The artifact types a stage of this type with ``params`` produces (its variant's)."""
-        return self.variant_of(params).produces
+        way = self.variant_of(params)
+        return tuple(a for a in way.produces if a not in way.produces_when
+                     or bool(getattr(params, way.produces_when[a])))
 
     def all_produces(self) -> tuple[str, ...]:
         """Every artifact type some way of this type produces."""
@@ -85,8 +91,8 @@ class Registry:
         return ScopedRegistry(self, plugin, distribution)
 
     def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
-            produces: tuple[str, ...] = (), variant: tuple[str, str] | None = None,
-            default: bool = False,
+            produces: tuple[str, ...] = (), produces_when: dict[str, str] | None = None,
+            variant: tuple[str, str] | None = None, default: bool = False,
             _source: tuple[str, str] = ("(direct)", "(not installed)")) -> None:
         """Register ``obj`` under ``name``.  ``params``, when given, must be a dataclass type; a
         factory must take the kind's documented arguments (:data:`CONTRACTS`); a feature must
@@ -99,7 +105,7 @@ class Registry:
         plugin, dist = _source
         if variant is not None:
             self._add_variant(name, variant, obj, params=params, doc=doc, produces=produces,
-                              default=default, _source=_source)
+                              produces_when=produces_when, default=default, _source=_source)
             return
         where = f"{self.kind} {name!r} of plugin {plugin!r} ({dist})"
         if not isinstance(name, str) or not name:
@@ -120,10 +126,17 @@ class Registry:
             doc = lines[0] if lines else ""
         if produces and self.kind != "stage":
             raise ValueError(f"{where}: only a stage produces artifacts (produces={produces!r})")
-        self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc, tuple(produces))
+        when = dict(produces_when or {})
+        fields = {f.name for f in dataclasses.fields(params)} if params is not None else set()
+        for artifact, flag in when.items():
+            if artifact not in produces or flag not in fields:
+                raise ValueError(f"{where}: produces_when {artifact!r}: {flag!r} must name an artifact it "
+                                 f"produces ({', '.join(produces) or 'none'}) and a field of its params")
+        self._entries[name] = Entry(self.kind, name, obj, params, plugin, dist, doc, tuple(produces),
+                                    produces_when=when)
 
     def _add_variant(self, name: str, variant: tuple[str, str], obj: Any, *, params, doc, produces,
-                     default, _source) -> None:
+                     produces_when, default, _source) -> None:
         from ppsframework.config import Variants
 
         plugin, dist = _source
@@ -138,7 +151,8 @@ class Registry:
             raise TypeError(f"stage {name!r} {key} {value!r} of plugin {plugin!r} ({dist}): a variant needs its "
                             "params dataclass (the key picks it)")
         one = Registry(self.kind)
-        one.add(f"{name}[{key}={value}]", obj, params=params, doc=doc, produces=produces, _source=_source)
+        one.add(f"{name}[{key}={value}]", obj, params=params, doc=doc, produces=produces,
+                produces_when=produces_when, _source=_source)
         entry = one.get(f"{name}[{key}={value}]")
         entry = dataclasses.replace(entry, name=value)
         base = self._entries.get(name)
@@ -195,11 +209,11 @@ class ScopedRegistry:
         self.kind = registry.kind
 
     def add(self, name: str, obj: Any, *, params: type | None = None, doc: str = "",
-            produces: tuple[str, ...] = (), variant: tuple[str, str] | None = None,
-            default: bool = False) -> None:
+            produces: tuple[str, ...] = (), produces_when: dict[str, str] | None = None,
+            variant: tuple[str, str] | None = None, default: bool = False) -> None:
         """Register ``obj`` under ``name`` (see :meth:`Registry.add`)."""
-        self._registry.add(name, obj, params=params, doc=doc, produces=produces, variant=variant,
-                           default=default, _source=self._source)
+        self._registry.add(name, obj, params=params, doc=doc, produces=produces, produces_when=produces_when,
+                           variant=variant, default=default, _source=self._source)
 
     def names(self) -> list[str]:
         return self._registry.names()

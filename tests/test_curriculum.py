@@ -491,11 +491,11 @@ def test_artifacts_are_wired_to_the_latest_earlier_producer_unless_named():
                 ("babble", ()), ("compare_approaches", ("approach",)), ("wrist_search", ("wrist_examples",))]
     params, wiring = wire_artifacts(GraspParams(), produced)
     assert (params.detector_from, params.approach_from, params.wrist_from, params.aperture_from) == \
-        ("observe_bumps", "compare_approaches", "", "")  # wrist is off, no aperture was learned
+        ("observe_bumps", "compare_approaches", [], "")  # wrist is off, no aperture was learned
     assert wiring["approach_from"] == ("approach", "compare_approaches", "wired") and "wrist_from" not in wiring
     params, wiring = wire_artifacts(GraspParams(wrist=True, approach_from="learn_cosine", detector_from=""),
                                     produced)
-    assert (params.approach_from, params.wrist_from, params.detector_from) == ("learn_cosine", "wrist_search", "")
+    assert (params.approach_from, params.wrist_from, params.detector_from) == ("learn_cosine", ["wrist_search"], "")
     assert wiring["approach_from"] == ("approach", "learn_cosine", "named") and "detector_from" not in wiring
     with pytest.raises(ValueError, match=r"^params\.approach_from = 'wrist_search'.*allowed: learn_cosine, "
                                          r"compare_approaches") as err:

@@ -207,7 +207,7 @@ def test_wrist_sources_are_the_trials_made_with_the_learned_approach():
 def test_compare_approaches_names_a_bad_tie_break(ties):
     from ppsframework.plugins.stages.grasp import CompareApproachesParams, CompareApproachesStage
 
-    with pytest.raises(ValueError, match=r"compare_approaches tie_breaks = .*allowed: distinct values of longest_g"):
+    with pytest.raises(ValueError, match=r"tie_breaks = .*allowed: distinct values of longest_g"):
         CompareApproachesStage(CompareApproachesParams(tie_breaks=ties))
 
 
@@ -322,7 +322,7 @@ def test_wrist_search_rejects_bad_params_by_name(field, value, match):
     from ppsframework.plugins.stages.grasp import WristSearchParams, WristSearchStage
 
     with pytest.raises(ValueError, match=match):
-        WristSearchStage(WristSearchParams(**{field: value, "approach_from": "learn_cosine"}))
+        WristSearchStage(WristSearchParams(**{field: value, "approach_from": "learn_cosine", "from_stage": "grasp_cosine"}))
 
 
 @pytest.mark.parametrize("value", [-0.1, 2.5])
@@ -509,12 +509,12 @@ def test_focused_babbling_with_no_node_to_start_from_leaves_the_graph_and_says_s
     assert (tmp_path / "graph.npz").read_bytes() == before and len(ctx.records) == 0
 
 
-def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_path):
-    """extra_examples_from: a wrist sweep gives what it learned; a grasp stage gives each trial
-    the agent judged a grasp (its corrected pose and the roll it used), nothing from the rest."""
+def test_wrist_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_path):
+    """wrist_from: a wrist sweep gives what it learned; a grasp stage gives each trial the agent
+    judged a grasp (its corrected pose and the roll it used), nothing from the rest; in order."""
     from types import SimpleNamespace
 
-    from ppsframework.plugins.stages.grasp import extra_examples
+    from ppsframework.plugins.stages.common import wrist_examples
 
     (tmp_path / "checkpoints").mkdir()
     sweep = [{"q": [0.1] * 7, "wrist": 0.5}]
@@ -528,9 +528,11 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     log.close()
     ctx = SimpleNamespace(artifacts=Artifacts(tmp_path), run_dir=tmp_path,
                           agent=SimpleNamespace(info=SimpleNamespace(wrist_joint=-1)))
-    assert extra_examples(ctx, ["wrist_practice"]) == sweep
-    assert extra_examples(ctx, ["grasp_practice"]) == [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
-    assert extra_examples(ctx, []) == []
+    assert wrist_examples(ctx, ["wrist_practice"]) == sweep
+    assert wrist_examples(ctx, ["grasp_practice"]) == [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}]
+    assert wrist_examples(ctx, []) == []
+    assert wrist_examples(ctx, ["grasp_practice", "wrist_practice"]) == \
+        [{"q": q, "wrist": -1.0}, {"q": q, "wrist": 1.0}, *sweep]
 
 
 @pytest.mark.parametrize("params, message", [
@@ -544,7 +546,7 @@ def test_extra_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
 def test_a_grasp_choosing_near_the_examples_is_checked_before_work(params, message):
     from ppsframework.config import ConfigError
 
-    base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
+    base = {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": ["wrist_search"]}
     with pytest.raises((ConfigError, ValueError), match=message):
         build_plugin_manager().create("stage", "trials", {"skill": "grasp", **base, **params})
 
@@ -559,7 +561,7 @@ def test_a_grasp_practises_where_its_experience_is_thinnest_and_resumes_alike(ti
 
     policy = {"approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "practice4",
               "keep_learning": True, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
-              "wrist_from": "wrist_search", "fine_from": "fine_tune"}
+              "wrist_from": ["wrist_search"], "fine_from": "fine_tune"}
     d = tmp_path / "run"
     run = appended_to_tiny_run(tiny_run, d, {
         # the reference: all four grasped with the examples it starts with (none of its own join)
@@ -617,7 +619,8 @@ def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_pa
     out; the learned length goes to a grasp through gripper_length_from."""
     from types import SimpleNamespace
 
-    from ppsframework.plugins.stages.grasp import GraspParams, _learned
+    from ppsframework.plugins.stages.common import learned_artifacts
+    from ppsframework.plugins.stages.grasp import GraspParams
     from ppsframework.plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
 
     g, _ = linear_graph(30, seed=2)
@@ -643,9 +646,9 @@ def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_pa
     assert "shorter than 12.0 px; they held 0 times" in "\n".join(lines)
     (tmp_path / "checkpoints").mkdir()
     (tmp_path / "checkpoints" / "learn_gripper_length.json").write_text(json.dumps({"learned": out["learned"]}))
-    got = _learned(SimpleNamespace(run_dir=tmp_path, artifacts=Artifacts(tmp_path)),
-                   GraspParams(detector_from="", intersection_from="", selection_from="",
-                               gripper_length_from="learn_gripper_length"))
+    got = learned_artifacts(SimpleNamespace(run_dir=tmp_path, artifacts=Artifacts(tmp_path)),
+                            GraspParams(detector_from="", intersection_from="", selection_from="",
+                                        gripper_length_from="learn_gripper_length"))
     assert got["min_gripper_length"] == 12.0
-    with pytest.raises(ValueError, match=r"from_stages = \[\]; allowed: one or more"):
+    with pytest.raises(ValueError, match=r"from_stages is empty; allowed: one or more"):
         LearnGripperLengthStage(LearnGripperLengthParams())

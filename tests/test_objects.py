@@ -20,8 +20,8 @@ from ppsframework.plugin_manager import build_plugin_manager
     ({"skill": "practice", "placements": "eval"}, r"placements = 'eval'; allowed: a stream other than eval"),
     ({"skill": "practice", "values": 1}, r"values"),
     ({"skill": "practice", "choose_from": 400}, r"choose_from = 400; allowed: 0"),
-    ({"skill": "practice", "along_from": ["practice_objects"]},
-     r"along_from = \['practice_objects'\] needs cosines"),
+    ({"skill": "practice", "along": True, "along_from": ["practice_objects"]}, r"along = True needs cosines"),
+    ({"skill": "practice", "along": True, "cosines": [0.0], "along_from": []}, r"along = True needs along_from"),
     ({"choose_from": 400}, r"choose_from = 400; allowed: 0"),
     ({"skill": "reach", "objects": ["three_blocks"]}, r"objects: scene 'three_blocks' has 3"),
     ({"skill": "reach", "n_blocks": 3}, r"n_blocks = 3; allowed: 1"),
@@ -33,7 +33,7 @@ def test_bad_objects_are_refused_naming_what_is_allowed(params, message):
     skill = params.setdefault("skill", "grasp")
     base = {"intersection_from": "learn_intersection", "selection_from": "learn_nearest", "push_from": "push_sweep"} \
         if skill == "reach" else \
-        {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": "wrist_search"}
+        {"approach": "cosine", "approach_from": "compare_tie_breaks", "wrist": True, "wrist_from": ["wrist_search"]}
     with pytest.raises((ConfigError, ValueError), match=message):
         build_plugin_manager().create("stage", "objects", {**base, **params})
 
@@ -42,7 +42,7 @@ def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_pat
     """An example a wrist sweep learned before examples kept the target's axis gets it from
     the sweep's records of its source trial; one that has it keeps its own."""
     from ppsframework.records import RecordLog
-    from ppsframework.plugins.stages.grasp import with_target_axes
+    from ppsframework.plugins.stages.common import with_target_axes
 
     log = RecordLog(tmp_path / "records" / "wrist_search.jsonl")
     for src, o in ((3, [0.0, -10.0, 8.0]), (3, [0.0, -10.0, 8.0]), (7, [-5.0, -12.0, -4.0])):
@@ -132,7 +132,7 @@ def test_the_skills_on_other_objects_add_generalisation_tables(tiny_run, tmp_pat
         "grasp_objects": {"type": "objects", "params": {"skill": "grasp",
             "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "trials": 2,
             "objects": ["one_block", "block_6cm"], "aperture_from": "aperture_sweep",
-            "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search", "fine_from": "fine_tune"}},
+            "approach_from": "compare_tie_breaks", "wrist_from": ["wrist_search"], "fine_from": "fine_tune"}},
         "reach_objects": {"type": "objects", "params": {"skill": "reach", "trials": 2, "objects": ["block_lying", "one_block"]}}})
     before = {p.name: p.read_bytes() for p in (d / "records").glob("*.jsonl")}
 
@@ -179,13 +179,13 @@ def test_practice_on_a_mix_of_objects_learns_examples_that_keep_the_targets_axis
     d = tmp_path / "run"
     policy = {"approach": "cosine", "preshape": True, "wrist": True, "offset": True, "objects": ["one_block", "block_lying"],
               "wrist_by_shape": 0.01, "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks",
-              "wrist_from": "wrist_search", "fine_from": "fine_tune"}
+              "wrist_from": ["wrist_search"], "fine_from": "fine_tune"}
     run = appended_to_tiny_run(tiny_run, d, {
         "practice_objects": {"type": "objects", "params": {"skill": "practice", **policy, "trials": 2, "values": 3,
-                                                                    "cosines": [-1.0, 0.0]}},
+                                                           "cosines": [-1.0, 0.0]}},
         "grasp_objects": {"type": "objects", "params": {"skill": "grasp", **policy, "trials": 1,
-                                                              "extra_examples_from": ["practice_objects"],
-                                                              "approach_by_shape_from": "practice_objects"}}})
+                                                        "wrist_from": ["wrist_search", "practice_objects"],
+                                                        "approach_by_shape_from": "practice_objects"}}})
     out = run()
     path = d / "records" / "practice_objects.jsonl"
     full = path.read_text()

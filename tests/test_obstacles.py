@@ -160,7 +160,7 @@ def test_among_blocks_the_records_hold_the_obstacles_and_a_rule_is_learned_and_u
         "grasp_among": {"type": "trials", "params": {"skill": "grasp",
             "approach": "cosine", "preshape": True, "wrist": True, "offset": True, "placements": "eval",
             "keep_learning": False, "avoid_obstacles": True, "obstacles_from": "learn_obstacles",
-            "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": "wrist_search",
+            "aperture_from": "aperture_sweep", "approach_from": "compare_tie_breaks", "wrist_from": ["wrist_search"],
             "fine_from": "fine_tune", **among}},
         "sweep": {"type": "sweep", "params": {"choice": "pace",
             "placements": "practice2", "values": [1.0, 0.5], "avoid_obstacles": True, "obstacles_from": "learn_obstacles",

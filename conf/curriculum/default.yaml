@@ -76,7 +76,7 @@ stages:
     params: {choice: approach, approach: cosine, preshape: true, trials: 40, tie_breaks: [longest_g]}
   wrist_search:
     type: sweep
-    params: {choice: wrist, from_stage: compare_tie_breaks, values: 17, examples_from: bumps}
+    params: {choice: wrist, values: 17, examples_from: bumps}
   grasp_wrist:
     type: trials
     params: {skill: grasp, approach: cosine, preshape: true, wrist: true, trials: 40}

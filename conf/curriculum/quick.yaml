@@ -59,7 +59,7 @@ stages:
     params: {choice: approach, approach: cosine, preshape: true, trials: 6, tie_breaks: [longest_g]}
   wrist_search:
     type: sweep
-    params: {choice: wrist, from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
+    params: {choice: wrist, values: 3, examples_from: bumps}
   grasp_wrist:
     type: trials
     params: {skill: grasp, approach: cosine, preshape: true, wrist: true, trials: 6}

@@ -46,13 +46,13 @@ stages:
     params: {choice: approach, approach: cosine, preshape: true, trials: 2, min_trials: 1, learned_trials_from: grasp_cosine}
   approach_babble:
     type: babble
-    params: {seeding: approach, nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5, graph_from: [babble, focused_babble]}
+    params: {seeding: approach, nodes: 20, tolerance: 1.0, steer_px: 8.0, sigma_fraction: 0.02, densify_factor: 1.5}
   compare_tie_breaks:
     type: sweep
     params: {choice: approach, approach: cosine, preshape: true, trials: 2, tie_breaks: [longest_g]}
   wrist_search:
     type: sweep
-    params: {choice: wrist, from_stage: compare_tie_breaks, values: 3, examples_from: bumps}
+    params: {choice: wrist, values: 3, examples_from: bumps}
   fine_tune:
     type: sweep
     params: {choice: fine_tune, from_stages: [grasp_cosine], wrist: true, trials: 2, offsets_v: [-0.25], offsets_u: [], offsets_d: []}

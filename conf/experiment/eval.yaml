@@ -8,4 +8,4 @@ curriculum:
   stages:
     grasp_eval:
       type: trials
-      params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
+      params: {skill: grasp, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}

@@ -174,9 +174,9 @@ class FocusedBabbleParams(BabbleParams):
     """σ_k of each step as a fraction of joint k's range."""
     region_from: str = stage_ref("observe_bumps")
     """The stage whose records show where blocks appear (their masks and depth ranges)."""
-    graph_from: list[str] = stage_ref(default_factory=lambda: ["babble"])
-    """The stages whose records hold the graph's nodes, in the order they added them (babble,
-    then any focused_babble before this stage)."""
+    graph_from: Optional[list[str]] = artifact_ref("graph", gather=True, records=True)
+    """The stages whose records hold the graph's nodes, in the order they added them (left out:
+    every earlier babble that added nodes)."""
     margin_px: int = 4
     """The region: every block mask seen there, grown by this many pixels ..."""
     depth_margin: float = 4.0
@@ -235,7 +235,7 @@ class FocusedBabbleStage(BabbleStage):
         sigma = p.sigma_fraction * info.ranges
         old = ctx.artifacts.graph
         region, depth = block_region(ctx, p.region_from, p.margin_px, p.depth_margin, shape)
-        base = [rec for stage in p.graph_from for rec in records_of(ctx, stage)]
+        base = [rec for stage in p.graph_from or [] for rec in records_of(ctx, stage)]
         graph = PPSGraph(info.n_joints, shape)
         qs, parents = [], []
         for rec in base:  # babble's chain: each node's parent is the one before it
@@ -244,7 +244,7 @@ class FocusedBabbleStage(BabbleStage):
             parents.append(int(rec.get("parent", len(parents) - 1)))
         n0 = len(base)
         if n0 != old.n_nodes:
-            raise RuntimeError(f"{ctx.name}: the records of {', '.join(p.graph_from)} hold {n0} nodes, "
+            raise RuntimeError(f"{ctx.name}: the records of {', '.join(p.graph_from or []) or 'no stage'} hold {n0} nodes, "
                                f"the graph {old.n_nodes}; graph_from must name every stage that added nodes")
         is_seed = self._seed_rule(ctx, region, depth)
         seeds = [i for i in range(n0) if old.has_view[i] and is_seed(old.c_palm[i], old.g[i])]
@@ -539,7 +539,10 @@ def make_babble(params: BabbleParams) -> BabbleStage:
 
 @hookimpl
 def pps_register_stages(registry) -> None:
-    registry.add("babble", make_babble, params=BabbleParams, variant=("seeding", "plain"), default=True)
-    registry.add("babble", make_focused_babble, params=FocusedBabbleParams, variant=("seeding", "focused"))
-    registry.add("babble", make_approach_babble, params=ApproachBabbleParams, variant=("seeding", "approach"))
+    registry.add("babble", make_babble, params=BabbleParams, variant=("seeding", "plain"), default=True,
+                 produces=("graph",))
+    registry.add("babble", make_focused_babble, params=FocusedBabbleParams, variant=("seeding", "focused"),
+                 produces=("graph",))
+    registry.add("babble", make_approach_babble, params=ApproachBabbleParams, variant=("seeding", "approach"),
+                 produces=("graph",))
     registry.add("babble", make_measure_jacobians, params=MeasureJacobiansParams, variant=("seeding", "jacobians"))

@@ -62,9 +62,57 @@ def learned_choices(ctx: StageContext, sources: dict[str, str]) -> dict:
 
 def learned_artifacts(ctx: StageContext, params) -> dict:
     """Every artifact a stage's params are wired to (their ``artifact_ref`` fields, in order), read
-    by :func:`learned_choices`: the one way a stage gathers what earlier stages learned."""
-    return learned_choices(ctx, {f.metadata["artifact"]: getattr(params, f.name) or ""
-                                 for f in dataclasses.fields(params) if f.metadata.get("artifact")})
+    by :func:`learned_choices`, a gathered one (``wrist_examples``) by :func:`wrist_examples`: the
+    one way a stage gathers what earlier stages learned."""
+    fields = [f for f in dataclasses.fields(params) if f.metadata.get("artifact") and not f.metadata.get("records")]
+    out = learned_choices(ctx, {f.metadata["artifact"]: getattr(params, f.name) or ""
+                                for f in fields if not f.metadata.get("gather")})
+    for f in fields:
+        if f.metadata.get("gather") and getattr(params, f.name):
+            out[f.metadata["artifact"]] = wrist_examples(ctx, getattr(params, f.name),
+                                                         axes=bool(getattr(params, "wrist_by_shape", 0)))
+    return out
+
+
+def with_target_axes(ctx: StageContext, stage: str, examples: list[dict]) -> list[dict]:
+    """``stage``'s wrist examples, each with the target's major axis o as the agent saw it on the
+    example's placement: an example that has none (a sweep learned before examples kept it) takes
+    it from the sweep's own records of its source trial."""
+    if all(e.get("o") is not None for e in examples):
+        return list(examples)
+    seen = {r["source_trial"]: r["target"]["o"] for r in records_of(ctx, stage)
+            if r.get("source_trial") is not None and r.get("target")}
+    return [e if e.get("o") is not None or e.get("source_trial") not in seen
+            else {**e, "o": seen[e["source_trial"]]} for e in examples]
+
+
+def wrist_examples(ctx: StageContext, stages: list[str], axes: bool = False) -> list[dict]:
+    """The wrist examples that finished ``stages`` give, in order (``wrist_from``): a wrist
+    sweep's (what it learned; with ``axes``, each with the target's axis, see
+    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise."""
+    out: list[dict] = []
+    for stage in stages:
+        swept = ctx.artifacts.learned(stage).get("wrist_examples")
+        if swept is not None:
+            out += with_target_axes(ctx, stage, swept) if axes else list(swept)
+            continue
+        for r in trials_of(ctx, stage):
+            out += new_example(r, ctx.agent.info.wrist_joint)
+    return out
+
+
+def new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
+    """A grasp as a new wrist example (the paper: new successes are new example grasps)."""
+    if not rec.observed.grasp:
+        return []
+    q = rec.plan.get("q_corrected")
+    if q is None:
+        return []
+    wrist = rec.plan.get("wrist", q[wrist_joint])
+    axis = (rec.target or {}).get("o")  # the target's major axis as seen (a choice by shape)
+    return [{"q": q, "wrist": float(wrist), **({"o": axis} if axis is not None else {})}]
+
+
 
 
 def services(ctx: StageContext, trial: int, learned: dict, watch: WatchParams,

@@ -99,11 +99,15 @@ class GraspParams:
     selection_from: Optional[str] = artifact_ref("selection")
     aperture_from: Optional[str] = artifact_ref("aperture")
     approach_from: Optional[str] = artifact_ref("approach")
-    wrist_from: Optional[str] = artifact_ref("wrist_examples", when="wrist")
-    extra_examples_from: list[str] = stage_ref(default_factory=list)
-    """(``grasp`` stages) Finished stages whose examples join ``wrist_from``'s: a grasp stage's
-    grasps (the agent's verdict; the paper: "any time new successes are achieved, they can be
-    treated as new example grasps"), a wrist sweep's examples."""
+    wrist_from: Optional[list[str]] = artifact_ref("wrist_examples", when="wrist", gather=True)
+    """(with ``wrist``) The stages whose wrist examples this one chooses its roll from, in order:
+    left out, every earlier stage that produces some (a wrist sweep, an object practice, a grasp
+    stage that shares its successes).  A wrist sweep gives what it learned, a grasp stage each
+    trial the agent judged a grasp."""
+    share_examples: bool = False
+    """(``trials`` grasps) Its successes (the agent's verdict) are wrist examples for the stages
+    after it (the paper: "any time new successes are achieved, they can be treated as new
+    example grasps"; beyond the paper across stages, as on practice placements)."""
     fine_from: Optional[str] = artifact_ref("fine_tune")
     n_blocks: int = bounded(1, ge=1)
     """(``grasp`` stages) Blocks placed per trial; the first is the target unless ``target``
@@ -145,13 +149,6 @@ class GraspParams:
     paper's "successes found later join the examples"), which makes the trials sequential.
     False freezes the policy (a test of what was learned), and the trials run in parallel."""
     watch: WatchParams = field(default_factory=WatchParams)
-
-
-def _learned(ctx: StageContext, p: GraspParams) -> dict:
-    learned = common.learned_artifacts(ctx, p)
-    if p.wrist_by_shape and learned.get("wrist_examples"):
-        learned["wrist_examples"] = with_target_axes(ctx, p.wrist_from, learned["wrist_examples"])
-    return learned
 
 
 def learned_aperture(p, learned) -> float:
@@ -317,8 +314,7 @@ class GraspStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        examples = list(learned.get("wrist_examples", [])) + extra_examples(ctx, p.extra_examples_from,
-                                                                             bool(p.wrist_by_shape))
+        examples = list(learned.get("wrist_examples", []))
         make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, max(p.trials, p.choose_from), p.n_blocks)
@@ -327,11 +323,11 @@ class GraspStage(Stage):
             places, chosen = thinnest_experience(ctx, places, p.trials, make, {**learned, "wrist_examples": examples}, p)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
-                examples += new_example(r, ctx.agent.info.wrist_joint)
+                examples += common.new_example(r, ctx.agent.info.wrist_joint)
         learned["wrist_examples"] = examples
         learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=learned_aperture(p, learned),
-                   after=(lambda rec: examples.extend(new_example(TrialRecord.from_json(rec),
+                   after=(lambda rec: examples.extend(common.new_example(TrialRecord.from_json(rec),
                                                                    ctx.agent.info.wrist_joint))) if learn else None)
         out = grasp_summary(ctx.records.records, method=make().name, placements=p.placements, **chosen)
         if p.n_blocks > 1:
@@ -421,10 +417,17 @@ def check_policy(params: GraspParams) -> None:
         raise ValueError("grasp gripper_length_from needs approach: cosine (it narrows the cosine's candidates)")
 
 
+def shares_nothing(params: GraspParams) -> None:
+    """Only a ``trials`` grasp stage shares its successes as wrist examples (``share_examples``)."""
+    if params.share_examples:
+        raise ValueError("share_examples = True; allowed: False (only a trials stage with skill: grasp "
+                         "shares its successes as wrist examples)")
+
+
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:
     """A grasp stage's params and the learned choices it grasps with: the stages its ``*_from``
     name, and the fine-tuned stop on the reflex unless the stage sets its own."""
-    learned = _learned(ctx, p)
+    learned = common.learned_artifacts(ctx, p)
     if "stop_on_reflex" in learned and p.stop_on_reflex is None:
         p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
     return p, learned
@@ -434,45 +437,6 @@ def grasp_params(p, **changes) -> GraspParams:
     """The GraspParams part of a stage's params (which may extend them), with changes."""
     names = {f.name for f in dataclasses.fields(GraspParams)}
     return GraspParams(**{**{k: v for k, v in p.__dict__.items() if k in names}, **changes})
-
-
-def with_target_axes(ctx: StageContext, stage: str, examples: list[dict]) -> list[dict]:
-    """``stage``'s wrist examples, each with the target's major axis o as the agent saw it on the
-    example's placement: an example that has none (a sweep learned before examples kept it) takes
-    it from the sweep's own records of its source trial."""
-    if all(e.get("o") is not None for e in examples):
-        return list(examples)
-    seen = {r["source_trial"]: r["target"]["o"] for r in common.records_of(ctx, stage)
-            if r.get("source_trial") is not None and r.get("target")}
-    return [e if e.get("o") is not None or e.get("source_trial") not in seen
-            else {**e, "o": seen[e["source_trial"]]} for e in examples]
-
-
-def extra_examples(ctx: StageContext, stages: list[str], axes: bool = False) -> list[dict]:
-    """The wrist examples that finished ``stages`` give (``extra_examples_from``): a wrist
-    sweep's (what it learned; with ``axes``, each with the target's axis, see
-    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise."""
-    out: list[dict] = []
-    for stage in stages:
-        swept = ctx.artifacts.learned(stage).get("wrist_examples")
-        if swept is not None:
-            out += with_target_axes(ctx, stage, swept) if axes else list(swept)
-            continue
-        for r in common.trials_of(ctx, stage):
-            out += new_example(r, ctx.agent.info.wrist_joint)
-    return out
-
-
-def new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
-    """A grasp as a new wrist example (the paper: new successes are new example grasps)."""
-    if not rec.observed.grasp:
-        return []
-    q = rec.plan.get("q_corrected")
-    if q is None:
-        return []
-    wrist = rec.plan.get("wrist", q[wrist_joint])
-    axis = (rec.target or {}).get("o")  # the target's major axis as seen (a choice by shape)
-    return [{"q": q, "wrist": float(wrist), **({"o": axis} if axis is not None else {})}]
 
 
 # ---------------------------------------------------------------------------- compare_approaches
@@ -540,15 +504,16 @@ class CompareApproachesStage(Stage):
 
     def __init__(self, params: CompareApproachesParams):
         super().__init__(params)
+        shares_nothing(params)
         bad = [t for t in params.tie_breaks if t not in TIE_BREAKS or t == "cosine"]
         if bad or len(set(params.tie_breaks)) != len(params.tie_breaks):
-            raise ValueError(f"compare_approaches tie_breaks = {params.tie_breaks}; allowed: distinct "
+            raise ValueError(f"tie_breaks = {params.tie_breaks}; allowed: distinct "
                              f"values of {', '.join(t for t in TIE_BREAKS if t != 'cosine')} "
                              "(cosine, the paper's, is always the first)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _learned(ctx, p)
+        learned = common.learned_artifacts(ctx, p)
         rule = learned["approach"]
         # a rule learned by an earlier comparison has no table: its value alone is tried
         table = ctx.artifacts.learned(p.approach_from).get("table", {}).get("g_f~o", {})
@@ -639,7 +604,9 @@ class CompareApproachesStage(Stage):
 # ---------------------------------------------------------------------------- wrist_search
 @dataclass
 class WristSearchParams(GraspParams):
-    from_stage: str = stage_ref("grasp_cosine")
+    from_stage: Optional[str] = artifact_ref("grasp_trials", records=True)
+    """The grasp stage whose trials are repeated over the sweep (left out: the latest earlier
+    ``trials`` grasp or approach sweep)."""
     values: int = 9
     """Wrist-roll values in the sweep, evenly over the last joint's range."""
     examples_from: str = "grasps"
@@ -656,15 +623,19 @@ class WristSearchStage(Stage):
 
     def __init__(self, params: WristSearchParams):
         super().__init__(params)
+        shares_nothing(params)
+        if not params.from_stage:
+            raise ValueError("from_stage is empty: no earlier stage made grasp trials to sweep; allowed: an "
+                             "earlier trials stage with skill: grasp, or a sweep with choice: approach")
         if params.examples_from not in ("grasps", "bumps", "failures"):
-            raise ValueError(f"wrist_search examples_from = {params.examples_from!r}; allowed: grasps, "
+            raise ValueError(f"examples_from = {params.examples_from!r}; allowed: grasps, "
                              "bumps, failures")
         if params.values < 2:
-            raise ValueError(f"wrist_search values = {params.values}; allowed: >= 2")
+            raise ValueError(f"values = {params.values}; allowed: >= 2")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = _learned(ctx, p)
+        learned = common.learned_artifacts(ctx, p)
         lim = ctx.agent.info.limits[ctx.agent.info.wrist_joint]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
@@ -766,9 +737,13 @@ class FineTuneStage(Stage):
     arm on the reflex (A/B on the training placements), (c) an aim-point offset in major-axis
     lengths by a coordinate search; the summary is the tuned policy on the training placements."""
 
+    def __init__(self, params: FineTuneParams):
+        super().__init__(params)
+        shares_nothing(params)
+
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        base = _learned(ctx, p)
+        base = common.learned_artifacts(ctx, p)
         succ = [r for s in p.from_stages for r in common.trials_of(ctx, s) if r.observed.grasp]
         lengths = [r.plan["centre_features"]["f_c"] for r in succ if "f_c" in r.plan.get("centre_features", {})]
         limit = float(max(lengths)) * 1.05 if lengths else None
@@ -869,10 +844,11 @@ def make_compare_approaches(params: CompareApproachesParams) -> CompareApproache
 def pps_register_stages(registry) -> None:
     registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
     registry.add("learn_cosine", make_cosine, params=LearnCosineParams, produces=("approach",))
-    registry.add("trials", make_grasp, params=GraspParams, variant=("skill", "grasp"))
+    registry.add("trials", make_grasp, params=GraspParams, variant=("skill", "grasp"),
+                 produces=("grasp_trials", "wrist_examples"), produces_when={"wrist_examples": "share_examples"})
     registry.add("sweep", make_sweep, params=ApertureSweepParams, produces=("aperture",),
                  variant=("choice", "aperture"))
-    registry.add("sweep", make_compare_approaches, params=CompareApproachesParams, produces=("approach",),
+    registry.add("sweep", make_compare_approaches, params=CompareApproachesParams, produces=("approach", "grasp_trials"),
                  variant=("choice", "approach"))
     registry.add("sweep", make_wrist, params=WristSearchParams, produces=("wrist_examples",),
                  variant=("choice", "wrist"))

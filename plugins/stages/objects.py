@@ -16,14 +16,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ppsframework.actions.trees import write_tree
-from ppsframework.config import artifact_ref, bounded, stage_ref
+from ppsframework.config import artifact_ref, bounded
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from ppsframework.plugins.stages import common
-from ppsframework.plugins.stages.grasp import (GraspParams, best_option, check_policy, extra_examples,
-                                               grasp_params, grasp_summary, grasp_tree_factory, learned_aperture,
-                                               learned_policy, new_example, sweep_rolls, wrist_example)
+from ppsframework.plugins.stages.grasp import (GraspParams, best_option, check_policy, grasp_params, grasp_summary,
+                                               grasp_tree_factory, learned_aperture, learned_policy, shares_nothing,
+                                               sweep_rolls, wrist_example)
 from ppsframework.plugins.stages.reach import ReachParams, reach_tree_factory, reach_learned, check_reach
 from ppsframework.plugins.stages.trials import outcome_counts, run_trials
 
@@ -99,6 +99,7 @@ class GraspObjectsStage(Stage):
     def __init__(self, params: GraspObjectsParams):
         super().__init__(params)
         check_policy(params)
+        shares_nothing(params)
         if params.keep_learning:
             raise ValueError("keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
@@ -109,8 +110,7 @@ class GraspObjectsStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        learned["wrist_examples"] = list(learned.get("wrist_examples", [])) + \
-            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
+        learned["wrist_examples"] = list(learned.get("wrist_examples", []))
         make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         for_each_object(ctx, self._scenes, self.params.trials, self.params.placements,
@@ -159,11 +159,14 @@ class PracticeObjectsParams(GraspObjectsParams):
     order of ``compare_approaches``; the learned rule's on ties) is then that object's approach,
     for its practice and, learned as ``approaches_by_shape``, for a later grasp's
     ``approach_by_shape_from``.  Empty: the learned rule's for every object."""
-    along_from: list[str] = stage_ref(default_factory=list)
-    """(with ``cosines``; beyond the paper) Finished stages whose grasps (the agent's verdict; a
-    sweep's repeats of one pose left out) give a gripper vector to approach along: the mean g_f
-    of their final nodes, as the agent saw them.  Approaching along it (the candidate whose g_f
-    reaches furthest along it) is then compared beside the cosines.  Empty: not compared."""
+    along: bool = False
+    """(with ``cosines``; beyond the paper) Compare beside the cosines approaching along the mean
+    gripper vector g_f of ``along_from``'s grasps (the agent's verdict; a sweep's repeats of one
+    pose left out) at their final nodes, as the agent saw them: the candidate whose g_f reaches
+    furthest along it."""
+    along_from: Optional[list[str]] = artifact_ref("object_grasps", when="along", gather=True, records=True)
+    """With ``along``: the stages whose grasps give the direction (left out: every earlier
+    practice on objects)."""
 
 
 class PracticeObjectsStage(GraspObjectsStage):
@@ -174,7 +177,7 @@ class PracticeObjectsStage(GraspObjectsStage):
     grasping it repeated over a sweep of the wrist roll, the centre of its longest successful
     run a new example.  With ``cosines``, each object's practice first compares those approaches
     and keeps the best for it.  Learns those new examples of every object (``wrist_examples``,
-    for a later stage's ``extra_examples_from``) and, with ``cosines``, each object's approach
+    for a later stage's ``wrist_from``) and, with ``cosines``, each object's approach
     with its mean o as seen (``approaches_by_shape``); its summary's ``generalisation`` table is
     the practice grasps', ``new_examples`` the examples each object gave."""
 
@@ -185,17 +188,19 @@ class PracticeObjectsStage(GraspObjectsStage):
         if params.choose_from:
             raise ValueError(f"choose_from = {params.choose_from}; allowed: 0 (each "
                              "object's practice grasps its stream's placements as they come)")
-        if params.along_from and not params.cosines:
-            raise ValueError(f"along_from = {params.along_from} needs cosines (approaching "
-                             "along is compared beside them); allowed: cosines set, or along_from empty")
+        if params.along and not params.cosines:
+            raise ValueError("along = True needs cosines (approaching along is compared beside them); "
+                             "allowed: cosines set, or along false")
+        if params.along and not params.along_from:
+            raise ValueError("along = True needs along_from: no earlier practice on objects grasped anything "
+                             "to approach along; allowed: an earlier objects stage with skill: practice")
         super().__init__(dataclasses.replace(params, keep_learning=False))
         self.params = params
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
         joint = ctx.agent.info.wrist_joint
-        examples = list(learned.get("wrist_examples", [])) + \
-            extra_examples(ctx, p.extra_examples_from, bool(p.wrist_by_shape))
+        examples = list(learned.get("wrist_examples", []))
         new: list[dict] = []
         per_object: dict[str, int] = {}
         lim = ctx.agent.info.limits[joint]
@@ -208,7 +213,7 @@ class PracticeObjectsStage(GraspObjectsStage):
         shapes: list[dict] = []
         chosen: dict[str, dict] = {}
         by_shape = list(learned.get("approaches_by_shape") or [])
-        along = approach_along(ctx, self.params.along_from) if self.params.along_from else None
+        along = approach_along(ctx, self.params.along_from) if self.params.along else None
         try:
             for name in self.params.objects:
                 scene = self._scenes[name]
@@ -242,10 +247,10 @@ class PracticeObjectsStage(GraspObjectsStage):
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
                 for r in done:
-                    new += new_example(r, joint)
+                    new += common.new_example(r, joint)
 
                 def learn(rec):
-                    new.extend(new_example(TrialRecord.from_json(rec), joint))
+                    new.extend(common.new_example(TrialRecord.from_json(rec), joint))
 
                 run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new}, p,
                            aperture=learned_aperture(p, learned), first=start, scene=scene,
@@ -293,7 +298,7 @@ def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
     recs = [r for s in stages for r in common.trials_of(ctx, s)]
     v = mean_gripper_vector(ctx.artifacts.graph, recs)
     if v is None:
-        raise LookupError(f"practice_objects along_from = {stages}: none of their trials grasped (the agent's "
+        raise LookupError(f"along_from = {stages}: none of their trials grasped (the agent's "
                           "verdict) at a node with a gripper vector; allowed: finished stages with such a grasp")
     return v
 
@@ -317,9 +322,10 @@ def mean_gripper_vector(graph, recs: list[TrialRecord]) -> list[float] | None:
 
 @dataclass
 class LearnGripperLengthParams:
-    from_stages: list[str] = stage_ref(default_factory=list)
+    from_stages: Optional[list[str]] = artifact_ref("object_grasps", gather=True, records=True)
     """Finished grasp stages whose grasps that bumped their target (the agent's verdict; a
-    sweep's repeats of one pose left out) are the evidence."""
+    sweep's repeats of one pose left out) are the evidence (left out: every earlier practice on
+    objects)."""
     max_rate: float = bounded(0.05, ge=0.0, le=1.0)
     """The shortest length kept: the longest L such that the grasps whose final node's gripper
     vector was seen shorter than L held at most this fraction of the time ..."""
@@ -366,7 +372,8 @@ class LearnGripperLengthStage(Stage):
     def __init__(self, params: LearnGripperLengthParams):
         super().__init__(params)
         if not params.from_stages:
-            raise ValueError("learn_gripper_length from_stages = []; allowed: one or more finished grasp stages")
+            raise ValueError("from_stages is empty; allowed: one or more finished grasp stages (left out: every "
+                             "earlier objects stage with skill: practice, and there is none)")
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -493,7 +500,8 @@ def make_reach_objects(params: ReachObjectsParams) -> ReachObjectsStage:
 def pps_register_stages(registry) -> None:
     registry.add("objects", make_reach_objects, params=ReachObjectsParams, variant=("skill", "reach"))
     registry.add("objects", make_grasp_objects, params=GraspObjectsParams, variant=("skill", "grasp"))
-    registry.add("objects", make_practice_objects, params=PracticeObjectsParams,
-                 produces=("wrist_examples", "approaches_by_shape"), variant=("skill", "practice"))
+    registry.add("objects", make_practice_objects, params=PracticeObjectsParams, variant=("skill", "practice"),
+                 produces=("wrist_examples", "approaches_by_shape", "object_grasps"),
+                 produces_when={"approaches_by_shape": "cosines"})
     registry.add("learn_gripper_length", make_learn_gripper_length, params=LearnGripperLengthParams,
                  produces=("min_gripper_length",))
