@@ -10,6 +10,14 @@ defaults:
 
 seed: 0
 
+# The seed's placement streams, which a stage's `placements` names: a stream is the placements
+# drawn from (seed, its number), so a name with a number of its own is a new stream of fresh
+# placements, none among another stream's.  train and test are the paper's 40 and 40; eval is
+# further unseen placements (never learned from); practice… are fresh placements the agent may
+# learn on after training.
+placements: {train: 1001, test: 1002, eval: 1003, practice: 1004, practice2: 1005, practice3: 1006,
+             practice4: 1007, practice5: 1008, practice6: 1009, practice7: 1010}
+
 hydra:
   run:
     dir: runs/${now:%Y-%m-%d_%H-%M-%S}

@@ -192,6 +192,8 @@ class ResumeConfig:
 @dataclass
 class Config:
     seed: int = 0
+    placements: dict[str, int] = field(default_factory=dict)
+    """The placement streams, {name: number} (conf/config.yaml)."""
     body: PluginChoice = field(default_factory=PluginChoice)
     perception: PluginChoice = field(default_factory=PluginChoice)
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -306,19 +308,21 @@ def stage_ref(default: Any = "", *, default_factory: Any = None):
     return field(default=default, metadata={"stage_ref": True})
 
 
-def artifact_ref(artifact: str, *, when: str = "", gather: bool = False, records: bool = False):
-    """A field naming the stage whose learned ``artifact`` (a type: ``approach``, ``aperture``,
-    ...) this stage uses.  Left out (None), the curriculum wires it: the latest earlier stage
-    whose type produces one (none if no earlier stage does; with ``when``, only while that
-    boolean field of the params is true).  "" is none; a stage's name, that stage (which must
-    produce one).  ``pps-run --validate`` prints the wiring.
+def placement_stream(default: str = "train"):
+    """A params field naming one of the run's placement streams (``placements`` in
+    conf/config.yaml); the curriculum checks the name before any work."""
+    return field(default=default, metadata={"stream": True})
 
-    With ``gather`` the artifact accumulates (``wrist_examples``): the field is a list, and left
-    out it is every earlier producer, in the curriculum's order; [] is none.  With ``records`` the
-    artifact is the producer's trial records (``grasp_trials``), which the stage reads itself;
-    any earlier stage may be named for it."""
-    return field(default=None, metadata={"stage_ref": True, "artifact": artifact, "when": when,
-                                         "gather": gather, "records": records})
+
+def check_streams(obj: Any, streams: dict, where: str) -> None:
+    """Every ``placement_stream`` field of the dataclass ``obj`` names one of ``streams``."""
+    if not dataclasses.is_dataclass(obj) or not streams:
+        return
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.metadata.get("stream") and value not in streams:
+            raise ConfigError(f"{where}.{f.name} = {value!r}; allowed: {', '.join(streams)} (the placement "
+                              "streams of conf/config.yaml's placements)")
 
 
 _RELATION = {"ge": (">=", lambda x, b: x >= b), "gt": (">", lambda x, b: x > b),
@@ -361,8 +365,9 @@ def stage_references(obj: Any) -> list[tuple[str, str]]:
                 at = f"{f.name}.{k}" if nested is value else f.name
                 out += [(f"{at}.{name}", v) for name, v in stage_references(item)]
         if f.metadata.get("stage_ref"):
-            if isinstance(value, dict):  # {what: stage}, e.g. the tree stage's learned_from
-                out += [(f"{f.name}.{k}", v) for k, v in value.items() if v]
+            if isinstance(value, dict):  # {what: stage or [stages]}, e.g. the tree stage's learned_from
+                out += [(f"{f.name}.{k}", one) for k, v in value.items()
+                        for one in (v if isinstance(v, (list, tuple)) else [v]) if one]
             else:
                 out += [(f.name, v) for v in (value if isinstance(value, (list, tuple)) else [value]) if v]
     return out

@@ -27,10 +27,10 @@ from typing import Any, Callable
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from ppsframework.artifacts import Artifacts, wire_artifacts, wiring_lines
 from ppsframework.body import AgentView, Body
-from ppsframework.config import ConfigError, stage_references, stage_specs
+from ppsframework.config import ConfigError, check_streams, stage_references, stage_specs
 from ppsframework.errors import UnknownPluginError
-from ppsframework.graph import PPSGraph
 from ppsframework.plugin_manager import Plugins
 from ppsframework.records import RecordLog, read_records, write_json_atomic
 from ppsframework.rundir import (  # noqa: F401  (ResumeMismatchError, RunDirectoryError: public here too)
@@ -73,41 +73,6 @@ class Experimenter:
             self._body.set_scene(want)
 
 
-class Artifacts:
-    """What stages hand to later stages: the graph file and the learned choices."""
-
-    def __init__(self, run_dir: Path):
-        self.run_dir = run_dir
-        self._graph: PPSGraph | None = None
-
-    @property
-    def graph_path(self) -> Path:
-        return self.run_dir / "graph.npz"
-
-    @property
-    def graph(self) -> PPSGraph:
-        if self._graph is None:
-            self._graph = PPSGraph.load(self.graph_path)
-            self._graph.swept_cache = self.run_dir / "cache" / "swept_tiles.npz"
-        return self._graph
-
-    def save_graph(self, graph: PPSGraph) -> None:
-        graph.save(self.graph_path)
-        self._graph = graph
-
-    def learned(self, stage: str) -> dict:
-        return self._checkpoint(stage, "what it learned").get("learned", {})
-
-    def summary(self, stage: str) -> dict:
-        return self._checkpoint(stage, "its summary").get("summary", {})
-
-    def _checkpoint(self, stage: str, what: str) -> dict:
-        path = checkpoint_path(self.run_dir, stage)
-        if not path.exists():
-            raise LookupError(f"stage {stage!r} has not finished in {self.run_dir}; {what} is not available")
-        return json.loads(path.read_text())
-
-
 @dataclass
 class StageContext:
     """Everything a stage may use.  ``agent`` is the senses boundary; ``world`` is the
@@ -130,6 +95,8 @@ class StageContext:
     parallel: Any = None
     """The run's ``parallel`` config (backend and address besides ``workers``)."""
     extra: dict = field(default_factory=dict)
+    streams: dict = field(default_factory=dict)
+    """The run's placement streams, {name: number} (``placements`` of the config)."""
 
     def rng(self, *key: int) -> np.random.Generator:
         """A generator determined by (seed, stage index, *key): the same trial gets the same
@@ -202,6 +169,10 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             scene_from_cfg(cfg.scene)
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"scene: {exc}") from None
+    streams = dict(cfg.get("placements") or {})
+    if len(set(streams.values())) != len(streams):
+        raise ConfigError(f"placements = {streams}: two streams share a number, so they would be the same "
+                          "placements; allowed: a distinct number for each name")
     if cfg.get("parallel") is not None:
         from ppsframework.config import ParallelConfig, validate_params
 
@@ -209,10 +180,10 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             validate_params(ParallelConfig, cfg.parallel, "parallel")
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-    return plan_stages(_stage_specs(cfg), plugins)
+    return plan_stages(_stage_specs(cfg), plugins, streams=dict(cfg.get("placements") or {}))
 
 
-def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
+def plan_stages(specs: list[dict], plugins: Plugins, streams: dict | None = None) -> list[PlannedStage]:
     """Each stage of ``specs`` (:func:`ppsframework.config.stage_specs`) created, its params
     validated and its artifacts wired (:func:`wire_artifacts`), every stage it names an earlier
     one; a :class:`ConfigError` names the stage, the field and what is allowed."""
@@ -230,6 +201,7 @@ def plan_stages(specs: list[dict], plugins: Plugins) -> list[PlannedStage]:
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"{where}: {exc}") from None
         try:
+            check_streams(params, streams or {}, "params")
             params, wiring = wire_artifacts(params, produced)
             stage = entry.obj(params)
         except (UnknownPluginError, ValueError, TypeError) as exc:
@@ -316,53 +288,6 @@ def retired_type_hint(name: str) -> str:
     return f"{name!r} is now type: {new} with params.{key}: {way}{moved}"
 
 
-def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]]) -> tuple[Any, dict]:
-    """``params`` with each ``artifact_ref`` field left out (None) set to the latest stage of
-    ``produced`` (the earlier stages, in order, with the artifact types each produces) that
-    produces its type, or "" when none does (or its ``when`` field is false); a stage named by
-    hand must produce the type.  Returns the params and the wiring (:attr:`PlannedStage.wiring`)."""
-    if not dataclasses.is_dataclass(params):
-        return params, {}
-    kinds = dict(produced)
-    changes, wiring = {}, {}
-    for f in dataclasses.fields(params):
-        artifact = f.metadata.get("artifact")
-        if not artifact:
-            continue
-        value = getattr(params, f.name)
-        producers = [name for name, types in produced if artifact in types]
-        gather = f.metadata.get("gather", False)
-        if value is None:
-            wanted = not f.metadata["when"] or bool(getattr(params, f.metadata["when"]))
-            if gather:
-                value = changes[f.name] = list(producers) if wanted else []
-            else:
-                value = changes[f.name] = producers[-1] if producers and wanted else ""
-            how = "wired"
-        else:
-            how = "named"
-            for one in ([] if f.metadata.get("records") else value if gather else [value]):
-                if one in kinds and kinds[one] and artifact not in kinds[one]:
-                    raise ValueError(f"params.{f.name} = {value!r}, which produces no {artifact} (it "
-                                     f"produces {', '.join(kinds[one])}); allowed: "
-                                     f"{', '.join(producers) or 'none: no earlier stage produces one'}")
-        if value:
-            wiring[f.name] = (artifact, " + ".join(value) if gather else value, how)
-    return (dataclasses.replace(params, **changes) if changes else params), wiring
-
-
-def wiring_lines(planned: list[PlannedStage]) -> list[str]:
-    """What each stage takes from which earlier stage: ``  grasp_wrist: approach <- compare_tie_breaks,
-    wrist_examples <- wrist_search (named)``; a stage named by hand is marked so."""
-    lines = ["wiring (artifact <- the stage it comes from; the latest earlier producer unless named):"]
-    for p in planned:
-        if p.wiring:
-            parts = [f"{art} <- {src}" + (" (named)" if how == "named" else "")
-                     for art, src, how in p.wiring.values()]
-            lines.append(f"  {p.name}: {', '.join(parts)}")
-    return lines if len(lines) > 1 else []
-
-
 def validate_run(cfg: DictConfig, run_dir: Path, plugins: Plugins) -> list[str]:
     """What ``pps-run --validate`` checks and says, writing nothing: the whole run as
     :func:`plan_run` checks it, and whether ``run_dir`` can be resumed with this configuration."""
@@ -445,7 +370,7 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
                            world.perception if body else None, plugins,
                            Experimenter(body, getattr(world, "scene", None)) if body else None, records, artifacts, show,
                            workers=int(cfg.get("parallel", {}).get("workers", 1)),
-                           parallel=cfg.get("parallel"))
+                           parallel=cfg.get("parallel"), streams=dict(cfg.get("placements") or {}))
         t0 = time.perf_counter()
         try:
             result = stage.run(ctx)

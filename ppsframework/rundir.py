@@ -227,11 +227,20 @@ def fingerprint(cfg: DictConfig) -> dict:
 #: Fields added to the configuration since runs were first recorded, with the value that means
 #: what their absence meant: a run directory recorded before them resumes (``check_resume``).
 ADDED_BLOCK_DEFAULTS = {"shape": "box", "yaw_deg": 0.0}
+#: Top-level config keys added since, with the value every run before them had: the placement
+#: streams were fixed in code until they were named in conf/config.yaml (issue 36).
+ADDED_CONFIG_DEFAULTS = {"placements": {"train": 1001, "test": 1002, "eval": 1003, "practice": 1004,
+                                        "practice2": 1005, "practice3": 1006, "practice4": 1007,
+                                        "practice5": 1008, "practice6": 1009, "practice7": 1010}}
 
 
 def _comparable(config: dict) -> dict:
-    """A fingerprint without the fields added since at their defaults (``ADDED_BLOCK_DEFAULTS``)."""
+    """A fingerprint without the fields added since at their defaults (``ADDED_BLOCK_DEFAULTS``,
+    ``ADDED_CONFIG_DEFAULTS``)."""
     c = json.loads(json.dumps(config))
+    for key, default in ADDED_CONFIG_DEFAULTS.items():
+        if key in c and c[key] == default:
+            del c[key]
     for block in ((c.get("scene") or {}).get("blocks") or []):
         for key, default in ADDED_BLOCK_DEFAULTS.items():
             if key in block and block[key] == default:
@@ -323,13 +332,13 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     if stages_to_run:
         _check_versions(started.get("versions"), installed_versions(plugins), run_dir,
                         allow_version_change, log)
-    if new_stages != old_stages and write:
+    if (new_stages != old_stages or fp != old) and write:
         changed = [s["name"] for k, s in enumerate(new_meant) if k >= len(old_meant) or old_meant[k] != s]
         if changed or len(new_stages) < len(old_stages):
             log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
         else:
-            log("resume: this configuration spells some stages otherwise, meaning the same; run.json "
-                "records the new spelling")
+            log("resume: this configuration spells some of the run's settings otherwise, meaning the same; "
+                "run.json records the new spelling")
         started["config"] = fp
         started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": _commit(),
                                                 "stages": changed, "overrides": list(overrides or [])})

@@ -484,7 +484,7 @@ def test_pps_report_rebuilds_from_records_and_graph(tiny_run, tmp_path):
 def test_artifacts_are_wired_to_the_latest_earlier_producer_unless_named():
     """An artifact_ref left out takes the latest earlier stage whose type produces that artifact
     (none when there is none, or while its ``when`` field is false); "" is none; a name is kept."""
-    from ppsframework.curriculum import wire_artifacts
+    from ppsframework.artifacts import wire_artifacts
     from ppsframework.plugins.stages.grasp import GraspParams
 
     produced = [("observe_bumps", ("bump_detector",)), ("learn_cosine", ("approach",)),
@@ -501,3 +501,46 @@ def test_artifacts_are_wired_to_the_latest_earlier_producer_unless_named():
                                          r"compare_approaches") as err:
         wire_artifacts(GraspParams(approach_from="wrist_search"), produced)
     assert "which produces no approach (it produces wrist_examples)" in str(err.value)
+
+
+
+def test_gathered_and_record_artifacts_and_everything_learned_are_wired():
+    """wrist_examples gathers every earlier producer in order; a wrist sweep takes the latest
+    grasp trials (records: any earlier stage may be named); the tree stage's learned_from left
+    out is every learned type from its latest producer, the gathered ones as lists."""
+    from ppsframework.artifacts import wire_artifacts
+    from ppsframework.plugins.stages.grasp import GraspParams, WristSearchParams
+    from ppsframework.plugins.stages.tree import TreeParams
+
+    produced = [("observe_bumps", ("bump_detector",)), ("grasp_cosine", ("grasp_trials",)),
+                ("wrist_search", ("wrist_examples",)), ("grasp_practice", ("grasp_trials", "wrist_examples")),
+                ("wrist_practice", ("wrist_examples",)), ("babble", ("graph",))]
+    params, wiring = wire_artifacts(GraspParams(wrist=True), produced)
+    assert params.wrist_from == ["wrist_search", "grasp_practice", "wrist_practice"]
+    assert wiring["wrist_from"] == ("wrist_examples", "wrist_search + grasp_practice + wrist_practice", "wired")
+    assert wire_artifacts(GraspParams(wrist=False), produced)[0].wrist_from == [], "wired only with wrist"
+    assert wire_artifacts(GraspParams(wrist=True, wrist_from=[]), produced)[0].wrist_from == [], "[] is none"
+    with pytest.raises(ValueError, match=r"^params\.wrist_from = \['wrist_search', 'babble'\]: 'babble' which produces "
+                                         r"no wrist_examples \(it produces graph\); allowed: wrist_search, grasp_practice"):
+        wire_artifacts(GraspParams(wrist=True, wrist_from=["wrist_search", "babble"]), produced)
+    assert wire_artifacts(WristSearchParams(), produced)[0].from_stage == "grasp_practice"
+    assert wire_artifacts(WristSearchParams(from_stage="observe_bumps"), produced)[0].from_stage == "observe_bumps"
+    params, wiring = wire_artifacts(TreeParams(tree="x.xml"), produced)
+    assert params.learned_from == {"bump_detector": "observe_bumps",
+                                   "wrist_examples": ["wrist_search", "grasp_practice", "wrist_practice"]}
+    assert wiring["learned_from.bump_detector"] == ("bump_detector", "observe_bumps", "wired")
+    named = wire_artifacts(TreeParams(tree="x.xml", learned_from={"bump_detector": "observe_bumps"}), produced)[0]
+    assert named.learned_from == {"bump_detector": "observe_bumps"}
+
+
+def test_a_retired_stage_type_is_read_as_its_way_and_named_in_errors():
+    from ppsframework.curriculum import as_current_type, plan_stages
+
+    old = {"name": "aperture_sweep", "type": "aperture_sweep", "params": {"apertures": [0.5], "trials": 2}}
+    assert as_current_type(old) == {"name": "aperture_sweep", "type": "sweep",
+                                    "params": {"choice": "aperture", "values": [0.5], "trials": 2}}
+    grasp = {"name": "g", "type": "grasp", "params": {"wrist_from": "wrist_search", "extra_examples_from": ["p"]}}
+    assert as_current_type(grasp)["params"] == {"skill": "grasp", "wrist_from": ["wrist_search", "p"]}
+    with pytest.raises(ConfigError, match=r"unknown stage 'aperture_sweep'.*\('aperture_sweep' is now type: sweep "
+                                          r"with params.choice: aperture, params.apertures is params.values\)"):
+        plan_stages([old], build_plugin_manager())

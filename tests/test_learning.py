@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ppsframework.curriculum import Artifacts, StageContext
+from ppsframework.artifacts import Artifacts
+from ppsframework.curriculum import StageContext
 from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import TwoClusters, best_curve, group_table, p_below_k, two_clusters
@@ -439,13 +440,21 @@ def test_placement_streams_are_fixed_per_seed_and_distinct():
 
     from ppsframework.plugins.stages.common import placements
 
-    ctx = SimpleNamespace(seed=3, world=_UniformTable())
+    from tests.conftest import compose
+
+    streams = dict(compose([]).placements)
+    ctx = SimpleNamespace(seed=3, world=_UniformTable(), streams=streams)
     train, test, extra = (placements(ctx, k, 40, 1) for k in ("train", "test", "eval"))
     assert placements(ctx, "eval", 120, 1)[:40] == extra, "a longer eval run starts with the same placements"
     assert not ({p.xy for p in extra} & ({p.xy for p in train} | {p.xy for p in test}))
-    assert placements(SimpleNamespace(seed=4, world=_UniformTable()), "test", 40, 1) != test
+    assert placements(SimpleNamespace(seed=4, world=_UniformTable(), streams=streams), "test", 40, 1) != test
     with pytest.raises(ValueError, match="placements 'valid'; allowed: train, test, eval"):
         placements(ctx, "valid", 40, 1)
+    # a stream named in config: its own number, placements none of the others have
+    more = SimpleNamespace(seed=3, world=_UniformTable(), streams={**streams, "round8": 2001})
+    eighth = placements(more, "round8", 40, 1)
+    assert not ({p.xy for p in eighth} & {p.xy for p in train + test + extra})
+    assert placements(more, "train", 40, 1) == train, "adding a stream moves no other"
 
 
 def test_approach_babble_rejects_a_negative_steer_by_name():
@@ -514,7 +523,7 @@ def test_wrist_examples_are_a_sweeps_examples_or_a_grasp_stages_successes(tmp_pa
     judged a grasp (its corrected pose and the roll it used), nothing from the rest; in order."""
     from types import SimpleNamespace
 
-    from ppsframework.plugins.stages.common import wrist_examples
+    from ppsframework.artifacts import wrist_examples
 
     (tmp_path / "checkpoints").mkdir()
     sweep = [{"q": [0.1] * 7, "wrist": 0.5}]
@@ -619,7 +628,7 @@ def test_learn_gripper_length_counts_the_grasps_that_reached_their_target(tmp_pa
     out; the learned length goes to a grasp through gripper_length_from."""
     from types import SimpleNamespace
 
-    from ppsframework.plugins.stages.common import learned_artifacts
+    from ppsframework.artifacts import learned_artifacts
     from ppsframework.plugins.stages.grasp import GraspParams
     from ppsframework.plugins.stages.objects import LearnGripperLengthParams, LearnGripperLengthStage
 

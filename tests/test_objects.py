@@ -42,7 +42,7 @@ def test_old_sweep_examples_take_the_target_axis_from_the_sweeps_records(tmp_pat
     """An example a wrist sweep learned before examples kept the target's axis gets it from
     the sweep's records of its source trial; one that has it keeps its own."""
     from ppsframework.records import RecordLog
-    from ppsframework.plugins.stages.common import with_target_axes
+    from ppsframework.artifacts import with_target_axes
 
     log = RecordLog(tmp_path / "records" / "wrist_search.jsonl")
     for src, o in ((3, [0.0, -10.0, 8.0]), (3, [0.0, -10.0, 8.0]), (7, [-5.0, -12.0, -4.0])):

@@ -247,3 +247,71 @@ def test_builtin_plugins_come_from_entry_points_with_their_distribution():
 def test_plugin_manager_uses_project_name():
     plugins = build_plugin_manager(entry_points=False)
     assert plugins.pm.project_name == hookspecs.PROJECT == "ppsframework"
+
+
+@dataclass
+class WiggleParams:
+    amplitude: float = 0.1
+
+
+@dataclass
+class OtherWiggleParams:
+    amplitude: float = 0.2
+
+
+class WigglePlugin:
+    """A plugin that adds a way of its own to a built-in stage type."""
+
+    @hookimpl
+    def pps_register_stages(self, registry):
+        registry.add("sweep", lambda params: ("wiggle", params.amplitude), params=WiggleParams,
+                     produces=("aperture",), variant=("choice", "wiggle"), doc="Wiggle the fingers.")
+
+
+def test_a_plugin_adds_a_way_to_a_built_in_type_and_the_key_picks_it():
+    plugins = build_plugin_manager([WigglePlugin()])
+    entry = plugins.get("stage", "sweep")
+    assert entry.key == "choice" and "wiggle" in entry.variants and "aperture" in entry.variants
+    assert entry.variants["wiggle"].plugin != entry.variants["aperture"].plugin
+    assert plugins.create("stage", "sweep", {"choice": "wiggle", "amplitude": 0.5}) == ("wiggle", 0.5)
+    assert entry.produces_for(WiggleParams()) == ("aperture",)
+    with pytest.raises(ConfigError, match=r"stage\.sweep\.params\.choice = 'wigle'; allowed: .*wiggle"):
+        plugins.create("stage", "sweep", {"choice": "wigle"})
+    with pytest.raises(ConfigError, match=r"stage\.sweep\.params\.choice is required; allowed: "):
+        plugins.create("stage", "sweep", {"amplitude": 0.5})
+    with pytest.raises(ConfigError, match=r"stage\.sweep\[choice=wiggle\]\.params: unknown key\(s\) values"):
+        plugins.create("stage", "sweep", {"choice": "wiggle", "values": [1]})
+    assert plugins.params_for("stage", "babble", {}).__class__.__name__ == "BabbleParams", "babble's default way"
+    listing = describe(plugins)
+    assert "  sweep                  choice: " in listing and "    choice=wiggle" in listing and "Wiggle the fingers." in listing
+
+
+def test_a_way_is_registered_once_with_its_own_params_and_one_key():
+    reg = Registry("stage")
+    reg.add("move", lambda params: 1, params=WiggleParams, variant=("how", "a"), default=True)
+    with pytest.raises(DuplicatePluginError, match=r"stage 'move' how 'a' is already registered"):
+        reg.add("move", lambda params: 2, params=OtherWiggleParams, variant=("how", "a"))
+    with pytest.raises(DuplicatePluginError, match=r"its variants are picked by 'how'"):
+        reg.add("move", lambda params: 2, params=OtherWiggleParams, variant=("way", "b"))
+    with pytest.raises(ValueError, match=r"its params WiggleParams are another variant's"):
+        reg.add("move", lambda params: 2, params=WiggleParams, variant=("how", "b"))
+    with pytest.raises(DuplicatePluginError, match=r"'a' is already its default how"):
+        reg.add("move", lambda params: 2, params=OtherWiggleParams, variant=("how", "b"), default=True)
+    with pytest.raises(DuplicatePluginError, match=r"it is a type of one way"):
+        reg.add("plain", lambda params: 1, params=WiggleParams)
+        reg.add("plain", lambda params: 2, params=OtherWiggleParams, variant=("how", "b"))
+    with pytest.raises(ValueError, match=r"produces_when 'speed': 'fast' must name an artifact it produces"):
+        reg.add("other", lambda params: 1, params=WiggleParams, produces=("aperture",), produces_when={"speed": "fast"})
+    with pytest.raises(ValueError, match=r"only a stage type has variants"):
+        Registry("body").add("b", lambda params, scene: 1, params=WiggleParams, variant=("how", "a"))
+
+
+def test_an_artifact_produced_while_a_field_is_true():
+    plugins = build_plugin_manager()
+    entry = plugins.get("stage", "trials")
+    grasp = plugins.params_for("stage", "trials", {"skill": "grasp"})
+    assert entry.produces_for(grasp) == ("grasp_trials",)
+    shared = plugins.params_for("stage", "trials", {"skill": "grasp", "share_examples": True})
+    assert entry.produces_for(shared) == ("grasp_trials", "wrist_examples")
+    with pytest.raises(ValueError, match=r"share_examples = True; allowed: False \(only a trials stage"):
+        plugins.create("stage", "sweep", {"choice": "wrist", "from_stage": "grasp_cosine", "share_examples": True})

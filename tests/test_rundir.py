@@ -54,6 +54,9 @@ def _records(run_dir):
     ("+curriculum.stages.grasp_methods.params.trails=3",
      r"curriculum stage 22 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
     ("body.name=baxterr", r"body: unknown body 'baxterr'; registered body names: baxter"),
+    ("curriculum.stages.reach_test.params.placements=tset",
+     r"stage 9 'reach_test' .*params\.placements = 'tset'; allowed: train, test, eval, practice, .*placement streams"),
+    ("placements.practice2=1004", r"placements = .*two streams share a number"),
 ])
 def test_bad_input_anywhere_in_the_run_is_named_before_anything_is_written(tmp_path, override, message):
     from tests.conftest import compose
@@ -144,6 +147,23 @@ def test_a_run_recorded_before_the_object_fields_resumes_and_a_changed_object_is
     cfg.scene.blocks[0].shape = "cylinder"
     cfg.scene.blocks[0].size = [0.04, 0.04, 0.10]
     with pytest.raises(ResumeMismatchError, match=r"differs in: scene"):
+        run_curriculum(cfg, tmp_path, _plugins(), FakeWorld, **QUIET)
+
+
+def test_a_run_recorded_before_the_placement_streams_were_configured_resumes(tmp_path):
+    """run.json of a run made while the streams were fixed in code has no ``placements``: it
+    resumes (the streams it had are today's), and run.json then records them, which the workers
+    read; other streams are another configuration."""
+    _run([_count("a")], tmp_path)
+    path = tmp_path / "run.json"
+    started = json.loads(path.read_text())
+    assert started["config"].pop("placements")["practice7"] == 1010
+    path.write_text(json.dumps(started))
+    run_curriculum(_cfg([_count("a")]), tmp_path, _plugins(), FakeWorld, **QUIET)
+    assert json.loads(path.read_text())["config"]["placements"]["train"] == 1001
+    cfg = _cfg([_count("a"), _count("b")])
+    cfg.placements.train = 1
+    with pytest.raises(ResumeMismatchError, match=r"differs in: placements"):
         run_curriculum(cfg, tmp_path, _plugins(), FakeWorld, **QUIET)
 
 

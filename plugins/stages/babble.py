@@ -7,9 +7,11 @@ joint-space motion to it (so every chain edge is safe by construction).  The arm
 percept's hand representation becomes the node.  Then the graph is densified with an edge between
 every pair of nodes closer than the mean chain-edge length, and the home node is chosen.
 
-Beyond the paper: ``focused_babble`` babbles more, in smaller steps, from the nodes whose palm is
-seen where blocks have appeared; ``measure_jacobians`` moves each joint a little at those nodes
-and keeps the palm's change per radian as the node's Jacobian.
+The ways of the ``babble`` type, by ``seeding``: ``plain`` (the paper's, above), and beyond the
+paper ``focused`` (more, in smaller steps, from the nodes whose palm is seen where blocks have
+appeared), ``approach`` (from the nodes that approach blocks as the learned rule says) and
+``jacobians`` (each joint moved a little at those nodes, the palm's change per radian kept as the
+node's Jacobian).
 """
 from __future__ import annotations
 
@@ -21,14 +23,14 @@ from typing import Optional
 
 import numpy as np
 
-from ppsframework.config import artifact_ref, bounded, stage_ref
+from ppsframework.artifacts import artifact_ref, records_of
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.graph import PPSGraph
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import decode_mask, decode_rep, encode_rep, floats
 from ppsframework.representation import HandRep
 from ppsframework.senses import SAFETY_REASONS
-from ppsframework.plugins.stages.common import records_of
 
 
 @dataclass

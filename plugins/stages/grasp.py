@@ -1,17 +1,16 @@
 """Stages of the paper's section "Learning a Reliable Grasp Action".
 
-palmar_monitoring  Palmar bumps and accidental grasps among the final reaches (no new trials)
-aperture_sweep     the final reaches at several apertures -> the aperture that maximises Palmar bumps
-learn_cosine       Palmar-bump rate by discretised cosine of every vector pair -> the approach rule
-compare_approaches (beyond the paper) the cosine grasp with each C(g_f, o) the reaches showed ->
-                   the value with the most grasps; with ``tie_breaks``, then each way of choosing
-                   among the candidates in the rule's band -> the one with the most grasps
-grasp              a grasp method on the training or test placements: the cosine approach with a
-                   pre-shape, optionally the wrist roll of the nearest past success and the
-                   fine-tuned choices
-wrist_search       for each successful grasp, a sweep of the wrist roll -> the centre of the longest
-                   successful range
-fine_tune          learns the final-motion limit, stop-on-reflex (A/B) and an aim-point offset
+palmar_monitoring       Palmar bumps and accidental grasps among the final reaches (no new trials)
+learn_cosine            Palmar-bump rate by discretised cosine of every vector pair -> the approach rule
+trials skill grasp      a grasp method on a placement set: the cosine approach with a pre-shape,
+                        optionally the wrist roll of the nearest past success and the fine-tuned choices
+sweep choice aperture   the final reaches at several apertures -> the aperture that maximises Palmar bumps
+sweep choice approach   (beyond the paper) the cosine grasp with each C(g_f, o) the reaches showed ->
+                        the value with the most grasps; with ``tie_breaks``, then each way of choosing
+                        among the candidates in the rule's band -> the one with the most grasps
+sweep choice wrist      for each successful grasp, a sweep of the wrist roll -> the centre of the
+                        longest successful range
+sweep choice fine_tune  learns the final-motion limit, stop-on-reflex (A/B) and an aim-point offset
 """
 from __future__ import annotations
 
@@ -27,8 +26,10 @@ import numpy as np
 from ppsframework.actions.behaviours import TIE_BREAKS, cosine
 from ppsframework.actions.services import WatchParams
 from ppsframework.actions.trees import create_grasp_tree, create_reach_tree, write_tree
-from ppsframework.config import artifact_ref, bounded, stage_ref
-from ppsframework.curriculum import Artifacts, Stage, StageContext
+from ppsframework.artifacts import artifact_ref
+from ppsframework.config import bounded, placement_stream, stage_ref
+from ppsframework.curriculum import Stage, StageContext
+from ppsframework import artifacts
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, floats, trial_records
 from ppsframework.plugins.stages import common
@@ -67,7 +68,7 @@ class PalmarMonitoringStage(Stage):
     needs_world = False
 
     def run(self, ctx: StageContext) -> dict:
-        recs = common.records_of(ctx, self.params.from_stage)
+        recs = artifacts.records_of(ctx, self.params.from_stage)
         return grasp_summary(recs, source=self.params.from_stage,
                              palmar_bumps_total=int(sum(r.observed.palmar_bump for r in trial_records(recs))))
 
@@ -86,7 +87,7 @@ class GraspParams:
     preshape: bool = True
     wrist: bool = False
     offset: bool = False
-    placements: str = "train"
+    placements: str = placement_stream("train")
     """train | test | eval (further unseen placements, beyond the paper; see common.placements)"""
     trials: int = bounded(40, ge=1)
     aperture: float = bounded(1.0, ge=0.0, le=1.0)
@@ -186,7 +187,7 @@ class ApertureSweepStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = common.learned_artifacts(ctx, p)
+        learned = artifacts.learned_artifacts(ctx, p)
         make = functools.partial(create_reach_tree, "nearest", True, p.retries)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, "train", p.trials, 1)
@@ -267,7 +268,7 @@ class LearnCosineStage(Stage):
         p = self.params
         graph = ctx.artifacts.graph
         aperture = ctx.artifacts.learned(p.aperture_from).get("aperture") if p.aperture_from else None
-        recs = [r for s in p.from_stages for r in common.trials_of(ctx, s)
+        recs = [r for s in p.from_stages for r in artifacts.trials_of(ctx, s)
                 if aperture is None or r.aperture == aperture]
         recs, repeats = distinct_trials(recs)
         rows = [(trial_vectors(graph, r), bool(r.observed.palmar_bump), r) for r in recs]
@@ -296,7 +297,7 @@ class LearnCosineStage(Stage):
     def report(self, run_dir, name, summary, records):
         from ppsframework.plugins.stages import grasp_figures
 
-        learned = Artifacts(run_dir).learned(name)
+        learned = artifacts.Artifacts(run_dir).learned(name)
         rel = grasp_figures.cosine_heatmap(run_dir, name, learned["table"])
         return [f"## {name}", "", f"Approach rule: C(g_f, o) ≈ {summary['rule_gf_o']}, "
                 f"C(g_f, m_pf) ≈ {summary['rule_gf_mpf']}; pre-shape length "
@@ -323,11 +324,11 @@ class GraspStage(Stage):
             places, chosen = thinnest_experience(ctx, places, p.trials, make, {**learned, "wrist_examples": examples}, p)
         if p.keep_learning:  # successes of this stage so far join the examples
             for r in trial_records(ctx.records.records):
-                examples += common.new_example(r, ctx.agent.info.wrist_joint)
+                examples += artifacts.new_example(r, ctx.agent.info.wrist_joint)
         learned["wrist_examples"] = examples
         learn = p.wrist and p.keep_learning
         run_trials(ctx, places, make, learned, p, aperture=learned_aperture(p, learned),
-                   after=(lambda rec: examples.extend(common.new_example(TrialRecord.from_json(rec),
+                   after=(lambda rec: examples.extend(artifacts.new_example(TrialRecord.from_json(rec),
                                                                    ctx.agent.info.wrist_joint))) if learn else None)
         out = grasp_summary(ctx.records.records, method=make().name, placements=p.placements, **chosen)
         if p.n_blocks > 1:
@@ -427,7 +428,7 @@ def shares_nothing(params: GraspParams) -> None:
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:
     """A grasp stage's params and the learned choices it grasps with: the stages its ``*_from``
     name, and the fine-tuned stop on the reflex unless the stage sets its own."""
-    learned = common.learned_artifacts(ctx, p)
+    learned = artifacts.learned_artifacts(ctx, p)
     if "stop_on_reflex" in learned and p.stop_on_reflex is None:
         p = grasp_params(p, stop_on_reflex=bool(learned["stop_on_reflex"]))
     return p, learned
@@ -513,7 +514,7 @@ class CompareApproachesStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = common.learned_artifacts(ctx, p)
+        learned = artifacts.learned_artifacts(ctx, p)
         rule = learned["approach"]
         # a rule learned by an earlier comparison has no table: its value alone is tried
         table = ctx.artifacts.learned(p.approach_from).get("table", {}).get("g_f~o", {})
@@ -572,7 +573,7 @@ class CompareApproachesStage(Stage):
         the ones this stage would run: one per placement in order (its first ones, when it made
         more), same aperture, same tree."""
         src = self.params.learned_trials_from
-        theirs = common.records_of(ctx, src)[:len(places)]
+        theirs = artifacts.records_of(ctx, src)[:len(places)]
         theirs_method = ctx.artifacts.summary(src).get("method")
         same = (len(theirs) == len(places) and theirs_method == method
                 and all(placement_of(r, places) is pl and r.aperture == aperture
@@ -585,7 +586,7 @@ class CompareApproachesStage(Stage):
             ctx.records.append({**theirs[j], "i": first + j, "g_f~o": value, "copied_from": src})
 
     def report(self, run_dir, name, summary, records):
-        learned = Artifacts(run_dir).learned(name)
+        learned = artifacts.Artifacts(run_dir).learned(name)
         row = "| {} | {grasp} | {palmar_bump} | {bump} | {miss} | {true_grasp} |"
         head = "| grasps | Palmar bumps without grasp | bumps | misses | held (ground truth) |"
         lines = [f"## {name}", "", f"The cosine grasp with each C(g_f, o) tried; the learned value "
@@ -635,11 +636,11 @@ class WristSearchStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        learned = common.learned_artifacts(ctx, p)
+        learned = artifacts.learned_artifacts(ctx, p)
         lim = ctx.agent.info.limits[ctx.agent.info.wrist_joint]
         values = np.linspace(lim[0], lim[1], p.values)
         key = "grasp" if p.examples_from == "grasps" else "bump_any"
-        sources = [r for r in common.trials_of(ctx, p.from_stage)
+        sources = [r for r in artifacts.trials_of(ctx, p.from_stage)
                    if getattr(r.observed, key) and r.plan.get("q_corrected") is not None
                    and made_with(r, learned.get("approach", {}))
                    and not (p.examples_from == "failures" and r.observed.grasp)]
@@ -743,8 +744,8 @@ class FineTuneStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        base = common.learned_artifacts(ctx, p)
-        succ = [r for s in p.from_stages for r in common.trials_of(ctx, s) if r.observed.grasp]
+        base = artifacts.learned_artifacts(ctx, p)
+        succ = [r for s in p.from_stages for r in artifacts.trials_of(ctx, s) if r.observed.grasp]
         lengths = [r.plan["centre_features"]["f_c"] for r in succ if "f_c" in r.plan.get("centre_features", {})]
         limit = float(max(lengths)) * 1.05 if lengths else None
         places = common.placements(ctx, "train", p.trials, 1)
@@ -790,7 +791,7 @@ class FineTuneStage(Stage):
     def report(self, run_dir, name, summary, records):
         from ppsframework.plugins.stages import grasp_figures
 
-        learned = Artifacts(run_dir).learned(name)
+        learned = artifacts.Artifacts(run_dir).learned(name)
         best = [k for k, c in enumerate(learned["configs"]) if c["stop_on_reflex"] == learned["stop_on_reflex"]
                 and c["offset"] == learned["target_offset"]][0]
         chosen = [r for r in records if r["config"] == best]

@@ -1,6 +1,6 @@
 """The learned skills on objects they were not learned on (issue 21, beyond the paper).
 
-``grasp_objects`` puts each of a list of scenes' objects (``conf/scene/<name>.yaml``, one object
+``objects`` with ``skill: grasp`` puts each of a list of scenes' objects (``conf/scene/<name>.yaml``, one object
 each) on the table in turn and runs the learned grasp on unseen placements, unchanged (nothing is
 learned from these trials).  Its summary's ``generalisation`` table gives, per object, the trials,
 the agent's bumps and grasps and the ground truth's, and whether the agent ever grasped it; the
@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ppsframework.actions.trees import write_tree
-from ppsframework.config import artifact_ref, bounded
+from ppsframework.artifacts import artifact_ref
+from ppsframework.config import bounded, placement_stream
 from ppsframework.curriculum import Stage, StageContext
+from ppsframework import artifacts
 from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from ppsframework.plugins.stages import common
@@ -86,7 +88,7 @@ class GraspObjectsParams(GraspParams):
     objects: list[str] = field(default_factory=lambda: list(OBJECTS))
     """Scenes of ``conf/scene/``, one object each: the objects, in this order.  ``one_block`` is
     the object the skills were learned on (4 x 4 x 10 cm, upright), as a reference row."""
-    placements: str = "eval"
+    placements: str = placement_stream("eval")
     """Unseen placements: the eval stream (never used for learning)."""
     trials: int = bounded(40, ge=1)
     """Trials per object."""
@@ -146,7 +148,7 @@ class GraspObjectsStage(Stage):
 
 @dataclass
 class PracticeObjectsParams(GraspObjectsParams):
-    placements: str = "practice"
+    placements: str = placement_stream("practice")
     """Fresh placements the agent may learn on (never the eval ones)."""
     trials: int = bounded(20, ge=1)
     """Practice grasps per object."""
@@ -247,10 +249,10 @@ class PracticeObjectsStage(GraspObjectsStage):
                 done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
                 for r in done:
-                    new += common.new_example(r, joint)
+                    new += artifacts.new_example(r, joint)
 
                 def learn(rec):
-                    new.extend(common.new_example(TrialRecord.from_json(rec), joint))
+                    new.extend(artifacts.new_example(TrialRecord.from_json(rec), joint))
 
                 run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new}, p,
                            aperture=learned_aperture(p, learned), first=start, scene=scene,
@@ -295,7 +297,7 @@ def _option_fields(key: str) -> dict:
 def approach_along(ctx: StageContext, stages: list[str]) -> list[float]:
     """``along_from``: the mean gripper vector of the grasps of ``stages``
     (:func:`mean_gripper_vector`)."""
-    recs = [r for s in stages for r in common.trials_of(ctx, s)]
+    recs = [r for s in stages for r in artifacts.trials_of(ctx, s)]
     v = mean_gripper_vector(ctx.artifacts.graph, recs)
     if v is None:
         raise LookupError(f"along_from = {stages}: none of their trials grasped (the agent's "
@@ -377,7 +379,7 @@ class LearnGripperLengthStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
-        recs = [r for s in p.from_stages for r in common.trials_of(ctx, s)]
+        recs = [r for s in p.from_stages for r in artifacts.trials_of(ctx, s)]
         lengths, held = gripper_lengths(ctx.artifacts.graph, recs)
         if not len(lengths):
             raise LookupError(f"learn_gripper_length: no grasp of {', '.join(p.from_stages)} bumped its target "
@@ -446,7 +448,7 @@ class ReachObjectsParams(ReachParams):
     push_from: Optional[str] = artifact_ref("push", when="push")
     objects: list[str] = field(default_factory=lambda: list(OBJECTS))
     """Scenes of ``conf/scene/``, one object each, as for ``grasp_objects``."""
-    placements: str = "eval"
+    placements: str = placement_stream("eval")
     """Unseen placements: the eval stream (never used for learning)."""
     trials: int = bounded(40, ge=1)
     """Trials per object."""

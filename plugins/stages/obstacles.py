@@ -20,9 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppsframework.actions.behaviours import hand_groups, swept_groups
-from ppsframework.config import artifact_ref, bounded, stage_ref
+from ppsframework.artifacts import artifact_ref
+from ppsframework.config import bounded, stage_ref
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.features import GROUP_NAMES
+from ppsframework import artifacts
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import group_table
 from ppsframework.records import decode_rep
@@ -91,9 +93,9 @@ class LearnObstaclesStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        detector = common.learned_artifacts(ctx, p)["bump_detector"]
+        detector = artifacts.learned_artifacts(ctx, p)["bump_detector"]
         groups, bumps, trials = [], [], 0
-        for rec in common.records_of(ctx, p.from_stage):
+        for rec in artifacts.records_of(ctx, p.from_stage):
             others = rec.get("obstacles") or []
             trials += bool(others)
             for o in others:

@@ -2,9 +2,11 @@
 
 observe_bumps        random trajectories among three blocks until the rare IOU cluster has 20
 learn_intersection   P(bump | group) for every intersection feature -> the candidate criterion
-reach                one reach method on the training (or test) placements; the method is the
-                     tree it builds (selection random | candidates | nearest, jacobian on/off)
+trials skill reach   one reach method on a placement set; the method is the tree it builds
+                     (selection random | candidates | nearest, jacobian on/off)
 learn_nearest        P(bump | f < k) for every centre feature -> the selection rule
+sweep choice push    (beyond the paper) the final reach at each push-through length -> the length
+sweep choice pace    (beyond the paper) the reach among obstacles at each pace -> the pace
 """
 from __future__ import annotations
 
@@ -17,9 +19,11 @@ import numpy as np
 
 from ppsframework.actions.services import WatchParams
 from ppsframework.actions.trees import create_explore_tree, create_reach_tree, run_tree, write_tree
-from ppsframework.config import artifact_ref, bounded, stage_ref
-from ppsframework.curriculum import Artifacts, Stage, StageContext
+from ppsframework.artifacts import artifact_ref
+from ppsframework.config import bounded, placement_stream, stage_ref
+from ppsframework.curriculum import Stage, StageContext
 from ppsframework.features import GROUP_NAMES, features_of_kind
+from ppsframework import artifacts
 from ppsframework.hookspecs import hookimpl
 from ppsframework.learning import CLUSTERINGS, group_table, p_below_k, prefer_first, tied_curves, two_clusters
 from ppsframework.records import decode_mask, encode_rep, jsonable, trial_records
@@ -153,8 +157,8 @@ class LearnIntersectionStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        detector = common.learned_artifacts(ctx, p)["bump_detector"]
-        records = common.records_of(ctx, p.from_stage)
+        detector = artifacts.learned_artifacts(ctx, p)["bump_detector"]
+        records = artifacts.records_of(ctx, p.from_stage)
         pred = graph.predecessors()
         feats = features_of_kind(ctx.plugins, "intersection")
         groups = {name: [] for name in feats}
@@ -187,7 +191,7 @@ class LearnIntersectionStage(Stage):
                 **({"tied": tied} if len(tied) > 1 else {}), "learned": learned}
 
     def report(self, run_dir, name, summary, records) -> list[str]:
-        learned = Artifacts(run_dir).learned(name)
+        learned = artifacts.Artifacts(run_dir).learned(name)
         lines = [f"## {name}: which intersections make a bump likely", "",
                  "P(bump | group) over the observe_bumps examples (bumps / examples). The paper: "
                  "p_f with mask and depth 64%, then depth only 14%, then any node 1%.", "",
@@ -219,7 +223,7 @@ class ReachParams:
     selection: str = "random"
     """random | candidates | nearest"""
     jacobian: bool = False
-    placements: str = "train"
+    placements: str = placement_stream("train")
     """train | test | eval (further unseen placements, beyond the paper)"""
     trials: int = bounded(40, ge=1)
     aperture: float = bounded(1.0, ge=0.0, le=1.0)
@@ -250,7 +254,7 @@ class ReachParams:
 
 def reach_learned(ctx: StageContext, p: ReachParams) -> dict:
     """What a reach uses of what earlier stages learned (a push only when it pushes)."""
-    learned = common.learned_artifacts(ctx, p)
+    learned = artifacts.learned_artifacts(ctx, p)
     if not p.push:
         learned.pop("push", None)
     return learned
@@ -400,7 +404,7 @@ class PushSweepStage(Stage):
 class SpeedSweepParams(ReachParams):
     selection: str = "nearest"
     jacobian: bool = True
-    placements: str = "practice2"
+    placements: str = placement_stream("practice2")
     values: list[float] = field(default_factory=lambda: [1.0, 0.7, 0.4])
     """The paces tried, fractions of the body's own (in (0, 1]); ties go to the first listed."""
 
@@ -500,7 +504,7 @@ class LearnNearestStage(Stage):
     def run(self, ctx: StageContext) -> dict:
         p = self.params
         graph = ctx.artifacts.graph
-        records = [r for r in common.trials_of(ctx, p.from_stage) if r.target]
+        records = [r for r in artifacts.trials_of(ctx, p.from_stage) if r.target]
         feats = features_of_kind(ctx.plugins, "centre")
         bumps = [r.observed.bump_any for r in records]
         values = {name: [] for name in feats}
@@ -528,7 +532,7 @@ class LearnNearestStage(Stage):
     def report(self, run_dir, name, summary, records) -> list[str]:
         from ppsframework.plugins.stages import reach_figures
 
-        learned = Artifacts(run_dir).learned(name)
+        learned = artifacts.Artifacts(run_dir).learned(name)
         rel = reach_figures.feature_curves(run_dir, name, learned["curves"])
         return [f"## {name}: which centre feature predicts a bump", "",
                 f"Learned selection rule: **{learned['selection']['rule']}** "

@@ -1,10 +1,10 @@
-"""``tree``: a skill composed as an XML file (BehaviorTree.CPP format, from the registered
-leaves), run on a placement set with no Python: ``{type: tree, params: {tree: skills/my.xml,
-arguments: {...}}}``.
+"""``trials`` with ``skill: tree``: a skill composed as an XML file (BehaviorTree.CPP format,
+from the registered leaves), run on a placement set with no Python: ``{type: trials, params:
+{skill: tree, tree: skills/my.xml, arguments: {...}}}``.
 
 Its trials run through :func:`ppsframework.plugins.stages.trials.run_trials` like the built-in reach and
 grasp stages' (records, resume, workers, ground truth for evaluation only); the learned choices
-its leaves need come from the finished stages named in ``learned_from`` ({choice: stage}).
+its leaves need come from ``learned_from`` (left out: everything learned before the stage).
 """
 from __future__ import annotations
 
@@ -16,11 +16,11 @@ from typing import Optional
 from ppsframework.actions.services import WatchParams
 from ppsframework.actions.tree_xml import load_tree
 from ppsframework.actions.trees import write_tree
-from ppsframework.config import bounded, stage_ref
+from ppsframework.artifacts import learned_choices, learned_ref
+from ppsframework.config import bounded, placement_stream
 from ppsframework.curriculum import Stage, StageContext
 from ppsframework.hookspecs import hookimpl
-from ppsframework.plugins.stages.common import PLACEMENT_STREAMS
-from ppsframework.plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
+from ppsframework.plugins.stages.trials import placements, run_trials, summarise_trials
 
 
 @dataclass
@@ -32,7 +32,7 @@ class TreeParams:
     arguments: dict = field(default_factory=dict)
     """The tree's arguments ({name: value}; its <TreeNodesModel> SubTree entry declares them,
     with their types and defaults)."""
-    placements: str = "train"
+    placements: str = placement_stream("train")
     """train | test | eval"""
     trials: int = bounded(40, ge=1)
     n_blocks: int = bounded(1, ge=1)
@@ -41,17 +41,15 @@ class TreeParams:
     """What a RetryIfOccluded-style Repeat may read as ``Services.max_retries``."""
     stop_on_reflex: Optional[bool] = None
     """Whether StopArmOnReflex(policy=learned) stops the arm (None: not learned, it carries on)."""
-    learned_from: dict = stage_ref(default_factory=lambda: {"bump_detector": "observe_bumps"})
-    """The learned choices the leaves use, each from the finished stage that learned it
-    (bump_detector, intersection, selection, approach, push, wrist_examples, target_offset,
-    final_motion_limit)."""
+    learned_from: Optional[dict] = learned_ref()
+    """The learned choices the leaves may use, {artifact type: the finished stage that learned it}
+    (a list of stages for ``wrist_examples``).  Left out: everything learned before this stage,
+    each type from its latest producer (pps-run --validate prints it)."""
     watch: WatchParams = field(default_factory=WatchParams)
 
     def __post_init__(self):
         if not self.tree:
             raise ValueError("tree stage: params.tree is required (the path of a BehaviorTree.CPP XML file)")
-        if self.placements not in PLACEMENT_STREAMS:
-            raise ValueError(f"tree stage placements = {self.placements!r}; allowed: {', '.join(PLACEMENT_STREAMS)}")
 
 
 def registered_leaves(plugins) -> dict[str, type]:
@@ -85,7 +83,7 @@ class TreeStage(Stage):
         saved.write_text(text)
         root = make()
         write_tree(root, ctx.run_dir / "trees", ctx.name)
-        learned = learned_choices(ctx, dict(p.learned_from))
+        learned = learned_choices(ctx, dict(p.learned_from or {}))
         run_trials(ctx, placements(ctx, p.placements, p.trials, p.n_blocks), make, learned, p)
         return {**summarise_trials(ctx.records.records), "tree": str(self.path), "method": root.name,
                 "placements": p.placements}

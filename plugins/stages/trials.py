@@ -24,7 +24,8 @@ from ppsframework.curriculum import StageContext
 from ppsframework.errors import WorkerLost, is_worker_lost
 from ppsframework.records import Observed, TrialRecord, Truth, encode_rep, jsonable, trial_records
 from ppsframework.plugins.stages import common
-from ppsframework.plugins.stages.common import learned_choices, placements  # noqa: F401  (the public API, with run_trials)
+from ppsframework.artifacts import learned_artifacts, learned_choices  # noqa: F401  (the public API, with run_trials)
+from ppsframework.plugins.stages.common import placements  # noqa: F401  (the public API, with run_trials)
 
 
 def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,
@@ -173,7 +174,8 @@ def _context(run_dir: str, name: str, index: int, seed: int):
     from omegaconf import OmegaConf
 
     from ppsframework.body import AgentView
-    from ppsframework.curriculum import Artifacts, Experimenter, StageContext
+    from ppsframework.artifacts import Artifacts
+    from ppsframework.curriculum import Experimenter, StageContext
     from ppsframework.world import build_world
 
     if _WORKER.get("run_dir") != run_dir:
@@ -182,7 +184,8 @@ def _context(run_dir: str, name: str, index: int, seed: int):
         cfg = OmegaConf.create(json.loads((Path(run_dir) / "run.json").read_text())["config"])
         world = build_world(cfg)
         _WORKER.clear()
-        _WORKER.update(run_dir=run_dir, world=world, artifacts=Artifacts(Path(run_dir)))
+        _WORKER.update(run_dir=run_dir, world=world, artifacts=Artifacts(Path(run_dir)),
+                       streams=dict(cfg.get("placements") or {}))
     # a stage may have grown the graph since this process last read it (approach_babble)
     stamp = _graph_stamp(Path(run_dir))
     if _WORKER.get("graph_stamp") != stamp:
@@ -191,7 +194,7 @@ def _context(run_dir: str, name: str, index: int, seed: int):
     body = world.body
     return StageContext(name, index, seed, Path(run_dir), AgentView(body), body.is_safe,
                         world.perception, world.plugins, Experimenter(body, world.scene), None,
-                        _WORKER["artifacts"])
+                        _WORKER["artifacts"], streams=_WORKER["streams"])
 
 
 def _graph_stamp(run_dir: Path):

@@ -15,7 +15,8 @@ from ppsframework.curriculum import Stage
 from ppsframework.features import FeatureFunction
 from ppsframework.hookspecs import hookimpl
 from ppsframework.plugins.stages.reach import ReachParams
-from ppsframework.plugins.stages.trials import learned_choices, placements, run_trials, summarise_trials
+from ppsframework.artifacts import learned_artifacts
+from ppsframework.plugins.stages.trials import placements, run_trials, summarise_trials
 
 
 class DepthGap(FeatureFunction):
@@ -71,9 +72,7 @@ class CarefulReach(Stage):
         from functools import partial
 
         p = self.params
-        learned = learned_choices(ctx, {"bump_detector": p.detector_from,
-                                        "intersection": p.intersection_from,
-                                        "selection": p.selection_from})
+        learned = learned_artifacts(ctx, p)  # what its *_from fields are wired to
         run_trials(ctx, placements(ctx, p.placements, p.trials, 1), partial(create_careful_reach, p.budget),
                    learned, p)
         return summarise_trials(ctx.records.records)
