@@ -3,7 +3,7 @@ in order and resumable from where the records end; in joblib worker processes wh
 more than one (each worker builds the run's world once and keeps it).  The reach and grasp
 stages all run their trials through :func:`run_trials`, and so may a third party's stage:
 
-    learned = learned_choices(ctx, {"bump_detector": "observe_bumps", ...})   # finished stages
+    learned = learned_artifacts(ctx, params)   # what the params' *_from fields are wired to
     run_trials(ctx, placements(ctx, "train", 40, 1), make_tree, learned, params)
 
 ``params`` gives ``aperture``, ``retries`` and ``watch`` (``ReachParams`` has them);
