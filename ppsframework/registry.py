@@ -38,7 +38,10 @@ class Entry:
     doc: str = ""
     produces: tuple[str, ...] = ()
     """(stages) The artifact types the stage learns, which later stages' ``artifact_ref`` fields
-    are wired to (:func:`ppsframework.config.artifact_ref`)."""
+    are wired to (:func:`ppsframework.artifacts.artifact_ref`)."""
+    produces_when: dict[str, str] = dataclasses.field(default_factory=dict)
+    """(stages) {artifact type: a params field}: a type produced only while that field is true (a
+    grasp stage's successes are ``wrist_examples`` with ``share_examples``)."""
     key: str = ""
     """(a stage type that does one thing several ways) The params field that picks the way:
     ``sweep``'s ``choice``, ``babble``'s ``seeding``; "" for a type of one way."""
@@ -56,21 +59,11 @@ class Entry:
         raise TypeError(f"{self.kind} {self.name!r}: {type(params).__name__} is the params of none of its "
                         f"variants ({', '.join(self.variants)})")
 
-    produces_when: dict[str, str] = dataclasses.field(default_factory=dict)
-    """(stages) {artifact type: a boolean params field}: a type produced only while that field is
-    true (a grasp stage's successes are ``wrist_examples`` with ``share_examples``)."""
-
     def produces_for(self, params: Any) -> tuple[str, ...]:
         """The artifact types a stage of this type with ``params`` produces (its variant's)."""
         way = self.variant_of(params)
         return tuple(a for a in way.produces if a not in way.produces_when
                      or bool(getattr(params, way.produces_when[a])))
-
-    def all_produces(self) -> tuple[str, ...]:
-        """Every artifact type some way of this type produces."""
-        if not self.key:
-            return self.produces
-        return tuple(dict.fromkeys(a for v in self.variants.values() for a in v.produces))
 
 
 class Registry:
