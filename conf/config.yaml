@@ -5,7 +5,7 @@ defaults:
   - perception: color
   - scene: three_blocks
   - curriculum: default
-  - experiment: null  # an override file of conf/experiment/ (experiment=eval, ...)
+  - experiment: null  # an override file of conf/experiment/ (experiment=practice, ...)
   - _self_
 
 seed: 0

@@ -154,7 +154,7 @@ def check_unseen_stages(runs: list[dict], stages: list[str]) -> None:
 
 def unseen_grasps(run: dict, stages: list[str] | None = None) -> dict:
     """A run's grasp trials on unseen placements, pooled over ``grasp_test`` (the test
-    placements) and ``grasp_eval`` (the eval placements, ``experiment=eval``), or over the named
+    placements) and ``grasp_eval`` (the 120 eval placements, the default curriculum's last grasp), or over the named
     ``stages`` (a policy's own, e.g. an experiment's practised grasp; see
     :func:`check_unseen_stages`): trials, the agent's grasps, ground truth's, and which stages
     they came from."""

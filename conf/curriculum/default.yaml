@@ -1,6 +1,8 @@
 # The default protocol: the paper's (paper.yaml) and, beyond the paper, push_sweep (the reach's
 # push-through), reach_test, compare_approaches, approach_babble and compare_tie_breaks (the
-# learned approach), with the wrist sweeps on the kept approach's trials.  Stages by name, run in
+# learned approach), with the wrist sweeps on the kept approach's trials, and grasp_eval (the
+# frozen grasp on 120 more unseen placements: with grasp_test, the unseen figure over 160 trials
+# that pps-seeds pools).  Stages by name, run in
 # the order written; each: a registered type, its params, and the paper's figures where it has them.
 stages:
   babble:
@@ -89,6 +91,9 @@ stages:
     type: trials
     params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 40}
     paper: {grasp: 19, grasp_rate: 0.475, true_grasp_rate: null}
+  grasp_eval:
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
   grasp_methods:
     type: compare
     params:
@@ -101,3 +106,4 @@ stages:
         - {stage: grasp_wrist, label: "+ wrist", paper: 0.5}
         - {stage: fine_tune, label: "fine-tuned", paper: 0.725}
         - {stage: grasp_test, label: "fine-tuned, test", paper: 0.475}
+        - {stage: grasp_eval, label: "fine-tuned, eval (beyond the paper)", paper: null}

@@ -69,6 +69,9 @@ stages:
   grasp_test:
     type: trials
     params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: test, keep_learning: false, trials: 6}
+  grasp_eval:
+    type: trials
+    params: {skill: grasp, approach: cosine, preshape: true, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 12}
   grasp_methods:
     type: compare
     params:
@@ -81,3 +84,4 @@ stages:
         - {stage: grasp_wrist, label: "+ wrist", paper: 0.5}
         - {stage: fine_tune, label: "fine-tuned", paper: 0.725}
         - {stage: grasp_test, label: "fine-tuned, test", paper: 0.475}
+        - {stage: grasp_eval, label: "fine-tuned, eval (beyond the paper)", paper: null}

@@ -1,6 +1,6 @@
 # @package _global_
-# Practice on fresh placements, after the default protocol (beyond the paper).  grasp_eval is
-# the frozen grasp before any practice, on the 120 eval placements.  Then four rounds, each on 80
+# Practice on fresh placements, after the default protocol (beyond the paper), whose grasp_eval
+# is the frozen grasp before any practice, on the 120 eval placements.  Then four rounds, each on 80
 # fresh placements of its own stream: the grasp keeps learning (each success joins the wrist
 # examples of every later stage: share_examples), and each practice trial that bumped the block
 # without grasping it is repeated over 17 wrist rolls (wrist_practiceN, examples_from: failures),
@@ -14,9 +14,6 @@
 #   pps-run experiment=practice                      (or on a finished default run: hydra.run.dir=<the run>)
 curriculum:
   stages:
-    grasp_eval:
-      type: trials
-      params: {skill: grasp, wrist: true, offset: true, placements: eval, keep_learning: false, trials: 120}
     grasp_practice:
       type: trials
       params: {skill: grasp, wrist: true, offset: true, placements: practice, trials: 80, share_examples: true}
