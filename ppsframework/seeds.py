@@ -202,6 +202,120 @@ def unseen_table(runs: list[dict], stages: list[str] | None = None) -> list[str]
     return lines + [""]
 
 
+#: The headline rows (the paper's Reach and Grasp figures and the default's beyond them): a label,
+#: and the stages whose trials it pools with the counts of the agent's verdict and of ground truth.
+HEADLINE = (
+    ("reach (1): random node, bump at the final node", ("reach_random",), "observed_bump_final", "true_bump"),
+    ("reach (2): random candidate", ("reach_candidates",), "observed_bump_final", "true_bump"),
+    ("reach (3): nearest candidate", ("reach_nearest",), "observed_bump_final", "true_bump"),
+    ("reach (4): local Jacobian", ("reach_jacobian",), "observed_bump_final", "true_bump"),
+    ("reach (5): + push-through, training placements", ("push_sweep",), "observed_bump_final", "true_bump"),
+    ("reach (5): + push-through, unseen placements", ("reach_test",), "observed_bump_final", "true_bump"),
+    ("grasp: cosine approach", ("grasp_cosine",), "grasp", "true_grasp"),
+    ("grasp: + wrist", ("grasp_wrist",), "grasp", "true_grasp"),
+    ("grasp: fine-tuned, training placements", ("fine_tune",), "grasp", "true_grasp"),
+    ("grasp: fine-tuned, unseen placements", ("grasp_test", "grasp_eval"), "grasp", "true_grasp"),
+)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}".rstrip("0").rstrip(".") + "%"
+
+
+def headline_table(runs: list[dict]) -> list[str]:
+    """The headline figures (:data:`HEADLINE`) per seed, pooled over the seeds with the 95% Wilson
+    interval of the pooled trials, the spread of the seeds, and the paper's: the agent's verdict,
+    ground truth in brackets.  The README's results table."""
+    from ppsframework.learning import wilson_interval
+
+    paper = {spec["name"]: value for spec in runs[0]["specs"]
+             for key, value in (spec.get("paper") or {}).items()
+             if key in ("reliability_final", "grasp_rate") and value is not None}
+    head = " | ".join(f"seed {r['seed']}" for r in runs)
+    lines = [f"| method | paper | {head} | pooled (95% interval) | spread |",
+             "|---|---|" + "---|" * len(runs) + "---|---|"]
+    for label, stages, seen, true in HEADLINE:
+        counts = [_counts(r, stages, seen, true) for r in runs]
+        done = [c for c in counts if c]
+        if not done:
+            continue
+        n, k, t = (sum(c[i] for c in done) for i in range(3))
+        lo, hi = wilson_interval(k, n)
+        rates = [c[1] / c[0] for c in done]
+        theirs = next((paper[s] for s in stages if s in paper), None)
+        cells = " | ".join(f"{_pct(c[1] / c[0])} ({_pct(c[2] / c[0])})" if c else "–" for c in counts)
+        lines.append(f"| {label} | {_pct(theirs) if theirs is not None else '–'} | {cells} | "
+                     f"{_pct(k / n)} ({_pct(t / n)}) [{lo:.0%}–{hi:.0%}] of {n} | "
+                     f"{_pct(min(rates))}–{_pct(max(rates))} |")
+    return lines
+
+
+def _counts(run: dict, stages: tuple[str, ...], seen: str, true: str) -> tuple[int, int, int] | None:
+    """(trials, the agent's count, ground truth's) over ``stages`` of ``run``; None where it has none."""
+    got = [run["stages"][n] for n in stages
+           if isinstance(run["stages"].get(n), dict) and run["stages"][n].get("trials") and seen in run["stages"][n]]
+    if not got:
+        return None
+    return tuple(sum(int(g.get(k, 0)) for g in got) for k in ("trials", seen, true))
+
+
+#: What the agent itself counted on the way to its grasp, stage by stage (no ground truth): a
+#: label, the stage, the summary key, and whether more is better (a shortfall there is named).
+OWN_TERMS = (
+    ("Palmar bumps among the final reaches", "palmar_monitoring", "palmar_bumps_total", True),
+    ("accidental grasps among them", "palmar_monitoring", "grasp", True),
+    ("Palmar bumps the cosine table learned from", "learn_cosine", "palmar_bumps", True),
+    ("grasps of the cosine approach (of 40)", "grasp_cosine", "grasp", True),
+    ("grasps of the compared approaches (of 40)", "compare_approaches", "grasp", True),
+    ("grasps of the kept approach and choice (of 40)", "compare_tie_breaks", "grasp", True),
+    ("C(g_f, o) kept", "compare_tie_breaks", "rule_gf_o", False),
+    ("wrist examples found", "wrist_search", "examples", True),
+    ("grasps with the wrist (of 40)", "grasp_wrist", "grasp", True),
+    ("final-motion limit learned (px)", "fine_tune", "final_motion_limit", False),
+    ("grasps, fine-tuned (of 40)", "fine_tune", "grasp", True),
+    ("grasps on the test placements (of 40)", "grasp_test", "grasp", True),
+    ("grasps on the eval placements (of 120)", "grasp_eval", "grasp", True),
+)
+
+
+def own_terms_table(runs: list[dict]) -> list[str]:
+    """Each seed's own counts on the way to its grasp (:data:`OWN_TERMS`; the agent's verdicts,
+    never ground truth), and for each seed the count where it falls furthest below the seeds'
+    median: where a weak seed loses, in the agent's terms."""
+    rows = []
+    for label, stage, key, more in OWN_TERMS:
+        values = [(r["stages"].get(stage) or {}).get(key) for r in runs]
+        if any(v is not None for v in values):
+            rows.append((label, values, more))
+    if not rows or len(runs) < 2:
+        return []
+    head = " | ".join(f"seed {r['seed']}" for r in runs)
+    lines = ["## Where each seed stands, in the agent's own terms", "",
+             "What the agent counted, stage by stage (its verdicts; no ground truth).", "",
+             f"| count | {head} | median |", "|---|" + "---|" * len(runs) + "---|"]
+    for label, values, _more in rows:
+        got = [float(v) for v in values if _number(v)]
+        med = _cell("", float(np.median(got))) if got else "–"
+        lines.append(f"| {label} | {' | '.join('–' if v is None else _cell('', v) for v in values)} | {med} |")
+    lines.append("")
+    for k, r in enumerate(runs):
+        worst = None
+        for label, values, more in rows:
+            got = [float(v) for v in values if _number(v)]
+            v = values[k]
+            if not more or not _number(v) or not got or np.median(got) <= 0:
+                continue
+            ratio = float(v) / float(np.median(got))
+            if ratio < 1 and (worst is None or ratio < worst[0]):
+                worst = (ratio, label, v, float(np.median(got)))
+        if worst:
+            lines.append(f"- seed {r['seed']}: furthest below the median at {worst[1]}: "
+                         f"{_cell('', worst[2])} against {_cell('', worst[3])}.")
+        else:
+            lines.append(f"- seed {r['seed']}: at or above the median everywhere.")
+    return lines + [""]
+
+
 def generalisation_tables(runs: list[dict]) -> list[str]:
     """Every stage with a ``generalisation`` table (``grasp_objects``, ``practice_objects``,
     ``reach_objects``), pooled over the runs per object: trials, bumped (ground truth, and the
@@ -304,7 +418,10 @@ def write_seeds_report(run_dirs: list[Path], out_dir: Path, unseen: list[str] | 
     lines = ["# ppsframework: runs side by side", "", made, "",
              *[f"- seed {r['seed']}: `{r['dir']}` ({provenance(r)}"
                + (f"; renderer {r['renderer']}" if len(renderers) > 1 else "") + ")" for r in runs], "",
-             *table(runs, rows), "", *unseen_table(runs, unseen),
+             "## Headline figures", "", "The agent's verdict, ground truth in brackets; pooled over the "
+             "seeds' trials, with the 95% Wilson interval of the agent's.", "", *headline_table(runs), "",
+             "## Every figure the paper gives", "", *table(runs, rows), "", *unseen_table(runs, unseen),
+             *own_terms_table(runs),
              *generalisation_tables(runs), *obstacle_table(runs)]
     if fig is not None:
         lines += ["![rates per seed](figures/seeds.png)", ""]

@@ -249,3 +249,35 @@ def test_seeds_report_names_its_command_renderer_and_dates_once(tmp_path):
                                                   "renderer": "swiftshader"}))
     text = write_seeds_report(runs, tmp_path).read_text()
     assert "renderers differ, named per run" in text and "; renderer swiftshader)" in text
+
+
+def test_the_headline_table_pools_each_method_over_the_seeds_with_its_interval_and_spread(tmp_path):
+    """One row per headline method: each seed's agent verdict (ground truth in brackets), the
+    pooled rate over every seed's trials with its 95% interval, the spread, and the paper's;
+    the unseen row pools grasp_test and grasp_eval."""
+    def stages(reach, test, eval_):
+        return {"reach_jacobian": {"trials": 40, "observed_bump_final": reach, "true_bump": reach - 1},
+                "grasp_test": {"placements": "test", "trials": 40, "grasp": test, "true_grasp": test},
+                "grasp_eval": {"placements": "eval", "trials": 120, "grasp": eval_, "true_grasp": eval_}}
+    a = _fake_run(tmp_path / "seed=0", 0, stages(40, 30, 90))
+    b = _fake_run(tmp_path / "seed=1", 1, stages(30, 10, 50))
+    text = write_seeds_report([a, b], tmp_path).read_text()
+    assert "| reach (4): local Jacobian | 100% | 100% (97.5%) | 75% (72.5%) | 87.5% (85%) [78%–93%] of 80 | " \
+           "75%–100% |" in text
+    # seed 0: 120 of 160; seed 1: 60 of 160; pooled 180 of 320 = 56.25%
+    assert "| grasp: fine-tuned, unseen placements | 47.5% | 75% (75%) | 37.5% (37.5%) | 56.2% (56.2%) " \
+           "[51%–62%] of 320 | 37.5%–75% |" in text
+    assert "reach (1)" not in text.split("## Every figure")[0], "a method no run has is left out"
+
+
+def test_the_agents_own_terms_name_where_a_seed_falls_furthest_below_the_median(tmp_path):
+    def stages(palmar, examples, test):
+        return {"palmar_monitoring": {"palmar_bumps_total": palmar, "grasp": 1},
+                "wrist_search": {"examples": examples}, "grasp_test": {"grasp": test, "trials": 40}}
+    runs = [_fake_run(tmp_path / f"seed={k}", k, stages(*v))
+            for k, v in enumerate([(6, 30, 30), (5, 34, 28), (6, 4, 12)])]
+    text = write_seeds_report(runs, tmp_path).read_text()
+    assert "| wrist examples found | 30 | 34 | 4 | 30 |" in text
+    assert "- seed 2: furthest below the median at wrist examples found: 4 against 30." in text
+    assert "- seed 0: at or above the median everywhere." in text
+    assert "true" not in text.split("in the agent's own terms")[1].split("- seed")[0], "no ground truth"
