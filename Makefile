@@ -36,4 +36,4 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_world.py
 	$(VENV)/bin/python benchmarks/bench_graph.py
 	$(VENV)/bin/python benchmarks/bench_protocol.py
-	@echo 'given a finished run: $(VENV)/bin/python benchmarks/bench_trial.py RUN_DIR [STAGE]; benchmarks/bench_workers.py RUN_DIR [STAGE] --workers 1,2,4'
+	@echo 'given a finished run: $(VENV)/bin/python benchmarks/bench_run.py RUN_DIR (where its time went, beside the floor); benchmarks/bench_trial.py RUN_DIR [STAGE]; benchmarks/bench_workers.py RUN_DIR [STAGE] --workers 1,2,4'

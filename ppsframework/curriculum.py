@@ -359,8 +359,11 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
         if ckpt.exists():
             summary["stages"][name] = json.loads(ckpt.read_text())["summary"]
             continue
+        built = 0.0
         if world is None and stage.needs_world:
+            t_build = time.perf_counter()
             world = make_world()
+            built = time.perf_counter() - t_build  # its cost (the first picture's compile) is this stage's
         records = RecordLog(records_path(run_dir, name), log=lambda m, n=name: log(f"[{n}] {m}"))
         if len(records):
             log(f"[{name}] resuming after {len(records)} finished records")
@@ -372,23 +375,40 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
                            workers=int(cfg.get("parallel", {}).get("workers", 1)),
                            parallel=cfg.get("parallel"), streams=dict(cfg.get("placements") or {}))
         t0 = time.perf_counter()
+        before = {} if built else dict(getattr(body, "cost", {}))
         try:
             result = stage.run(ctx)
         finally:
             records.close()
         result = dict(result)
         learned = result.pop("learned", {})
-        result.setdefault("seconds", round(time.perf_counter() - t0, 2))
+        wall = time.perf_counter() - t0
+        result.setdefault("seconds", round(wall, 2))
         if learned:
             result["learned"] = learned
         write_json_atomic(ckpt, {"stage": name, "type": step.type, "summary": result, "learned": learned,
-                                 "files": checkpoint_claims(run_dir, name, len(records))})
+                                 "files": checkpoint_claims(run_dir, name, len(records)),
+                                 "cost": stage_cost(wall, before, getattr(body, "cost", {}), ctx.workers,
+                                                    ctx.extra.get("worker_cost", {}), built)})
         summary["stages"][name] = result
         write_json_atomic(summary_path, summary)
         log(f"[{name}] done: " + ", ".join(f"{k}={v}" for k, v in result.items()
                                            if not isinstance(v, (dict, list))))
     write_json_atomic(summary_path, summary)
     return summary
+
+
+def stage_cost(wall: float, before: dict, after: dict, workers: int, worker_cost: dict,
+               built: float = 0.0) -> dict:
+    """What a stage's work cost (``cost`` of its checkpoint, for benchmarks/bench_run.py): its
+    wall seconds and workers, the seconds the run's world took to build before it (``built_s``,
+    in the stage that needed it first), and the body's counts and seconds in the run's process
+    (``main``) and in its worker processes (``workers_cost``).  Timings only: nothing the agent
+    learns."""
+    main = {k: v - before.get(k, 0) for k, v in after.items() if v - before.get(k, 0)}
+    return {"wall_s": round(wall, 3), "workers": int(workers), "built_s": round(built, 3),
+            "main": {k: round(v, 4) for k, v in main.items()},
+            "workers_cost": {k: round(v, 4) for k, v in worker_cost.items() if v}}
 
 
 def stage_reports(run_dir: Path, cfg_stages: list[dict], plugins: Plugins) -> list[str]:

@@ -544,3 +544,20 @@ def test_a_retired_stage_type_is_read_as_its_way_and_named_in_errors():
     with pytest.raises(ConfigError, match=r"unknown stage 'aperture_sweep'.*\('aperture_sweep' is now type: sweep "
                                           r"with params.choice: aperture, params.apertures is params.values\)"):
         plan_stages([old], build_plugin_manager())
+
+
+@pytest.mark.slow
+def test_each_checkpoint_says_what_its_stage_cost_and_the_benchmark_reads_it(tiny_run):
+    """A stage's checkpoint holds its wall time and the body's counts and seconds, in the run's
+    process and in its workers (timings only; the records are the same with or without them);
+    benchmarks/bench_run.py prints them beside the floor."""
+    babble = json.loads((tiny_run / "checkpoints" / "babble.json").read_text())["cost"]
+    assert babble["built_s"] > 0 and babble["main"]["processes"] == 1 and babble["main"]["frames_rendered"] > 0
+    assert babble["workers_cost"] == {}, "babbling runs in the run's own process"
+    test = json.loads((tiny_run / "checkpoints" / "grasp_test.json").read_text())["cost"]
+    assert test["workers"] == 2 and test["workers_cost"]["frames_rendered"] > 0
+    assert test["workers_cost"]["physics_steps"] > 0 and test["built_s"] == 0.0
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_run.py"), str(tiny_run)],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "hit rate" in out.stdout and "pipeline compile: " in out.stdout and "times its floor" in out.stdout

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import collections
 import math
+import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -208,6 +209,10 @@ class SapienArmBody(Body):
         import sapien
 
         self.p = params
+        self.cost = collections.Counter()
+        """What this body's work cost so far in this process (for benchmarks/bench_run.py): frames
+        rendered and given again from the picture cache, seconds rendering, physics steps and
+        their seconds, the first picture's seconds (pipeline compilation)."""
         self.scene_cfg = scene_cfg or SceneConfig()
         # the params' declared ranges (``bounded``), for params built directly rather than by
         # the config (which checks them before any work); __post_init__ made the other checks
@@ -286,7 +291,7 @@ class SapienArmBody(Body):
                                        _link_boxes(self._check_links, self._arm_link_names, lay), ref)
 
         self.reset_arm(rest, aperture=1.0)
-        self.sim.step()
+        self._step()
 
     def _still_joint_targets(self) -> dict[str, float]:
         """Targets of the robot's joints that are neither the arm's nor the fingers' (they hold
@@ -309,7 +314,10 @@ class SapienArmBody(Body):
         for link in moving:
             body_of(link).visibility = 0.0
         self.scene.update_render()
-        self.camera.take_picture()
+        t0 = time.perf_counter()
+        self.camera.take_picture()  # a new process's first picture: its pipelines are compiled now
+        self.cost["processes"] += 1
+        self.cost["first_frame_s"] += time.perf_counter() - t0
         seen = set(np.unique(self._segmentation()).tolist())
         for link in moving:
             body_of(link).visibility = 1.0
@@ -553,8 +561,10 @@ class SapienArmBody(Body):
         if key in views:
             views.move_to_end(key)
             rgb, disparity = _unpack_picture(views[key], self.p.height, self.p.width)
+            self.cost["frames_reused"] += 1
         else:
             self.renders += 1
+            t0 = time.perf_counter()
             self._sync_view()
             self.scene.update_render()
             self.camera.take_picture()
@@ -569,10 +579,19 @@ class SapienArmBody(Body):
                 views[key] = _pack_picture(rgb, disparity)
                 while len(views) > self.p.picture_cache:
                     views.popitem(last=False)
+            self.cost["frames_rendered"] += 1
+            self.cost["render_s"] += time.perf_counter() - t0
         return Senses(self._arm_q(), self._aperture(), rgb, disparity, self.beam_broken())
 
     #: Pictures rendered (not given again from the picture cache) by this body so far.
     renders = 0
+
+    def _step(self) -> None:
+        """One physics step of the simulated scene, counted and timed (``cost``)."""
+        t0 = time.perf_counter()
+        self.sim.step()
+        self.cost["physics_steps"] += 1
+        self.cost["physics_s"] += time.perf_counter() - t0
 
     def forget_pictures(self) -> None:
         """Empty the picture cache: the next percept is rendered (for timing a render)."""
@@ -649,14 +668,14 @@ class SapienArmBody(Body):
         self._set_arm_velocity_targets((goal - start) / (n * p.timestep))
         for s in range(1, n + 1):
             self._set_arm_targets(start + (goal - start) * (s / n))
-            self.sim.step()
+            self._step()
             if armed() and self.beam_broken():
                 yield
         self._set_arm_velocity_targets(np.zeros(len(self.layout.arm)))
         for _ in range(p.max_settle_steps):
             if np.max(np.abs(self._arm_q() - goal)) < p.settle_tol:
                 break
-            self.sim.step()
+            self._step()
             if armed() and self.beam_broken():
                 yield
 
@@ -732,7 +751,7 @@ class SapienArmBody(Body):
         self._set_arm_velocity_targets(np.zeros(len(self.layout.arm)))
         self._set_arm_targets(self._arm_q())
         for _ in range(self.p.finger_close_steps):
-            self.sim.step()
+            self._step()
 
     # ------------------------------------------------------------------ safety (body's FK)
     def is_safe(self, q: np.ndarray) -> SafetyVerdict:
@@ -837,7 +856,7 @@ class SapienArmBody(Body):
             else:
                 blk.set_pose(sapien.Pose([x, y, z]))
         for _ in range(10):
-            self.sim.step()
+            self._step()
         self._placed_pose = {k: (self._sim_blocks[k].pose.p.copy(), self._sim_blocks[k].pose.q.copy())
                              for k in range(len(xy))}
 

@@ -13,7 +13,9 @@ ground truth (``truth``), for evaluation only.
 """
 from __future__ import annotations
 
+import collections
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -203,7 +205,26 @@ def _graph_stamp(run_dir: Path):
 
 
 def _call(run_dir, name, index, seed, fn, args):
-    return fn(_context(run_dir, name, index, seed), *args)
+    """``fn``'s result in this worker, with the worker's process id and what its body's work has
+    cost in it so far (``cost``), which :func:`parallel_calls` takes off again."""
+    result = fn(_context(run_dir, name, index, seed), *args)
+    return result, os.getpid(), dict(getattr(_WORKER["world"].body, "cost", {}))
+
+
+#: The cost each worker process had reported when last heard from (a worker lives on across
+#: stages): what a stage's workers did is the difference.
+_WORKER_COST: dict[int, dict] = {}
+
+
+def _taking_off_cost(results, ctx: StageContext):
+    """The results of :func:`_call`, each without its cost, which is added to the stage's
+    ``ctx.extra["worker_cost"]`` (the work of its worker processes)."""
+    total = ctx.extra.setdefault("worker_cost", collections.Counter())
+    for result, pid, cost in results:
+        before = _WORKER_COST.get(pid, {})
+        total.update({k: v - before.get(k, 0) for k, v in cost.items()})
+        _WORKER_COST[pid] = cost
+        yield result
 
 
 def parallel_calls(ctx: StageContext, fn, arg_lists):
@@ -217,8 +238,9 @@ def parallel_calls(ctx: StageContext, fn, arg_lists):
     calls = [delayed(_call)(*args, fn, tuple(a)) for a in arg_lists]
     with parallel_config(backend=cluster_backend(backend, address, ctx.workers)):
         if backend != "ray":
-            return _naming_lost_workers(Parallel(n_jobs=ctx.workers, return_as="generator")(calls), ctx, backend)
-    return _naming_lost_workers(_in_batches(calls, ctx.workers, backend), ctx, backend)
+            return _taking_off_cost(_naming_lost_workers(
+                Parallel(n_jobs=ctx.workers, return_as="generator")(calls), ctx, backend), ctx)
+    return _taking_off_cost(_naming_lost_workers(_in_batches(calls, ctx.workers, backend), ctx, backend), ctx)
 
 
 def _naming_lost_workers(results, ctx: StageContext, backend: str):
