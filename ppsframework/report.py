@@ -59,6 +59,7 @@ def add_paper_numbers(cfg) -> None:
     the stage of the same name and type in paper.yaml or another file, so a run made before a
     curriculum file gained or lost a stage keeps its paper column."""
     from ppsframework.config import conf_dir, stage_specs
+    from ppsframework.curriculum import as_current_type
 
     mine = stage_specs(cfg.curriculum)
     names = [s["name"] for s in mine]
@@ -75,7 +76,7 @@ def add_paper_numbers(cfg) -> None:
     for k, spec in enumerate(mine):
         theirs = exact[k]["paper"] if exact is not None else None
         entry = held[k] if isinstance(held, ListConfig) else held[spec["name"]]
-        entry["paper"] = theirs or by_stage.get((spec["name"], spec["type"])) or {}
+        entry["paper"] = theirs or by_stage.get((spec["name"], as_current_type(spec)["type"])) or {}
 
 
 def headline(summary: dict, specs: list[dict]) -> list[str]:

@@ -64,6 +64,7 @@ def test_a_run_from_an_older_curriculum_keeps_the_papers_numbers(tmp_path):
     stages = run["config"]["curriculum"]["stages"]
     del stages["compare_approaches"]
     stages["mine"] = {"type": "trials", "params": {"skill": "grasp"}}
+    stages["reach_jacobian"] = {"type": "reach", "params": {"selection": "nearest", "jacobian": True}}  # a type since retired
     (a / "run.json").write_text(json.dumps(run))
     text = write_seeds_report([a], tmp_path / "out").read_text()
     assert "| reach_jacobian | reliability_final | 90.0% | 90.0% | 90.0% – 90.0% | 100.0% |" in text
