@@ -86,7 +86,6 @@ def learned_ref():
                                          "gather": False, "records": False})
 
 
-
 def wire_artifacts(params: Any, produced: list[tuple[str, tuple[str, ...]]]) -> tuple[Any, dict]:
     """``params`` with each ``artifact_ref`` field left out (None) set to the latest stage of
     ``produced`` (the earlier stages, in order, with the artifact types each produces) that
@@ -193,22 +192,21 @@ class Artifacts:
         return json.loads(path.read_text())
 
 
-
 #: The keys of a stage's ``learned`` dict an artifact type is read from, where they are not the
 #: type itself (``fine_tune``: the choices the fine-tuning learned, each only where it learned one).
 ARTIFACT_KEYS = {"fine_tune": ("final_motion_limit", "target_offset", "stop_on_reflex")}
 
 
-def learned_choices(ctx, sources: dict[str, Any]) -> dict:
+def learned_choices(ctx, sources: dict[str, Any], axes: bool = False) -> dict:
     """The artifacts finished stages learned: ``sources`` {artifact type: stage}, "" none (a list
-    of stages for a gathered type: :func:`wrist_examples`); the bump detector as a
-    :class:`~ppsframework.learning.TwoClusters`."""
+    of stages for a gathered type: :func:`wrist_examples`, with ``axes`` as it says); the bump
+    detector as a :class:`~ppsframework.learning.TwoClusters`."""
     out = {}
     for key, stage in sources.items():
         if not stage:
             continue
         if isinstance(stage, (list, tuple)):
-            out[key] = wrist_examples(ctx, list(stage))
+            out[key] = wrist_examples(ctx, list(stage), axes)
             continue
         data = ctx.artifacts.learned(stage)
         if key in ARTIFACT_KEYS:
@@ -224,16 +222,13 @@ def learned_choices(ctx, sources: dict[str, Any]) -> dict:
 
 def learned_artifacts(ctx, params) -> dict:
     """Every artifact a stage's params are wired to (their ``artifact_ref`` fields, in order), read
-    by :func:`learned_choices`, a gathered one (``wrist_examples``) by :func:`wrist_examples`: the
-    one way a stage gathers what earlier stages learned."""
-    fields = [f for f in dataclasses.fields(params) if f.metadata.get("artifact") and not f.metadata.get("records")]
-    out = learned_choices(ctx, {f.metadata["artifact"]: getattr(params, f.name) or ""
-                                for f in fields if not f.metadata.get("gather")})
-    for f in fields:
-        if f.metadata.get("gather") and getattr(params, f.name):
-            out[f.metadata["artifact"]] = wrist_examples(ctx, getattr(params, f.name),
-                                                         axes=bool(getattr(params, "wrist_by_shape", 0)))
-    return out
+    by :func:`learned_choices` (a gathered one, ``wrist_examples``, with each target's axis where
+    the params weigh it: ``wrist_by_shape``): the one way a stage gathers what earlier stages
+    learned."""
+    return learned_choices(ctx, {f.metadata["artifact"]: getattr(params, f.name) or ""
+                                 for f in dataclasses.fields(params)
+                                 if f.metadata.get("artifact") and not f.metadata.get("records")},
+                           axes=bool(getattr(params, "wrist_by_shape", 0)))
 
 
 def with_target_axes(ctx, stage: str, examples: list[dict]) -> list[dict]:

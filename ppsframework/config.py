@@ -246,10 +246,6 @@ class Variants:
         given = f"= {name!r}" if self.key in values else "is required"
         raise ConfigError(f"{where}.params.{self.key} {given}; allowed: {', '.join(self.options)}")
 
-    def name_of(self, params: Any) -> str:
-        """The way whose dataclass ``params`` is an instance of."""
-        return next(n for n, cls in self.options.items() if type(params) is cls)
-
 
 def validate_params(schema: "type | Variants | None", values: Any, where: str) -> Any:
     """Return an instance of ``schema`` built from ``values``; errors name ``where.field``.

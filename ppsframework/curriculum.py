@@ -180,7 +180,7 @@ def plan_run(cfg: DictConfig, plugins: Plugins) -> list[PlannedStage]:
             validate_params(ParallelConfig, cfg.parallel, "parallel")
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-    return plan_stages(_stage_specs(cfg), plugins, streams=dict(cfg.get("placements") or {}))
+    return plan_stages(_stage_specs(cfg), plugins, streams=streams)
 
 
 def plan_stages(specs: list[dict], plugins: Plugins, streams: dict | None = None) -> list[PlannedStage]:
@@ -201,7 +201,7 @@ def plan_stages(specs: list[dict], plugins: Plugins, streams: dict | None = None
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"{where}: {exc}") from None
         try:
-            check_streams(params, streams or {}, "params")
+            check_streams(params, streams, "params")
             params, wiring = wire_artifacts(params, produced)
             stage = entry.obj(params)
         except (UnknownPluginError, ValueError, TypeError) as exc:
@@ -271,9 +271,8 @@ def as_current_type(spec: dict) -> dict:
         first = params.get("wrist_from")
         extra = list(params.pop("extra_examples_from", None) or [])
         params["wrist_from"] = None if first is None and not extra else ([first] if first else []) + extra
-        spec = {**spec, "params": params}
     if spec["type"] not in RETIRED_TYPES:
-        return {**spec, "params": params} if params != dict(spec.get("params") or {}) else spec
+        return {**spec, "params": params}
     new, key, way, renamed = RETIRED_TYPES[spec["type"]]
     params = {renamed.get(k, k): v for k, v in params.items()}
     return {**spec, "type": new, "params": {key: way, **params}}

@@ -313,5 +313,5 @@ def test_an_artifact_produced_while_a_field_is_true():
     assert entry.produces_for(grasp) == ("grasp_trials",)
     shared = plugins.params_for("stage", "trials", {"skill": "grasp", "share_examples": True})
     assert entry.produces_for(shared) == ("grasp_trials", "wrist_examples")
-    with pytest.raises(ValueError, match=r"share_examples = True; allowed: False \(only a trials stage"):
+    with pytest.raises(ValueError, match=r"stage\.sweep\[choice=wrist\]\.params: unknown key\(s\) share_examples"):
         plugins.create("stage", "sweep", {"choice": "wrist", "from_stage": "grasp_cosine", "share_examples": True})

@@ -105,10 +105,6 @@ class GraspParams:
     left out, every earlier stage that produces some (a wrist sweep, an object practice, a grasp
     stage that shares its successes).  A wrist sweep gives what it learned, a grasp stage each
     trial the agent judged a grasp."""
-    share_examples: bool = False
-    """(``trials`` grasps) Its successes (the agent's verdict) are wrist examples for the stages
-    after it (the paper: "any time new successes are achieved, they can be treated as new
-    example grasps"; beyond the paper across stages, as on practice placements)."""
     fine_from: Optional[str] = artifact_ref("fine_tune")
     n_blocks: int = bounded(1, ge=1)
     """(``grasp`` stages) Blocks placed per trial; the first is the target unless ``target``
@@ -150,6 +146,17 @@ class GraspParams:
     paper's "successes found later join the examples"), which makes the trials sequential.
     False freezes the policy (a test of what was learned), and the trials run in parallel."""
     watch: WatchParams = field(default_factory=WatchParams)
+
+
+@dataclass
+class GraspTrialsParams(GraspParams):
+    """A ``trials`` stage with ``skill: grasp``: the grasp policy, and whether what it grasps is
+    handed on."""
+
+    share_examples: bool = False
+    """Its successes (the agent's verdict) are wrist examples for the stages after it (the
+    paper: "any time new successes are achieved, they can be treated as new example grasps";
+    beyond the paper across stages, as on practice placements)."""
 
 
 def learned_aperture(p, learned) -> float:
@@ -309,7 +316,7 @@ class LearnCosineStage(Stage):
 class GraspStage(Stage):
     """A grasp method on the training or test placements."""
 
-    def __init__(self, params: GraspParams):
+    def __init__(self, params: GraspTrialsParams):
         super().__init__(params)
         check_policy(params)
 
@@ -418,13 +425,6 @@ def check_policy(params: GraspParams) -> None:
         raise ValueError("grasp gripper_length_from needs approach: cosine (it narrows the cosine's candidates)")
 
 
-def shares_nothing(params: GraspParams) -> None:
-    """Only a ``trials`` grasp stage shares its successes as wrist examples (``share_examples``)."""
-    if params.share_examples:
-        raise ValueError("share_examples = True; allowed: False (only a trials stage with skill: grasp "
-                         "shares its successes as wrist examples)")
-
-
 def learned_policy(ctx: StageContext, p: GraspParams) -> tuple[GraspParams, dict]:
     """A grasp stage's params and the learned choices it grasps with: the stages its ``*_from``
     name, and the fine-tuned stop on the reflex unless the stage sets its own."""
@@ -505,7 +505,6 @@ class CompareApproachesStage(Stage):
 
     def __init__(self, params: CompareApproachesParams):
         super().__init__(params)
-        shares_nothing(params)
         bad = [t for t in params.tie_breaks if t not in TIE_BREAKS or t == "cosine"]
         if bad or len(set(params.tie_breaks)) != len(params.tie_breaks):
             raise ValueError(f"tie_breaks = {params.tie_breaks}; allowed: distinct "
@@ -624,7 +623,6 @@ class WristSearchStage(Stage):
 
     def __init__(self, params: WristSearchParams):
         super().__init__(params)
-        shares_nothing(params)
         if not params.from_stage:
             raise ValueError("from_stage is empty: no earlier stage made grasp trials to sweep; allowed: an "
                              "earlier trials stage with skill: grasp, or a sweep with choice: approach")
@@ -740,7 +738,6 @@ class FineTuneStage(Stage):
 
     def __init__(self, params: FineTuneParams):
         super().__init__(params)
-        shares_nothing(params)
 
     def run(self, ctx: StageContext) -> dict:
         p = self.params
@@ -820,7 +817,7 @@ def make_cosine(params: LearnCosineParams) -> LearnCosineStage:
     return LearnCosineStage(params)
 
 
-def make_grasp(params: GraspParams) -> GraspStage:
+def make_grasp(params: GraspTrialsParams) -> GraspStage:
     """A grasp method (cosine approach, pre-shape, wrist, fine-tuning) on a placement set."""
     return GraspStage(params)
 
@@ -845,7 +842,7 @@ def make_compare_approaches(params: CompareApproachesParams) -> CompareApproache
 def pps_register_stages(registry) -> None:
     registry.add("palmar_monitoring", make_palmar, params=PalmarParams)
     registry.add("learn_cosine", make_cosine, params=LearnCosineParams, produces=("approach",))
-    registry.add("trials", make_grasp, params=GraspParams, variant=("skill", "grasp"),
+    registry.add("trials", make_grasp, params=GraspTrialsParams, variant=("skill", "grasp"),
                  produces=("grasp_trials", "wrist_examples"), produces_when={"wrist_examples": "share_examples"})
     registry.add("sweep", make_sweep, params=ApertureSweepParams, produces=("aperture",),
                  variant=("choice", "aperture"))

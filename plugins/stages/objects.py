@@ -24,7 +24,7 @@ from ppsframework.hookspecs import hookimpl
 from ppsframework.records import TrialRecord, trial_records
 from ppsframework.plugins.stages import common
 from ppsframework.plugins.stages.grasp import (GraspParams, best_option, check_policy, grasp_params, grasp_summary,
-                                               grasp_tree_factory, learned_aperture, learned_policy, shares_nothing,
+                                               grasp_tree_factory, learned_aperture, learned_policy,
                                                sweep_rolls, wrist_example)
 from ppsframework.plugins.stages.reach import ReachParams, reach_tree_factory, reach_learned, check_reach
 from ppsframework.plugins.stages.trials import outcome_counts, run_trials
@@ -101,7 +101,6 @@ class GraspObjectsStage(Stage):
     def __init__(self, params: GraspObjectsParams):
         super().__init__(params)
         check_policy(params)
-        shares_nothing(params)
         if params.keep_learning:
             raise ValueError("keep_learning = True; allowed: False (an evaluation "
                              "learns nothing from its trials)")
