@@ -24,7 +24,6 @@ from py_trees.common import Access, Status
 
 from ppsframework.actions.services import Services
 from ppsframework.body import Motion, MotionEvent, speed_kwargs
-from ppsframework.choices import usable_examples
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
 from ppsframework.senses import MoveResult
@@ -1045,10 +1044,9 @@ class ChooseNearExample(_CosineChooser):
     """Chooser (beyond the paper): among the candidates whose cosine lies within the rule's band
     of the one sought, the one whose final pose (its pose once corrected onto the target,
     :func:`corrected_pose`; every joint but the wrist roll) is nearest a past success's final
-    pose (the learned wrist examples, those not proved unreliable on reuse:
-    :func:`~ppsframework.choices.usable_examples`): the approach the agent has seen work, and
-    the pose whose nearest example's roll is the most likely to serve.  FAILURE with no
-    example or no candidate in the band."""
+    pose (the learned wrist examples): the approach the agent has seen work, and the pose whose
+    nearest example's roll is the most likely to serve.  FAILURE with no example or no
+    candidate in the band."""
 
     def update(self) -> Status:
         rule = self.rule()
@@ -1060,7 +1058,7 @@ class ChooseNearExample(_CosineChooser):
         if not len(inside):
             return Status.FAILURE
         g, info = self.services.graph, self.services.agent.info
-        qs = info.without_wrist(np.array([e.q for e in examples], float)[usable_examples(examples)])
+        qs = info.without_wrist(np.array([e.q for e in examples], float))
         # each candidate's final pose as the correction will make it, to compare like with like:
         # an example's pose is the corrected pose of the trial that grasped
         centre = self.get("target").centre
@@ -1134,8 +1132,7 @@ class Preshape(Leaf):
 
 class WristFromExamples(Leaf):
     """The wrist roll's value for the whole trajectory: copied from the nearest past success
-    (distance over the other joints of q*_f) of those not proved unreliable on reuse
-    (:func:`~ppsframework.choices.usable_examples`, beyond the paper).  With ``by_shape`` > 0 (beyond the paper) the
+    (distance over the other joints of q*_f).  With ``by_shape`` > 0 (beyond the paper) the
     distance adds ``by_shape`` times the distance between the target's major-axis vector o and
     the one seen at the example (image px and disparity), so that an object seen differently (a
     block lying down) takes its roll from examples on objects seen like it; examples with no o
@@ -1156,7 +1153,6 @@ class WristFromExamples(Leaf):
         qs = np.array([e.q for e in examples], float)
         info = self.services.agent.info
         d = np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)
-        d[~usable_examples(examples)] = np.inf
         dist_o = None
         if self.by_shape and self.has("target") and any(e.o is not None for e in examples):
             o = np.asarray(self.get("target").o, float)

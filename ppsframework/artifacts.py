@@ -250,8 +250,7 @@ def with_target_axes(ctx, stage: str, examples: list[dict]) -> list[dict]:
 def wrist_examples(ctx, stages: list[str], axes: bool = False) -> list[dict]:
     """The wrist examples that finished ``stages`` give, in order (``wrist_from``): a wrist
     sweep's (what it learned; with ``axes``, each with the target's axis, see
-    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise.  A
-    grasp stage's trials also tell how its examples served on reuse (:func:`count_reuse`)."""
+    :func:`with_target_axes`), a grasp stage's successes (the agent's verdict) otherwise."""
     out: list[dict] = []
     for stage in stages:
         if ctx.artifacts.skipped(stage):
@@ -260,24 +259,8 @@ def wrist_examples(ctx, stages: list[str], axes: bool = False) -> list[dict]:
         if swept is not None:
             out += with_target_axes(ctx, stage, swept) if axes else list(swept)
             continue
-        out = count_reuse(out, trials_of(ctx, stage), ctx.agent.info.wrist_joint)
-    return out
-
-
-def count_reuse(examples: list[dict], trials: list[TrialRecord], wrist_joint: int = -1) -> list[dict]:
-    """``examples`` and the successes of a grasp stage's ``trials`` after them, each example
-    with its record of reuse (``tried``, ``grasped``: the trials whose roll was copied from it,
-    and the grasps among them, by the agent's verdict).  The stage was handed ``examples`` and
-    added its own successes as it went, as the gathered wiring does, so a trial's
-    ``wrist_example`` indexes that list; a trial whose roll is not that example's (a stage
-    handed other examples) counts for none."""
-    out = [dict(e) for e in examples]
-    for r in trials:
-        k = r.plan.get("wrist_example")
-        if k is not None and k < len(out) and out[k]["wrist"] == r.plan.get("wrist"):
-            out[k]["tried"] = out[k].get("tried", 0) + 1
-            out[k]["grasped"] = out[k].get("grasped", 0) + bool(r.observed.grasp)
-        out += new_example(r, wrist_joint)
+        for r in trials_of(ctx, stage):
+            out += new_example(r, ctx.agent.info.wrist_joint)
     return out
 
 

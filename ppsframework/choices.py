@@ -127,27 +127,11 @@ DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
 @dataclass(frozen=True)
 class WristExample:
     """A past success: q*_f (all joints), the wrist roll it was made with and, where known, the
-    target's major-axis vector o as the agent saw it then (for a choice by shape); and its
-    record of reuse (beyond the paper): how many later grasp trials copied their roll from it
-    (``tried``) and how many of them the agent judged grasps (``grasped``)."""
+    target's major-axis vector o as the agent saw it then (for a choice by shape)."""
 
     q: np.ndarray
     wrist: float
     o: np.ndarray | None = None
-    tried: int = 0
-    grasped: int = 0
-
-    @property
-    def unreliable(self) -> bool:
-        """Reused, and failed more often than it grasped: a success that did not repeat."""
-        return 2 * self.grasped < self.tried
-
-
-def usable_examples(examples) -> np.ndarray:
-    """Which of ``examples`` a trial may copy from (a bool per example): those that did not
-    prove unreliable on reuse, or every one when none is left."""
-    ok = np.array([not e.unreliable for e in examples], bool)
-    return ok if ok.any() else np.ones(len(ok), bool)
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
@@ -210,8 +194,7 @@ class LearnedChoices:
         if d.get("push") is not None:
             out["push"] = d["push"]
         out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"],
-                                                   None if e.get("o") is None else np.asarray(e["o"], float),
-                                                   int(e.get("tried", 0)), int(e.get("grasped", 0)))
+                                                   None if e.get("o") is None else np.asarray(e["o"], float))
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
