@@ -12,12 +12,13 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # scipy is imported where it is used: a command that reads no graph skips it
+    from scipy import sparse
+    from scipy.spatial import cKDTree
 
 from ppsframework.masks import MaskStore, fill_hull, hull_polygon
 from ppsframework.representation import HandRep
@@ -147,6 +148,8 @@ class PPSGraph:
         r = self.mean_chain_length() if threshold is None else float(threshold)
         if r <= 0 or len(self.q) < 2:
             return 0
+        from scipy.spatial import cKDTree
+
         pairs = cKDTree(self.q).query_pairs(r, output_type="ndarray")
         pairs = np.sort(pairs, axis=1)
         chain = self.edges[self.edge_chain]
@@ -186,6 +189,8 @@ class PPSGraph:
             n = len(self.q)
             e = np.arange(1, len(self.edges) + 1)
             i, j = self.edges[:, 0], self.edges[:, 1]
+            from scipy import sparse
+
             self._adj = sparse.csr_matrix((np.concatenate([e, e]), (np.concatenate([i, j]),
                                            np.concatenate([j, i]))), shape=(n, n))
         return self._adj
@@ -295,6 +300,8 @@ class PPSGraph:
         if source == goal:
             return [source]
         w = self._weights(exclude_edges)
+        from scipy.sparse import csgraph
+
         dist, pred = csgraph.dijkstra(w, directed=False, indices=source, return_predecessors=True)
         if not np.isfinite(dist[goal]):
             return None
@@ -307,6 +314,8 @@ class PPSGraph:
         """Per node, the node before it on the shortest path from ``source`` (default home);
         -1 for the source and for unreachable nodes."""
         source = self.home if source is None else int(source)
+        from scipy.sparse import csgraph
+
         _, pred = csgraph.dijkstra(self._weights(), directed=False, indices=source,
                                    return_predecessors=True)
         return np.where(pred < 0, -1, pred)
@@ -319,6 +328,8 @@ class PPSGraph:
         # a zero-length edge would vanish from the sparse matrix: give it a tiny weight
         w = np.maximum(self.edge_len[keep], 1e-12)
         n = len(self.q)
+        from scipy import sparse
+
         return sparse.csr_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n))
 
     # ---------------------------------------------------------------------------- Jacobian
@@ -376,6 +387,8 @@ class PPSGraph:
     def _view_tree(self) -> cKDTree:
         if getattr(self, "_vtree", None) is None or len(self._viewed) != int(self.has_view.sum()):
             self._viewed = np.flatnonzero(self.has_view)
+            from scipy.spatial import cKDTree
+
             self._vtree = cKDTree(self.q[self._viewed])
         return self._vtree
 
