@@ -25,9 +25,13 @@ check-fresh:
 run: $(STAMP)
 	$(VENV)/bin/pps-run $(ARGS)
 
-# Two test processes (pytest-xdist); the tests that compare with the tiny run share one of them.
+# Two test processes (pytest-xdist), which share the session's tiny run and take one test at a
+# time (the long ones first, tests/conftest.py), so that they finish together.  The sources are
+# byte-compiled first: where PYTHONDONTWRITEBYTECODE is set, every process a test starts would
+# otherwise compile them again (0.3 s each).
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n 2 --dist loadgroup $(ARGS)
+	$(VENV)/bin/python -m compileall -q ppsframework plugins actions > /dev/null
+	$(VENV)/bin/python -m pytest -q -n 2 --maxschedchunk 1 $(ARGS)
 
 test-fast: $(STAMP)
 	$(VENV)/bin/python -m pytest -q -m "not slow" $(ARGS)

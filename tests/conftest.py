@@ -68,18 +68,56 @@ def rng():
     return np.random.default_rng(1234)
 
 
-@pytest.fixture(scope="session")
-def tiny_run(tmp_path_factory):
-    """The tiny curriculum run once for the session (default config), for the tests that compare
-    other runs' records with it."""
+def _tiny_root(config) -> Path:
+    """Where the session's tiny run goes: a directory the pytest-xdist processes share (the
+    parent of each one's temporary directory), or this process's own without xdist."""
+    factory = config._tmp_path_factory
+    if hasattr(config, "workerinput"):
+        root = factory.getbasetemp().parent / "tiny"
+    else:
+        root = factory.getbasetemp() / "tiny"
+    root.mkdir(exist_ok=True)
+    return root
+
+
+def _make_tiny_run(root: Path) -> Path:
+    """The tiny curriculum run into ``root``/a unless it is made already; under a lock, so that a
+    second process waits for the first's run and reads it."""
+    import fcntl
     import subprocess
     import sys
 
-    d = tmp_path_factory.mktemp("tiny") / "a"
-    out = subprocess.run([str(Path(sys.executable).parent / "pps-run"), f"hydra.run.dir={d}", "curriculum=tiny"],
-                         capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr
+    d = root / "a"
+    with open(root / "made.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / "made").exists():
+            proc = subprocess.Popen([str(Path(sys.executable).parent / "pps-run"), f"hydra.run.dir={d}",
+                                     "curriculum=tiny"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            _RUNNING.append(proc)
+            _, err = proc.communicate(timeout=900)
+            if proc.returncode != 0:
+                return err
+            (root / "made").write_text("")
     return d
+
+
+_RUNNING: list = []  # the tiny run while it is being made (stopped if the session ends first)
+
+
+def pytest_unconfigure(config):
+    for proc in _RUNNING:
+        if proc.poll() is None:
+            proc.kill()
+
+
+@pytest.fixture(scope="session")
+def tiny_run(request):
+    """The tiny curriculum run once for the session (default config), for the tests that compare
+    other runs' records with it: begun at collection (:func:`pytest_collection_modifyitems`) while
+    the first tests run, and shared by the pytest-xdist processes."""
+    made = _make_tiny_run(_tiny_root(request.config))
+    assert isinstance(made, Path), made
+    return made
 
 
 def appended_to_tiny_run(tiny_run: Path, run_dir: Path, stages: dict):
@@ -122,9 +160,19 @@ def appended_to_tiny_run(tiny_run: Path, run_dir: Path, stages: dict):
     return run
 
 
+@pytest.hookimpl(trylast=True)  # after -m and -k have left out what they leave out
 def pytest_collection_modifyitems(config, items):
-    """With pytest-xdist (``make test`` runs two processes, ``--dist loadgroup``), every test
-    that compares with the session's tiny run goes to one process, so the run is made once."""
-    for item in items:
-        if "tiny_run" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("tiny"))
+    """The tests marked ``slow`` (the end-to-end runs, up to a minute and a half each) go first,
+    those that need the session's tiny run after the others, and the tiny run is begun now in
+    the background (by the first pytest-xdist process only, or this one without xdist), so that
+    it is made while the first tests run and the two processes finish together rather than one
+    running a long test alone at the end."""
+    import threading
+
+    def tiny(item):
+        return "tiny_run" in getattr(item, "fixturenames", ())
+
+    items.sort(key=lambda item: (item.get_closest_marker("slow") is None, tiny(item)))
+    first = getattr(config, "workerinput", {}).get("workerid", "gw0") == "gw0"
+    if first and not config.option.collectonly and any(tiny(item) for item in items):
+        threading.Thread(target=_make_tiny_run, args=(_tiny_root(config),), daemon=True).start()

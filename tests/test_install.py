@@ -84,6 +84,12 @@ def _sources(tmp_path: Path) -> Path:
     return src
 
 
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The project's wheel, built once for this module's tests."""
+    return _build_wheel(tmp_path_factory.mktemp("wheel"))
+
+
 def _build_wheel(tmp_path: Path) -> Path:
     out = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
                           "-w", str(tmp_path / "dist"), str(_sources(tmp_path))],
@@ -93,8 +99,7 @@ def _build_wheel(tmp_path: Path) -> Path:
     return wheel
 
 
-def test_wheel_holds_every_module_and_config_file(tmp_path):
-    wheel = _build_wheel(tmp_path)
+def test_wheel_holds_every_module_and_config_file(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     inside = {"ppsframework": "ppsframework", "plugins": "ppsframework/plugins", "actions": "ppsframework/actions"}
     modules = {f"{inside[pkg]}/{p.relative_to(ROOT / pkg).as_posix()}" for pkg in inside
@@ -114,7 +119,7 @@ def test_wheel_holds_every_module_and_config_file(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cv2_build", ["headless", "gui"])
-def test_wheel_install_runs_from_another_directory(tmp_path, cv2_build):
+def test_wheel_install_runs_from_another_directory(tmp_path, wheel, cv2_build):
     """``pip install`` of the wheel (not editable) into a fresh venv; ``pps-run`` from elsewhere
     (check-fresh runs the whole tiny curriculum so, in a venv of its own).
 
@@ -128,7 +133,6 @@ def test_wheel_install_runs_from_another_directory(tmp_path, cv2_build):
     ``cv2`` is the one imported.  ``gui`` puts that build in front (as that install leaves it);
     ``headless`` is the set-up's own.  Either way ``cv2`` loads and the perception sees the palm.
     """
-    wheel = _build_wheel(tmp_path)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
