@@ -2,6 +2,7 @@
 paper's figures beside the run's and every rate's 95% interval (``pps-report``, ``pps-seeds``)."""
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from omegaconf import ListConfig, OmegaConf
@@ -58,15 +59,14 @@ def add_paper_numbers(cfg) -> None:
     configuration): from the file of the same stages if there is one, else, stage by stage, from
     the stage of the same name and type in paper.yaml or another file, so a run made before a
     curriculum file gained or lost a stage keeps its paper column."""
-    from ppsframework.config import conf_dir, curriculum_file, stage_specs
+    from ppsframework.config import conf_dir, stage_specs
     from ppsframework.curriculum import as_current_type
 
     mine = stage_specs(cfg.curriculum)
     names = [s["name"] for s in mine]
     files = sorted((conf_dir() / "curriculum").glob("*.yaml"), key=lambda f: (f.stem != "paper", f.stem))
     exact, by_stage = None, {}
-    for option in files:
-        stages = stage_specs(curriculum_file(option))
+    for stages in _curricula_specs(tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files)):
         if exact is None and [s["name"] for s in stages] == names:
             exact = stages
         for s in stages:
@@ -77,6 +77,17 @@ def add_paper_numbers(cfg) -> None:
         theirs = exact[k]["paper"] if exact is not None else None
         entry = held[k] if isinstance(held, ListConfig) else held[spec["name"]]
         entry["paper"] = theirs or by_stage.get((spec["name"], as_current_type(spec)["type"])) or {}
+
+
+@functools.lru_cache(maxsize=2)
+def _curricula_specs(files: tuple) -> tuple:
+    """The stage specs of each curriculum file of ``files`` ((path, mtime, size), in order), as
+    Hydra composes it: composed once a process, since ``pps-seeds`` asks for every run it reads
+    (each composition merges the default's 40 stages, 0.1-0.2 s a file); a file changed since
+    is composed again.  Read only."""
+    from ppsframework.config import curriculum_file, stage_specs
+
+    return tuple(stage_specs(curriculum_file(Path(path))) for path, _mtime, _size in files)
 
 
 def headline(summary: dict, specs: list[dict]) -> list[str]:
