@@ -80,9 +80,10 @@ def _tiny_root(config) -> Path:
     return root
 
 
-def _make_tiny_run(root: Path) -> Path:
-    """The tiny curriculum run into ``root``/a unless it is made already; under a lock, so that a
-    second process waits for the first's run and reads it."""
+def _make_tiny_run(root: Path) -> Path | str:
+    """The tiny curriculum run into ``root``/a unless it is made already, and its directory; what
+    the run printed on stderr if it failed.  Under a lock, so that a second process waits for the
+    first's run and reads it."""
     import fcntl
     import subprocess
     import sys
