@@ -30,7 +30,7 @@ run: $(STAMP)
 # byte-compiled first: where PYTHONDONTWRITEBYTECODE is set, every process a test starts would
 # otherwise compile them again (0.3 s each).
 test: $(STAMP)
-	$(VENV)/bin/python -m compileall -q ppsframework plugins actions > /dev/null
+	$(VENV)/bin/python -m compileall -q ppsframework plugins actions
 	$(VENV)/bin/python -m pytest -q -n 2 --maxschedchunk 1 $(ARGS)
 
 test-fast: $(STAMP)

@@ -84,9 +84,10 @@ def _sources(tmp_path: Path) -> Path:
     return src
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def wheel(tmp_path_factory) -> Path:
-    """The project's wheel, built once for this module's tests."""
+    """The project's wheel, built once a test process (session-wide: conftest runs the slow tests
+    first, so this module's tests do not run side by side)."""
     return _build_wheel(tmp_path_factory.mktemp("wheel"))
 
 
