@@ -1167,6 +1167,37 @@ class WristFromExamples(Leaf):
         return Status.SUCCESS
 
 
+class RepeatExample(Leaf):
+    """q*_f (beyond the paper): the final pose of the past success the wrist roll was copied
+    from (WristFromExamples' ``wrist_example``), moved by the target's displacement since, the
+    centre aimed at now minus the one aimed at then in (u, v, d), through the local Jacobian
+    (:meth:`PPSGraph.translated_q`): the success repeated where the target is now.  The final
+    node's own correction carries the error of the node's palm estimate over the whole way to
+    the target; the example's pose put the palm where that grasp held, and the shift from it is
+    short.  Unchanged (the node's correction) when no example was chosen or the example kept no
+    centre."""
+
+    reads = ("q_final", "plan", "target")
+    writes = ("q_final", "plan")
+
+    def update(self) -> Status:
+        plan = dict(self.get("plan"))
+        k = plan.get("wrist_example")
+        examples = self.services.learned.wrist_examples
+        if k is None or examples[k].centre is None:
+            self.feedback_message = "no example with a centre: the node's correction"
+            return Status.SUCCESS
+        example = examples[k]
+        shift = np.asarray(self.get("target").centre, float) - example.centre
+        q = self.services.graph.translated_q(np.asarray(example.q, float), shift,
+                                             limits=self.services.agent.info.limits)
+        plan.update({"q_corrected": q.tolist(), "example_shift": float(np.linalg.norm(shift))})
+        self.set("q_final", q)
+        self.set("plan", plan)
+        self.feedback_message = f"example {k} moved {np.linalg.norm(shift):.1f} px"
+        return Status.SUCCESS
+
+
 class OffsetTarget(Leaf):
     """Aim at the perceived centre moved by a learned offset, in units of the target's
     major-axis length (u, v, d components)."""

@@ -633,6 +633,8 @@ def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_jo
     centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][wrist_joint])
     out = {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
            "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
+    if (rec.target or {}).get("centre") is not None:
+        out["centre"] = rec.target["centre"]
     if axis and (rec.target or {}).get("o") is not None:
         out["o"] = rec.target["o"]
     return out
