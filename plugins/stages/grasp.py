@@ -115,7 +115,9 @@ class GraspParams:
     """Keep the final hand and the path off every object but the target (beyond the paper)."""
     near_examples: bool = False
     """(cosine approach, with ``wrist``) Among the candidates the rule's band admits, the pose
-    nearest a wrist example's (beyond the paper); False: the learned tie-break."""
+    nearest a wrist example's, and as the final pose that example's own, moved by the target's
+    displacement since (beyond the paper); False: the learned tie-break and the node's
+    correction."""
     wrist_by_shape: float = bounded(0.0, ge=0.0)
     """(with ``wrist``) The weight, in rad per unit of o, of the target's major-axis vector o in
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
