@@ -8,7 +8,7 @@ sweep choice aperture   the final reaches at several apertures -> the aperture t
 sweep choice approach   (beyond the paper) the cosine grasp with each C(g_f, o) the reaches showed ->
                         the value with the most grasps; with ``tie_breaks``, then each way of choosing
                         among the candidates in the rule's band -> the one with the most grasps
-sweep choice wrist      for each successful grasp, a sweep of the wrist roll -> the middle of the
+sweep choice wrist      for each successful grasp, a sweep of the wrist roll -> the centre of the
                         longest successful range
 sweep choice fine_tune  learns the final-motion limit, stop-on-reflex (A/B) and an aim-point offset
 """
@@ -559,8 +559,8 @@ class WristSearchParams(GraspParams):
 
 
 class WristSearchStage(Stage):
-    """Repeat trials of a grasp stage over a sweep of the wrist roll; for each, keep the middle
-    roll of the longest continuous successful range as a wrist example."""
+    """Repeat trials of a grasp stage over a sweep of the wrist roll; for each, keep the centre
+    of the longest continuous successful range as a wrist example."""
 
     def __init__(self, params: WristSearchParams):
         super().__init__(params)
@@ -624,17 +624,15 @@ def sweep_rolls(ctx: StageContext, sources: list[TrialRecord], places: list, rol
 
 def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1,
                   axis: bool = False) -> dict | None:
-    """The wrist example a swept trial teaches: the middle roll of the longest run of rolls that
-    grasped, a roll that grasped there (of a run of even length the lower of its two middle
-    rolls: their mean, the run's centre, was never tried, and after a run of two it failed
-    where the run's rolls held); with ``axis``, and the target's major axis o as seen.  None when it teaches
+    """The wrist example a swept trial teaches: the centre of the longest run of rolls that
+    grasped (with ``axis``, and the target's major axis o as seen).  None when it teaches
     nothing about the roll: no roll grasped (and the trial itself was not a grasp), or every roll
     did (the roll does not matter at that pose, and the sweep's centre would be copied to poses
     where it does)."""
     run = _longest_run(ok)
     if (run is None and not rec.observed.grasp) or (ok and all(ok)):
         return None
-    centre = float(values[run[0] + (run[1] - run[0] - 1) // 2]) if run else float(rec.plan["q_corrected"][wrist_joint])
+    centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][wrist_joint])
     out = {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
            "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
     if (rec.target or {}).get("centre") is not None:

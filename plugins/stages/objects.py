@@ -172,8 +172,8 @@ class PracticeObjectsStage(GraspObjectsStage):
     turn, the learned grasp on fresh practice placements, each success joining the wrist
     examples with the target's major axis as seen (so a grasp with ``wrist_by_shape`` takes its
     roll from objects seen alike), then each practice trial that bumped the object without
-    grasping it repeated over a sweep of the wrist roll, the middle roll of its longest
-    successful run a new example.  With ``cosines``, each object's practice first compares those approaches
+    grasping it repeated over a sweep of the wrist roll, the centre of its longest successful
+    run a new example.  With ``cosines``, each object's practice first compares those approaches
     and keeps the best for it.  Learns those new examples of every object (``wrist_examples``,
     for a later stage's ``wrist_from``) and, with ``cosines``, each object's approach
     with its mean o as seen (``approaches_by_shape``); its summary's ``generalisation`` table is
