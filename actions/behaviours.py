@@ -1167,43 +1167,6 @@ class WristFromExamples(Leaf):
         return Status.SUCCESS
 
 
-class RepeatExample(Leaf):
-    """q*_f (beyond the paper): the final pose of the past success the wrist roll was copied
-    from (WristFromExamples' ``wrist_example``), moved by the target's displacement since, the
-    centre aimed at now minus the one aimed at then in (u, v, d), through the local Jacobian
-    (:meth:`PPSGraph.translated_q`): the success repeated where the target is now.  The final
-    node's own correction carries the error of the node's palm estimate over the way from it to
-    the target; the example's pose put the palm where that grasp held.  Whichever way is the
-    shorter is taken: the example's only when the target lies nearer the example's centre than
-    the final node's palm (``example_shift`` < ``node_shift``, both recorded in the plan).
-    Unchanged (the node's correction) when no example was chosen or it kept no centre."""
-
-    reads = ("q_final", "plan", "target", "final_node")
-    writes = ("q_final", "plan")
-
-    def update(self) -> Status:
-        plan = dict(self.get("plan"))
-        k = plan.get("wrist_example")
-        examples = self.services.learned.wrist_examples
-        if k is None or examples[k].centre is None:
-            self.feedback_message = "no example with a centre: the node's correction"
-            return Status.SUCCESS
-        example, g = examples[k], self.services.graph
-        centre = np.asarray(self.get("target").centre, float)
-        shift = centre - example.centre
-        node_shift = float(np.linalg.norm(centre - g.c_palm[self.get("final_node")].astype(float)))
-        plan.update({"example_shift": float(np.linalg.norm(shift)), "node_shift": node_shift})
-        if plan["example_shift"] < node_shift:
-            q = g.translated_q(np.asarray(example.q, float), shift, limits=self.services.agent.info.limits)
-            plan["q_corrected"] = q.tolist()
-            self.set("q_final", q)
-            self.feedback_message = f"example {k} moved {plan['example_shift']:.1f} px"
-        else:
-            self.feedback_message = f"the node's correction ({node_shift:.1f} px, the example's {plan['example_shift']:.1f})"
-        self.set("plan", plan)
-        return Status.SUCCESS
-
-
 class OffsetTarget(Leaf):
     """Aim at the perceived centre moved by a learned offset, in units of the target's
     major-axis length (u, v, d components)."""

@@ -81,9 +81,8 @@ def create_grasp_tree(approach: str = "cosine", preshape: bool = True, wrist: bo
     cosine rule (or the nearest, ``approach="nearest"``); optionally an offset aim point; the
     Jacobian correction; optionally the wrist roll of the nearest past success; optionally a
     pre-shape pose; ``avoid_obstacles`` as for Reach; ``near_examples``: among the candidates the
-    cosine rule admits, the pose nearest a past success, and that success's pose moved by the
-    target's displacement as the final pose when that is shorter than the node's correction
-    (RepeatExample); ``wrist_by_shape``: the wrist's example chosen by the target's major axis too (beyond the
+    cosine rule admits, the pose nearest a past success;
+    ``wrist_by_shape``: the wrist's example chosen by the target's major axis too (beyond the
     paper)."""
     if approach not in APPROACHES:
         raise ValueError(f"grasp approach {approach!r}; allowed: {', '.join(APPROACHES)}")

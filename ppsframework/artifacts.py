@@ -273,9 +273,7 @@ def new_example(rec: TrialRecord, wrist_joint: int = -1) -> list[dict]:
         return []
     wrist = rec.plan.get("wrist", q[wrist_joint])
     axis = (rec.target or {}).get("o")  # the target's major axis as seen (a choice by shape)
-    centre = (rec.target or {}).get("centre")  # where it aimed (a grasp repeated from it)
-    return [{"q": q, "wrist": float(wrist), **({"o": axis} if axis is not None else {}),
-             **({"centre": centre} if centre is not None else {})}]
+    return [{"q": q, "wrist": float(wrist), **({"o": axis} if axis is not None else {})}]
 
 
 def trials_of(ctx, stage: str) -> list[TrialRecord]:

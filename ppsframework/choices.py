@@ -127,13 +127,11 @@ DEFAULT_OBSTACLE_RULE = ObstacleRule((3,), ("mask and depth",))
 @dataclass(frozen=True)
 class WristExample:
     """A past success: q*_f (all joints), the wrist roll it was made with and, where known, the
-    target's major-axis vector o as the agent saw it then (for a choice by shape) and the centre
-    (u, v, d) it aimed at then (for a grasp repeated where the target is now)."""
+    target's major-axis vector o as the agent saw it then (for a choice by shape)."""
 
     q: np.ndarray
     wrist: float
     o: np.ndarray | None = None
-    centre: np.ndarray | None = None
 
 
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
@@ -196,8 +194,7 @@ class LearnedChoices:
         if d.get("push") is not None:
             out["push"] = d["push"]
         out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"],
-                                                   None if e.get("o") is None else np.asarray(e["o"], float),
-                                                   None if e.get("centre") is None else np.asarray(e["centre"], float))
+                                                   None if e.get("o") is None else np.asarray(e["o"], float))
                                       for e in d.get("wrist_examples") or ())
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])

@@ -234,25 +234,6 @@ def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
     # every roll grasped: the roll does not matter at this pose, so it is no example
     assert wrist_example(grasp, [True] * 7, values) is None
     assert wrist_example(bump, [True] * 6 + [False], values)["wrist"] == pytest.approx(-0.5)
-    assert "centre" not in ex, "no target seen: no centre to repeat the grasp from"
-
-
-def test_an_example_keeps_the_centre_its_trial_aimed_at():
-    """A swept example and a grasp's new example keep the target centre (u, v, d) the source
-    trial aimed at, which RepeatExample moves the pose by."""
-    from ppsframework.artifacts import new_example
-    from ppsframework.choices import LearnedChoices
-    from ppsframework.plugins.stages.grasp import wrist_example
-
-    seen = {"label": "green", "centre": [80.0, 60.0, 120.0], "o": [6.0, -9.0, 9.0]}
-    bump = trial(i=2, plan={"q_corrected": [0.1] * 7}, target=seen)
-    grasp = trial(i=3, plan={"q_corrected": [0.2] * 7, "wrist": 1.5}, target=seen, observed=Observed(grasp=True))
-    swept = wrist_example(bump, [True, False, False], np.linspace(-1.0, 1.0, 3))
-    made = new_example(grasp)
-    assert swept["centre"] == made[0]["centre"] == seen["centre"]
-    learned = LearnedChoices.from_dict({"wrist_examples": [swept, *made, {"q": [0.0] * 7, "wrist": 0.0}]})
-    assert [e.centre.tolist() if e.centre is not None else None for e in learned.wrist_examples] == [
-        seen["centre"], seen["centre"], None]
 
 
 def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):

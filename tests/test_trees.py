@@ -775,47 +775,6 @@ def test_a_wrist_chosen_by_shape_comes_from_an_object_seen_alike(graph):
         b.WristFromExamples("WristFromExamples", by_shape=-1.0)
 
 
-def test_a_grasp_repeats_its_example_moved_by_the_target_displacement(graph):
-    """RepeatExample: q*_f is the chosen example's pose moved by the target's centre now minus
-    the one it aimed at then (at zero displacement the example's pose itself), when that is
-    shorter than the way from the final node's palm; otherwise, or with an example that kept
-    no centre, or none chosen, the node's correction stays."""
-    import ppsframework.actions.behaviours as b
-
-    q_node, q_ex = graph.q[50].astype(float), graph.q[120].astype(float)
-    centre = graph.c_palm[120].astype(float)
-    node_palm = graph.c_palm[50].astype(float)
-    examples = [{"q": q_ex.tolist(), "wrist": 1.0, "centre": centre.tolist()},
-                {"q": q_ex.tolist(), "wrist": 2.0}]
-    limits = ScriptedAgent().info.limits
-    assert np.linalg.norm(node_palm - centre) > 10
-
-    def final(k, target_centre):
-        target = ObjectRep("green", np.zeros(SHAPE, bool), np.array([1.9, 2.1]), target_centre, np.zeros(3))
-        _write_blackboard({"q_final": q_node, "final_node": 50, "target": target,
-                           "plan": {} if k is None else {"wrist_example": k}})
-        leaf = b.RepeatExample("RepeatExample")
-        leaf.setup(services=_services(ScriptedAgent(), graph, {"wrist_examples": examples}))
-        leaf.tick_once()
-        assert leaf.status == py_trees.common.Status.SUCCESS
-        return (py_trees.blackboard.Blackboard.storage[b.NS + "q_final"],
-                py_trees.blackboard.Blackboard.storage[b.NS + "plan"])
-
-    q, plan = final(0, centre)
-    assert np.allclose(q, q_ex) and plan["example_shift"] == 0.0 and plan["q_corrected"] == q.tolist()
-    moved = centre + np.array([3.0, -2.0, 1.0])
-    q, plan = final(0, moved)
-    assert np.allclose(q, graph.translated_q(q_ex, moved - centre, limits=limits))
-    assert np.isclose(plan["example_shift"], np.linalg.norm([3.0, -2.0, 1.0]))
-    assert np.isclose(plan["node_shift"], np.linalg.norm(moved - node_palm))
-    # the target nearer the node's palm than the example's centre: the node's correction
-    q, plan = final(0, node_palm + 0.5)
-    assert np.array_equal(q, q_node) and plan["example_shift"] > plan["node_shift"] and "q_corrected" not in plan
-    for k in (1, None):  # no centre kept / no example chosen: the node's correction stays
-        q, plan = final(k, moved)
-        assert np.array_equal(q, q_node) and "example_shift" not in plan
-
-
 def test_an_approach_learned_by_shape_sets_the_cosine_sought(graph):
     """With approaches learned per object seen, the cosine sought is the one learned on the
     object whose o is nearest the target's: an entry at C = 0 for a target seen like it picks

@@ -14,7 +14,6 @@
       <OffsetTarget name="OffsetTarget" _skipIf="!offset" />
       <CorrectWithJacobian name="CorrectWithJacobian" />
       <WristFromExamples name="WristFromExamples" by_shape="{wrist_by_shape}" _skipIf="!wrist" />
-      <RepeatExample name="RepeatExample" _skipIf="!near_examples" />
       <Preshape name="Preshape" _skipIf="!preshape" />
       <PlanPath name="PlanPath" avoid_target="true" avoid_obstacles="{avoid_obstacles}" />
       <SubTree ID="ActAndClassify" _autoremap="true" />
@@ -27,7 +26,7 @@
       <input_port name="wrist" type="bool" default="false">the wrist roll of the nearest past success</input_port>
       <input_port name="offset" type="bool" default="false">aim at the learned offset from the target's centre</input_port>
       <input_port name="avoid_obstacles" type="bool" default="false">keep the final node's hand and the path off the other objects seen at home (beyond the paper)</input_port>
-      <input_port name="near_examples" type="bool" default="false">among the candidates the cosine rule admits, the pose nearest a past success, and that success's pose moved to the target (beyond the paper)</input_port>
+      <input_port name="near_examples" type="bool" default="false">among the candidates the cosine rule admits, the pose nearest a past success (beyond the paper)</input_port>
       <input_port name="wrist_by_shape" type="double" default="0.0">the wrist's example chosen by the target's major axis too, by this weight (beyond the paper)</input_port>
       <input_port name="target" type="std::string">the label of the object to grasp (left out: the largest in view)</input_port>
       <input_port name="retries" type="int" default="12">how many times the motion may be repeated after an occlusion</input_port>
@@ -44,7 +43,6 @@
       <input_port name="avoid_obstacles" type="bool" default="false">leave out the edges whose swept hand meets another object seen at home (beyond the paper); allowed: true, false</input_port>
     </Action>
     <Action ID="Preshape" />
-    <Action ID="RepeatExample" />
     <Action ID="SelectCandidates" />
     <Action ID="SelectTarget">
       <input_port name="label" type="std::string">the label of the object to reach (left out: the largest object in view); allowed: text (or left out)</input_port>

@@ -115,9 +115,7 @@ class GraspParams:
     """Keep the final hand and the path off every object but the target (beyond the paper)."""
     near_examples: bool = False
     """(cosine approach, with ``wrist``) Among the candidates the rule's band admits, the pose
-    nearest a wrist example's, and as the final pose that example's own, moved by the target's
-    displacement since (beyond the paper); False: the learned tie-break and the node's
-    correction."""
+    nearest a wrist example's (beyond the paper); False: the learned tie-break."""
     wrist_by_shape: float = bounded(0.0, ge=0.0)
     """(with ``wrist``) The weight, in rad per unit of o, of the target's major-axis vector o in
     the distance to a wrist example (beyond the paper: an object seen otherwise than the
@@ -635,8 +633,6 @@ def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_jo
     centre = float(np.mean(values[run[0]:run[1]])) if run else float(rec.plan["q_corrected"][wrist_joint])
     out = {"q": rec.plan["q_corrected"], "wrist": centre, "source_trial": rec.i,
            "range": [float(values[run[0]]), float(values[run[1] - 1])] if run else None}
-    if (rec.target or {}).get("centre") is not None:
-        out["centre"] = rec.target["centre"]
     if axis and (rec.target or {}).get("o") is not None:
         out["o"] = rec.target["o"]
     return out
