@@ -420,9 +420,9 @@ def _run_planned(cfg, run_dir: Path, planned: list[PlannedStage], plugins: Plugi
 
 
 #: Rounds in a row that grasp no more often than the best before them, after which the practice
-#: stops: an 80-trial round's rate is uncertain by about 5 points, so one such round is as likely
-#: noise as a plateau.
-ROUNDS_PATIENCE = 2
+#: stops: an 80-trial round's rate is uncertain by about 5 points, so one or two such rounds are as
+#: likely noise as a plateau.
+ROUNDS_PATIENCE = 3
 
 
 def round_skipped(planned: list[PlannedStage], step: PlannedStage, artifacts: Artifacts) -> str | None:
@@ -453,10 +453,16 @@ def round_skipped(planned: list[PlannedStage], step: PlannedStage, artifacts: Ar
         best = max(range(len(rates) - stale), key=lambda k: rates[k])
         tail = range(len(rates) - stale, len(rates))
         return (f"the practice stopped improving: round{'s' if stale > 1 else ''} "
-                f"{' and '.join(str(k + 1) for k in tail)} grasped "
-                f"{' and '.join(f'{rates[k]:.1%}' for k in tail)} of {'their' if stale > 1 else 'its'} trials, "
+                f"{_listed(str(k + 1) for k in tail)} grasped "
+                f"{_listed(f'{rates[k]:.1%}' for k in tail)} of {'their' if stale > 1 else 'its'} trials, "
                 f"no more than round {best + 1}'s {rates[best]:.1%} (the agent's verdict)")
     return None
+
+
+def _listed(items) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def stage_cost(wall: float, before: dict, after: dict, workers: int, worker_cost: dict,

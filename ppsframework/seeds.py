@@ -374,8 +374,9 @@ def own_terms_table(runs: list[dict]) -> list[str]:
     rounds = [rounds_run(r) for r in runs]
     if any(rounds):
         at = next((k for k, row in enumerate(rows) if row[0].startswith("practised")), len(rows))
-        rows.insert(at, ("rounds of practice begun (it stops after two that grasp no more than the best before them)",
-                         rounds, False))
+        from ppsframework.curriculum import ROUNDS_PATIENCE
+        rows.insert(at, (f"rounds of practice begun (it stops after {ROUNDS_PATIENCE} in a row that grasp no more "
+                         "than the best before them)", rounds, False))
     if not rows or len(runs) < 2:
         return []
     head = " | ".join(f"seed {r['seed']}" for r in runs)

@@ -585,9 +585,9 @@ class RatePlugin:
 
 
 def test_rounds_of_practice_run_while_they_improve_and_the_rest_are_skipped(tmp_path):
-    # round 3 does not beat round 2, nor round 4 round 2: rounds 5 and 6 are not begun; round 2's
-    # dip below round 1 alone stops nothing
-    rates = [0.4, 0.35, 0.5, 0.45, 0.5, 0.9]
+    # rounds 4, 5 and 6 do not beat round 3: round 7 is not begun; round 2's dip below round 1
+    # and two rounds in a row below the best (4 and 5) stop nothing
+    rates = [0.4, 0.35, 0.5, 0.45, 0.5, 0.48, 0.9]
     stages = []
     for r, rate in enumerate(rates, 1):
         stages += [{"name": f"grasp{r}", "type": "rate", "params": {"rate": rate}, "round": r},
@@ -596,12 +596,11 @@ def test_rounds_of_practice_run_while_they_improve_and_the_rest_are_skipped(tmp_
     out = run_curriculum(_cfg(stages), tmp_path, build_plugin_manager([CountPlugin(), RatePlugin()]),
                          FakeWorld, log=lambda m: None)["stages"]
     ran = [n for n, s in out.items() if "skipped" not in s]
-    assert ran == ["grasp1", "sweep1", "grasp2", "sweep2", "grasp3", "sweep3", "grasp4", "sweep4",
-                   "grasp5", "sweep5", "after"]
-    assert ("rounds 4 and 5 grasped 45.0% and 50.0% of their trials, no more than round 3's 50.0%"
-            in out["grasp6"]["skipped"])
-    assert "round 6 was not begun" in out["sweep6"]["skipped"]
-    assert (tmp_path / "records" / "grasp6.jsonl").read_bytes() == b""
+    assert ran == [f"{kind}{r}" for r in range(1, 7) for kind in ("grasp", "sweep")] + ["after"]
+    assert ("rounds 4, 5 and 6 grasped 45.0%, 50.0% and 48.0% of their trials, no more than "
+            "round 3's 50.0%" in out["grasp7"]["skipped"])
+    assert "round 7 was not begun" in out["sweep7"]["skipped"]
+    assert (tmp_path / "records" / "grasp7.jsonl").read_bytes() == b""
     # resumed, the skipped rounds stay skipped and nothing reruns
     run_curriculum(_cfg(stages), tmp_path, build_plugin_manager([CountPlugin(), RatePlugin()]),
                    lambda: (_ for _ in ()).throw(AssertionError("nothing left to run")), log=lambda m: None)
@@ -609,11 +608,11 @@ def test_rounds_of_practice_run_while_they_improve_and_the_rest_are_skipped(tmp_
 
 def test_a_round_not_begun_stops_every_later_round(tmp_path):
     stages = [{"name": f"grasp{r}", "type": "rate", "params": {"rate": rate}, "round": r}
-              for r, rate in enumerate([0.5, 0.4, 0.3, 0.9, 0.95], 1)]
+              for r, rate in enumerate([0.5, 0.4, 0.3, 0.45, 0.9, 0.95], 1)]
     out = run_curriculum(_cfg(stages), tmp_path, build_plugin_manager([CountPlugin(), RatePlugin()]),
                          FakeWorld, log=lambda m: None)["stages"]
-    assert [n for n, s in out.items() if "skipped" not in s] == ["grasp1", "grasp2", "grasp3"]
-    assert "stopped before round 4" in out["grasp5"]["skipped"]
+    assert [n for n, s in out.items() if "skipped" not in s] == ["grasp1", "grasp2", "grasp3", "grasp4"]
+    assert "stopped before round 5" in out["grasp6"]["skipped"]
 
 
 @pytest.mark.parametrize("rounds, message", [

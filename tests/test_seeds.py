@@ -304,7 +304,7 @@ def test_the_practised_grasp_is_the_unseen_figure_where_a_run_has_it_and_rounds_
     assert "## Grasping on unseen placements (grasp_eval_practised + grasp_test_practised)" in text
     assert "| grasp: practised, unseen placements | – | 75% (75%) | 75% (75%) | 75% (75%) [" in text
     assert "| grasp: fine-tuned, unseen placements | 47.5% | 25% (25%) | 25% (25%) | 25% (25%) [" in text
-    assert "| rounds of practice begun (it stops after two that grasp no more than the best before them) | 3 | 6 | 4.5 |" in text
+    assert "| rounds of practice begun (it stops after 3 in a row that grasp no more than the best before them) | 3 | 6 | 4.5 |" in text
     assert "| seed | round 1 | round 2 | round 3 | round 4 | round 5 | round 6 |" in text
     assert "| 0 | 50% (50%) | 50% (50%) | 50% (50%) | – | – | – |" in text, "rounds not begun"
     assert "![each round's grasp rate per seed](figures/rounds.png)" in text
