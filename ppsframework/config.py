@@ -83,10 +83,11 @@ class StageSpec:
     """The stage's name is its key in ``curriculum.stages``; given here too, it must agree."""
     round: int = 0
     """(beyond the paper) The round of practice this stage belongs to, 1, 2, ...; 0: none.  The
-    rounds run while they improve: the next round does not begin once three rounds in a row have
-    each grasped no more often than the best round before them, by the agent's verdict (each
-    round's first stage's ``grasp_rate``, never ground truth); the stages of a round not begun are
-    recorded as skipped, with why (:func:`ppsframework.curriculum.round_skipped`)."""
+    rounds run while they improve: the next round does not begin once ``ROUNDS_PATIENCE`` (three)
+    rounds in a row have each grasped no more often than the best round before them, by the
+    agent's verdict (each round's first stage's ``grasp_rate``, never ground truth); the stages of
+    a round not begun are recorded as skipped, with why
+    (:func:`ppsframework.curriculum.round_skipped`)."""
 
 
 @dataclass
