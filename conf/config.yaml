@@ -17,7 +17,7 @@ seed: 0
 # learn on after training (the default's rounds of practice; objects…, experiment=objects').
 placements: {train: 1001, test: 1002, eval: 1003, practice: 1004, practice2: 1005, practice3: 1006,
              practice4: 1007, practice5: 1008, practice6: 1009, practice7: 1010,
-             objects: 1011, objects2: 1012, objects3: 1013, objects4: 1014}
+             objects: 1011, objects2: 1012, objects3: 1013, objects4: 1014, practice8: 1015}
 
 hydra:
   run:

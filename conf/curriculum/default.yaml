@@ -142,6 +142,22 @@ stages:
     type: sweep
     round: 6
     params: {choice: wrist, near_examples: true, placements: practice6, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+  grasp_practice7:
+    type: trials
+    round: 7
+    params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: practice7, trials: 80, share_examples: true}
+  wrist_practice7:
+    type: sweep
+    round: 7
+    params: {choice: wrist, near_examples: true, placements: practice7, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+  grasp_practice8:
+    type: trials
+    round: 8
+    params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: practice8, trials: 80, share_examples: true}
+  wrist_practice8:
+    type: sweep
+    round: 8
+    params: {choice: wrist, near_examples: true, placements: practice8, trials: 80, values: 17, examples_from: failures, fine_from: ""}
   grasp_train_practised:
     type: trials
     params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: train, keep_learning: false, trials: 40}
@@ -170,6 +186,8 @@ stages:
         - {stage: grasp_practice4, label: "practice round 4", paper: null}
         - {stage: grasp_practice5, label: "practice round 5", paper: null}
         - {stage: grasp_practice6, label: "practice round 6", paper: null}
+        - {stage: grasp_practice7, label: "practice round 7", paper: null}
+        - {stage: grasp_practice8, label: "practice round 8", paper: null}
         - {stage: grasp_train_practised, label: "practised, training", paper: null}
         - {stage: grasp_test_practised, label: "practised, test", paper: null}
         - {stage: grasp_eval_practised, label: "practised, eval", paper: null}

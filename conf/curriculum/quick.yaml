@@ -35,6 +35,10 @@ stages:
   wrist_practice5: {params: {trials: 6, values: 3}}
   grasp_practice6: {params: {trials: 6}}
   wrist_practice6: {params: {trials: 6, values: 3}}
+  grasp_practice7: {params: {trials: 6}}
+  wrist_practice7: {params: {trials: 6, values: 3}}
+  grasp_practice8: {params: {trials: 6}}
+  wrist_practice8: {params: {trials: 6, values: 3}}
   grasp_train_practised: {params: {trials: 6}}
   grasp_test_practised: {params: {trials: 6}}
   grasp_eval_practised: {params: {trials: 12}}
