@@ -37,7 +37,8 @@ curriculum:
     practice_objects_fine:
       type: objects
       params: {skill: practice, wrist: true, offset: true, objects: [block_5cm, block_lying], trials: 40, values: 33, placements: objects4, wrist_by_shape: 0.01}
-    practice_objects_along:
+    practice_objects_along:  # its stream, practice7, is also the default's round 7: after a run that
+      # practised that long it practises these objects at that round's placements (never evaluated on)
       type: objects
       params: {skill: practice, wrist: true, offset: true, objects: [block_lying, block_5cm], trials: 40, values: 33, cosines: [-1.0, 0.0], along: true, placements: practice7, wrist_by_shape: 0.01}
     learn_gripper_length:
