@@ -296,7 +296,8 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     Everything outside the curriculum must be as it was.  In the curriculum, every stage that has
     begun must stand where it stood with the same type and params; stages that have not begun may
     change, and stages may be appended (``run.json`` then records the new curriculum, and under
-    ``edits`` when, at which commit and with which overrides).  Library
+    ``edits`` when, at which commit and with which overrides; a resume with stages to run at
+    another commit than the run's last is an edit too, of no stage).  Library
     versions other than those the run started with are refused while stages remain to run, unless
     ``allow_version_change``.  ``meanings`` turns stage specs into what they do
     (:func:`ppsframework.curriculum.stage_meanings`): a begun stage spelled otherwise but meaning
@@ -342,15 +343,19 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     if stages_to_run:
         _check_versions(started.get("versions"), installed_versions(plugins), run_dir,
                         allow_version_change, log)
-    if (new_stages != old_stages or fp != old) and write:
+    last = (started.get("edits") or [started])[-1].get("commit")
+    now = _commit() if write else last
+    if (new_stages != old_stages or fp != old or (stages_to_run and now != last)) and write:
         changed = [s["name"] for k, s in enumerate(new_meant) if k >= len(old_meant) or old_meant[k] != s]
         if changed or len(new_stages) < len(old_stages):
             log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
-        else:
+        elif fp != old:
             log("resume: this configuration spells some of the run's settings otherwise, meaning the same; "
                 "run.json records the new spelling")
+        else:  # the same curriculum under other code: the stages still to run are that code's
+            log(f"resume: at commit {now}, where the run was last written at {last}; run.json records it")
         started["config"] = fp
-        started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": _commit(),
+        started.setdefault("edits", []).append({"at": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": now,
                                                 "stages": changed, "overrides": list(overrides or [])})
         write_json_atomic(path, started)
 

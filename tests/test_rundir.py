@@ -120,6 +120,33 @@ def test_a_resume_that_edits_the_curriculum_records_its_overrides_and_pps_seeds_
     assert f"; overrides: x=1; then at {commit}: experiment=more)" in text
 
 
+def test_a_resume_at_another_commit_that_runs_stages_is_recorded_though_the_curriculum_is_the_same(
+        tmp_path, monkeypatch):
+    """Code that decides records (a stopping rule, say) may change between commits while the
+    curriculum does not: run.json still says at which commit the stages after it ran."""
+    from ppsframework import rundir
+
+    crash = [_count("a"), _count("b", trials=4, fail_at=2)]
+    monkeypatch.setattr(rundir, "_commit", lambda: "aaaaaaa")
+    with pytest.raises(KeyboardInterrupt):
+        _run(crash, tmp_path)
+    with pytest.raises(KeyboardInterrupt):  # the same commit again: not an edit
+        _run(crash, tmp_path)
+    assert "edits" not in json.loads((tmp_path / "run.json").read_text())
+    monkeypatch.setattr(rundir, "_commit", lambda: "bbbbbbb")
+    for _ in range(2):  # recorded once, when the commit changed
+        with pytest.raises(KeyboardInterrupt):
+            _run(crash, tmp_path)
+    started = json.loads((tmp_path / "run.json").read_text())
+    assert started["commit"] == "aaaaaaa"
+    assert [(e["commit"], e["stages"]) for e in started["edits"]] == [("bbbbbbb", [])]
+    finished = tmp_path / "finished"
+    _run([_count("a")], finished)
+    monkeypatch.setattr(rundir, "_commit", lambda: "ccccccc")  # nothing left to run: nothing recorded
+    _run([_count("a")], finished)
+    assert "edits" not in json.loads((finished / "run.json").read_text())
+
+
 def test_a_stage_whose_files_were_removed_and_that_left_the_curriculum_leaves_the_summary(tmp_path):
     """Its records and checkpoint gone, a finished stage may leave the curriculum (it has not
     begun as far as the directory shows); summary.json then drops its old figures."""
