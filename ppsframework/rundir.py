@@ -343,9 +343,11 @@ def check_resume(cfg: DictConfig, run_dir: Path, plugins: Any = None, *, stages_
     if stages_to_run:
         _check_versions(started.get("versions"), installed_versions(plugins), run_dir,
                         allow_version_change, log)
-    last = (started.get("edits") or [started])[-1].get("commit")
-    now = _commit() if write else last
-    if (new_stages != old_stages or fp != old or (stages_to_run and now != last)) and write:
+    edited = new_stages != old_stages or fp != old
+    if not write or not (edited or stages_to_run):
+        return
+    last, now = (started.get("edits") or [started])[-1].get("commit"), _commit()
+    if edited or now != last:
         changed = [s["name"] for k, s in enumerate(new_meant) if k >= len(old_meant) or old_meant[k] != s]
         if changed or len(new_stages) < len(old_stages):
             log(f"resume: stages not yet begun changed or added: {', '.join(changed) or '(some removed)'}")
