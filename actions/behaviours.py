@@ -24,6 +24,7 @@ from py_trees.common import Access, Status
 
 from ppsframework.actions.services import Services
 from ppsframework.body import Motion, MotionEvent, speed_kwargs
+from ppsframework.choices import ExampleSet
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
 from ppsframework.senses import MoveResult
@@ -923,6 +924,12 @@ class ClassifyReach(Leaf):
         return Status.SUCCESS
 
 
+def examples_of(learned) -> ExampleSet:
+    """The learned wrist examples as an :class:`ExampleSet` (the form the leaves query)."""
+    ex = learned.wrist_examples
+    return ex if isinstance(ex, ExampleSet) else ExampleSet(ex)
+
+
 def cosine(a: np.ndarray, b: np.ndarray) -> float:
     """Cosine similarity of two vectors (0 when either is zero or undefined)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -1050,22 +1057,21 @@ class ChooseNearExample(_CosineChooser):
 
     def update(self) -> Status:
         rule = self.rule()
-        examples = self.services.learned.wrist_examples
-        if not examples:
+        examples = examples_of(self.services.learned)
+        if not examples.any():
             return Status.FAILURE
         cand, cos, score, _along, shaped = self.scored()
         inside = np.nonzero(score <= (rule.band if rule.band is not None else COSINE_BAND))[0]
         if not len(inside):
             return Status.FAILURE
         g, info = self.services.graph, self.services.agent.info
-        qs = info.without_wrist(np.array([e.q for e in examples], float))
         # each candidate's final pose as the correction will make it, to compare like with like:
         # an example's pose is the corrected pose of the trial that grasped
         centre = self.get("target").centre
         poses = np.array([corrected_pose(g, int(n), centre, info.limits) for n in cand[inside]])
-        d = np.linalg.norm(info.without_wrist(poses)[:, None, :] - qs[None], axis=2).min(axis=1)
-        k = int(inside[int(np.argmin(d))])
-        return self.choose(cand, cos, k, "near_examples", {"example_distance": float(d.min())}, shaped)
+        row, distance = examples.nearest_to_poses(poses, info.wrist_joint)
+        k = int(inside[row])
+        return self.choose(cand, cos, k, "near_examples", {"example_distance": distance}, shaped)
 
 
 class ChooseLongestG(_CosineChooser):
@@ -1145,24 +1151,18 @@ class WristFromExamples(Leaf):
                               "beside the joints' (0: joints only; beyond the paper)", minimum=0.0)}
 
     def update(self) -> Status:
-        examples = self.services.learned.wrist_examples
-        if not examples:
+        q = np.asarray(self.get("q_final"), float)
+        o = np.asarray(self.get("target").o, float) if self.by_shape and self.has("target") else None
+        nearest = examples_of(self.services.learned).nearest_roll(q, self.services.agent.info.wrist_joint, o,
+                                                                  self.by_shape)
+        if nearest is None:
             self.feedback_message = "no example grasp yet"
             return Status.SUCCESS
-        q = np.asarray(self.get("q_final"), float)
-        qs = np.array([e.q for e in examples], float)
-        info = self.services.agent.info
-        d = np.linalg.norm(info.without_wrist(qs) - info.without_wrist(q), axis=1)
-        dist_o = None
-        if self.by_shape and self.has("target") and any(e.o is not None for e in examples):
-            o = np.asarray(self.get("target").o, float)
-            dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
-            d = d + self.by_shape * dist_o
-        k = int(np.argmin(d))
-        shaped = {"wrist_shape_distance": float(dist_o[k])} if dist_o is not None else {}
+        k, wrist, dist_o = nearest
+        shaped = {"wrist_shape_distance": dist_o} if dist_o is not None else {}
         plan = dict(self.get("plan"))
-        plan.update({"wrist": examples[k].wrist, "wrist_example": k, **shaped})
-        self.set("wrist", float(examples[k].wrist))
+        plan.update({"wrist": wrist, "wrist_example": k, **shaped})
+        self.set("wrist", float(wrist))
         self.set("plan", plan)
         return Status.SUCCESS
 

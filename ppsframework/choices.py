@@ -134,6 +134,103 @@ class WristExample:
     o: np.ndarray | None = None
 
 
+class ExampleSet(tuple):
+    """The wrist examples (:class:`WristExample`) a trial's leaves read, and what they asked of
+    them.  The leaves ask through the two queries below, each logged with its arguments and
+    answer (``consulted``); any other reading of the examples (iteration, length, an item) is
+    marked (``read_raw``).  With that log, :meth:`agrees` says whether a trial run with these
+    examples would have gone the same way with others: the same answer to every query.  That is
+    what lets a stage whose successes join the examples run its trials side by side and still
+    record what one trial after another records (``run_trials`` with ``new_examples``)."""
+
+    @classmethod
+    def from_dicts(cls, examples) -> "ExampleSet":
+        """From the checkpoint form ({"q", "wrist", "o"?} each)."""
+        return cls(WristExample(np.asarray(e["q"], float), e["wrist"],
+                                None if e.get("o") is None else np.asarray(e["o"], float))
+                   for e in examples or ())
+
+    @property
+    def consulted(self) -> list:
+        """The queries asked so far: (name, arguments, answer) each."""
+        return self.__dict__.setdefault("_consulted", [])
+
+    @property
+    def read_raw(self) -> bool:
+        return self.__dict__.get("_raw", False)
+
+    def _mark(self):
+        self.__dict__["_raw"] = True
+
+    def __iter__(self):
+        self._mark()
+        return tuple.__iter__(self)
+
+    def __len__(self):
+        self._mark()
+        return tuple.__len__(self)
+
+    def __getitem__(self, k):
+        self._mark()
+        return tuple.__getitem__(self, k)
+
+    def __bool__(self):
+        self._mark()
+        return tuple.__len__(self) > 0
+
+    def _all(self) -> list:
+        return list(tuple.__iter__(self))
+
+    def _logged(self, name: str, args: tuple, answer):
+        self.consulted.append((name, args, answer))
+        return answer
+
+    def any(self) -> bool:
+        """Is there an example at all?"""
+        return self._logged("any", (), self._any())
+
+    def _any(self) -> bool:
+        return tuple.__len__(self) > 0
+
+    def nearest_to_poses(self, poses: np.ndarray, wrist_joint: int):
+        """Over the poses (m, n_joints) and every example, the pose nearest an example's (every
+        joint but the wrist roll): (its row, that distance); None with no example."""
+        return self._logged("nearest_to_poses", (poses, wrist_joint), self._nearest_to_poses(poses, wrist_joint))
+
+    def _nearest_to_poses(self, poses, wrist_joint):
+        examples = self._all()
+        if not examples:
+            return None
+        qs = np.delete(np.array([e.q for e in examples], float), wrist_joint, axis=-1)
+        d = np.linalg.norm(np.delete(poses, wrist_joint, axis=-1)[:, None, :] - qs[None], axis=2).min(axis=1)
+        return int(np.argmin(d)), float(d.min())
+
+    def nearest_roll(self, q: np.ndarray, wrist_joint: int, o: np.ndarray | None = None, by_shape: float = 0.0):
+        """The example nearest pose ``q`` (every joint but the wrist roll; with ``by_shape`` and
+        a target's major axis ``o``, plus ``by_shape`` times the distance between o and the
+        example's, examples without one left out unless none has one): (its index, its wrist
+        roll, that o distance or None); None with no example."""
+        return self._logged("nearest_roll", (q, wrist_joint, o, by_shape), self._nearest_roll(q, wrist_joint, o, by_shape))
+
+    def _nearest_roll(self, q, wrist_joint, o, by_shape):
+        examples = self._all()
+        if not examples:
+            return None
+        qs = np.array([e.q for e in examples], float)
+        d = np.linalg.norm(np.delete(qs, wrist_joint, axis=-1) - np.delete(q, wrist_joint, axis=-1), axis=1)
+        dist_o = None
+        if by_shape and o is not None and any(e.o is not None for e in examples):
+            dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
+            d = d + by_shape * dist_o
+        k = int(np.argmin(d))
+        return k, examples[k].wrist, (float(dist_o[k]) if dist_o is not None else None)
+
+    def agrees(self, consulted: list) -> bool:
+        """Would every query of ``consulted`` (another set's log) have had the same answer from
+        this set?"""
+        return all(getattr(self, "_" + name)(*args) == answer for name, args, answer in consulted)
+
+
 _KNOWN = ("bump_detector", "intersection", "selection", "approach", "push", "wrist_examples",
           "target_offset", "final_motion_limit", "stop_on_reflex", "aperture", "obstacles",
           "approaches_by_shape", "speed", "min_gripper_length")
@@ -152,7 +249,8 @@ class LearnedChoices:
     push: float = 0.0
     """Push-through length in target major-axis lengths (push_sweep; 0: none)."""
     wrist_examples: tuple = ()
-    """Past successes (:class:`WristExample`) the wrist roll is copied from."""
+    """Past successes (:class:`WristExample`, as an :class:`ExampleSet`) the wrist roll is
+    copied from."""
     target_offset: tuple | None = None
     """The aim point's offset (u, v, d) in major-axis lengths (fine_tune)."""
     final_motion_limit: float | None = None
@@ -193,9 +291,7 @@ class LearnedChoices:
             out["approach"] = ApproachRule.from_dict(d["approach"])
         if d.get("push") is not None:
             out["push"] = d["push"]
-        out["wrist_examples"] = tuple(WristExample(np.asarray(e["q"], float), e["wrist"],
-                                                   None if e.get("o") is None else np.asarray(e["o"], float))
-                                      for e in d.get("wrist_examples") or ())
+        out["wrist_examples"] = ExampleSet.from_dicts(d.get("wrist_examples"))
         if d.get("target_offset") is not None:
             out["target_offset"] = tuple(d["target_offset"])
         out["approaches_by_shape"] = tuple(ShapeApproach(np.asarray(e["o"], float), float(e["g_f~o"]), e.get("name", ""),

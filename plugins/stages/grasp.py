@@ -313,18 +313,13 @@ class GraspStage(Stage):
 
     def run(self, ctx: StageContext) -> dict:
         p, learned = learned_policy(ctx, self.params)
-        examples = list(learned.get("wrist_examples", []))
         make = grasp_tree_factory(p)
         write_tree(make(), ctx.run_dir / "trees", ctx.name)
         places = common.placements(ctx, p.placements, p.trials, p.n_blocks)
-        if p.keep_learning:  # successes of this stage so far join the examples
-            for r in trial_records(ctx.records.records):
-                examples += artifacts.new_example(r, ctx.agent.info.wrist_joint)
-        learned["wrist_examples"] = examples
-        learn = p.wrist and p.keep_learning
+        joint = ctx.agent.info.wrist_joint
+        # with keep_learning, each success joins the examples of the trials after it
         run_trials(ctx, places, make, learned, p, aperture=learned_aperture(p, learned),
-                   after=(lambda rec: examples.extend(artifacts.new_example(TrialRecord.from_json(rec),
-                                                                   ctx.agent.info.wrist_joint))) if learn else None)
+                   new_examples=(lambda r: artifacts.new_example(r, joint)) if p.wrist and p.keep_learning else None)
         out = grasp_summary(ctx.records.records, method=make().name, placements=p.placements)
         if p.n_blocks > 1:
             out.update(obstacle_summary(ctx.records.records))

@@ -239,18 +239,13 @@ class PracticeObjectsStage(GraspObjectsStage):
                                        **({"along": along} if best == "along" else {})})
                     chosen[name] = best if best == "along" else float(best)
                 start = offset
-                done = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 before = len(new)
-                for r in done:
-                    new += artifacts.new_example(r, joint)
-
-                def learn(rec):
-                    new.extend(artifacts.new_example(TrialRecord.from_json(rec), joint))
-
-                run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new}, p,
-                           aperture=learned_aperture(p, learned), first=start, scene=scene,
-                           after=learn if self.params.keep_learning else None,
-                           extra=lambda _i, name=name: {"object": name, "phase": "practice"})
+                taught = run_trials(ctx, places, make, lambda _i, mine=mine: {**mine, "wrist_examples": examples + new},
+                                    p, aperture=learned_aperture(p, learned), first=start, scene=scene,
+                                    new_examples=(lambda r: artifacts.new_example(r, joint))
+                                    if self.params.keep_learning else None,
+                                    extra=lambda _i, name=name: {"object": name, "phase": "practice"})
+                new += taught
                 practice = [TrialRecord.from_json(r) for r in ctx.records.records[start:start + n]]
                 offset = start + n
                 sources = [r for r in practice if r.observed.bump_any and not r.observed.grasp

@@ -31,22 +31,39 @@ from ppsframework.plugins.stages.common import placements  # noqa: F401  (the pu
 
 
 def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: float | None = None,
-               first: int = 0, extra=None, after=None, scene=None) -> None:
+               first: int = 0, extra=None, new_examples=None, scene=None) -> list[dict]:
     """Run (and record, in order) one trial per placement with a fresh tree each, from where the
     records end.  ``learned`` is the learned choices, or a function of the trial index giving
-    them (a sweep that varies one choice).  ``extra(i)`` adds fields to a record;
-    ``after(record)`` sees each finished record (and makes the trials sequential, since it may
-    change what the next one uses).
+    them (a sweep that varies one choice).  ``extra(i)`` adds fields to a record.
+    ``new_examples(record)`` (a :class:`TrialRecord`) gives the wrist examples a finished trial
+    teaches (``artifacts.new_example``): they join ``wrist_examples`` for every trial after it,
+    those of the trials recorded before a resume included, and are returned.
     With ``ctx.workers`` > 1 the trials run in that many joblib worker processes, each with its
     own world; a trial depends only on its index, placement and the learned choices, so the
-    records are the same as a sequential run's."""
+    records are the same as a sequential run's.  With ``new_examples`` they run side by side
+    too: each with the examples known when it began, and its record is taken only when the
+    examples learned meanwhile would have answered every query its tree made of them in the
+    same way (``ExampleSet.agrees``); otherwise it runs again, with them."""
     aperture = p.aperture if aperture is None else aperture
-    choices = learned if callable(learned) else (lambda _i: learned)
+    base = learned if callable(learned) else (lambda _i: learned)
+    grown: list[dict] = []
+    if new_examples is not None:
+        for r in ctx.records.records[first:first + len(places)]:
+            grown += new_examples(TrialRecord.from_json(r))
+
+        def choices(i: int) -> dict:
+            mine = base(i)
+            return {**mine, "wrist_examples": list(mine.get("wrist_examples", [])) + grown}
+    else:
+        choices = base
     n = first + len(places)
     todo = list(range(len(ctx.records), n))
-    if ctx.workers > 1 and after is None and len(todo) > 1:
-        results = parallel_trials(ctx, [(i, places[i - first], choices(i)) for i in todo], make_tree, p,
-                                  aperture, scene)
+    if ctx.workers > 1 and len(todo) > 1:
+        if new_examples is None:
+            results = parallel_trials(ctx, [(i, places[i - first], choices(i)) for i in todo], make_tree, p,
+                                      aperture, scene)
+        else:
+            results = _side_by_side(ctx, todo, first, places, make_tree, choices, p, aperture, scene)
     else:
         results = (one_trial(ctx, i, places[i - first], make_tree, choices(i), p, aperture, scene)
                    for i in todo)
@@ -57,9 +74,48 @@ def run_trials(ctx: StageContext, places, make_tree, learned, p, *, aperture: fl
             if frames is not None:
                 _keep_frames(ctx, i, frames)
             ctx.records.append(rec)
-            if after is not None:
-                after(rec)
+            if new_examples is not None:
+                grown.extend(new_examples(TrialRecord.from_json(rec)))
             bar.update(1)
+    return grown
+
+
+def _side_by_side(ctx: StageContext, todo: list[int], first: int, places, make_tree, choices, p, aperture, scene):
+    """The results of the trials ``todo`` in order, for a stage whose trials learn from each
+    other (``run_trials``'s ``new_examples``): ``ctx.workers`` trials at a time, each with the
+    choices known when it began (``choices(i)``, which grows as the caller takes results).  A
+    result is given only when the examples it did not know would have given every query in its
+    log the same answer; else the trial runs again, first of the next set, when all before it
+    are known (so it always agrees then).  Counts the trials run again in the stage's cost."""
+    from ppsframework.choices import ExampleSet
+
+    done: dict[int, tuple] = {}
+    cost = ctx.extra.setdefault("worker_cost", collections.Counter())
+    pos = 0
+    while pos < len(todo):
+        batch = [i for i in todo[pos:] if i not in done][:ctx.workers]
+        known = {i: choices(i) for i in batch}
+        for i, (rec, frames, log) in zip(batch, parallel_calls(
+                ctx, _consulting_trial, [(i, places[i - first], make_tree, known[i], p, aperture, scene)
+                                         for i in batch])):
+            done[i] = (rec, frames, log, len(known[i]["wrist_examples"]))
+        while pos < len(todo) and todo[pos] in done:
+            i = todo[pos]
+            rec, frames, log, n_known = done.pop(i)
+            now = choices(i)["wrist_examples"]
+            if len(now) != n_known and (log is None or not ExampleSet.from_dicts(now).agrees(log)):
+                cost["trials_run_again"] += 1
+                break  # run again, first of the next set, with every example before it
+            pos += 1
+            yield rec, frames
+
+
+def _consulting_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float, scene=None):
+    """``one_trial``'s record and frames, and the log of the queries its tree made of the wrist
+    examples (None when it read them otherwise)."""
+    consulted: list = []
+    rec, frames = one_trial(ctx, i, place, make_tree, learned, p, aperture, scene, consulted=consulted)
+    return rec, frames, consulted[0] if consulted else None
 
 
 def outcome_counts(records: list[TrialRecord]) -> dict:
@@ -103,12 +159,17 @@ def set_up_trial(ctx: StageContext, place, aperture: float, scene=None) -> None:
 
 
 def one_trial(ctx: StageContext, i: int, place, make_tree, learned: dict, p, aperture: float,
-              scene=None):
+              scene=None, consulted: list | None = None):
     """One trial from a reset world: the record, and the frames when it was a grasp.  ``scene``
-    (a ``SceneConfig``) puts other objects on the table for it; None, the run's own."""
+    (a ``SceneConfig``) puts other objects on the table for it; None, the run's own.  Given a
+    list, ``consulted`` gets the log of the queries the tree made of the wrist examples (None
+    when it read them otherwise: ``ExampleSet``)."""
     set_up_trial(ctx, place, aperture, scene)
-    out = run_tree(make_tree(), common.services(ctx, i, learned, p.watch, aperture, p.retries,
-                                                getattr(p, "stop_on_reflex", None)))
+    services = common.services(ctx, i, learned, p.watch, aperture, p.retries, getattr(p, "stop_on_reflex", None))
+    out = run_tree(make_tree(), services)
+    if consulted is not None:
+        examples = services.learned.wrist_examples
+        consulted.append(None if examples.read_raw else list(examples.consulted))
     blocks = common.truth_of_blocks(ctx.world.ground_truth())
     target = out.get("target")
     result = dict(out.get("result") or {})
