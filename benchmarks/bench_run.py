@@ -8,7 +8,9 @@ from the picture cache, seconds rendering, physics steps and their seconds, and 
 process's first picture (its renderer's set-up: pipelines, and before commit 4ed0770 SAPIEN's
 BRDF lookup table, 4 s on lavapipe).  This prints them per stage and in all, with
 the Python remainder (the stage's core-seconds less what the body accounts for: behaviour trees,
-graph queries, perception, records).
+graph queries, perception, records), and how many trials of the stages whose trials learn from
+each other were run again (``trials_run_again``: begun side by side before an example that
+changed them).
 
 The floor: the run's frames rendered at the still-scene render time of this machine, its physics
 steps at the seconds the engine took for them (contacts cost what they cost), and one first
@@ -132,6 +134,10 @@ def main() -> None:
     print(f"  first pictures: {run['processes']:.0f} processes, "
           f"{run['first_frame_s'] / max(run['processes'], 1):.1f} s each, {run['first_frame_s']:.0f} s in all")
     print(f"  Python remainder (core-seconds not rendering, stepping or setting up): {remainder:.0f} s")
+    again = {name: int((cost.get("workers_cost") or {}).get("trials_run_again", 0)) for name, cost in costs}
+    if any(again.values()):
+        print(f"  trials run again (side by side, begun before an example that changed them): {sum(again.values())} "
+              f"({', '.join(f'{k} {v}' for k, v in again.items() if v)})")
     frame, compile_s = floors(run_dir)
     need = 1 + (workers_seen if workers_seen > 1 else 0)
     floor = (run["frames_rendered"] * frame + run["physics_s"]) / cores + compile_s * need / min(need, cores)
