@@ -134,8 +134,10 @@ class GraspParams:
     (``learn_obstacles``); empty: what meets one in mask and depth."""
     keep_learning: bool = True
     """With ``wrist``: each success joins the wrist examples for the trials after it (the
-    paper's "successes found later join the examples"), which makes the trials sequential.
-    False freezes the policy (a test of what was learned), and the trials run in parallel."""
+    paper's "successes found later join the examples"): each trial knows every success before
+    it, as if the trials ran one after another (they run side by side and a trial that began
+    before an example that would have changed it runs again: ``run_trials``' ``new_examples``).
+    False freezes the policy (a test of what was learned)."""
     watch: WatchParams = field(default_factory=WatchParams)
 
 
