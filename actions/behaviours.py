@@ -24,7 +24,6 @@ from py_trees.common import Access, Status
 
 from ppsframework.actions.services import Services
 from ppsframework.body import Motion, MotionEvent, speed_kwargs
-from ppsframework.choices import ExampleSet
 from ppsframework.features import GROUP_NAMES, Situation
 from ppsframework.representation import iou
 from ppsframework.senses import MoveResult
@@ -924,12 +923,6 @@ class ClassifyReach(Leaf):
         return Status.SUCCESS
 
 
-def examples_of(learned) -> ExampleSet:
-    """The learned wrist examples as an :class:`ExampleSet` (the form the leaves query)."""
-    ex = learned.wrist_examples
-    return ex if isinstance(ex, ExampleSet) else ExampleSet(ex)
-
-
 def cosine(a: np.ndarray, b: np.ndarray) -> float:
     """Cosine similarity of two vectors (0 when either is zero or undefined)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -1057,7 +1050,7 @@ class ChooseNearExample(_CosineChooser):
 
     def update(self) -> Status:
         rule = self.rule()
-        examples = examples_of(self.services.learned)
+        examples = self.services.learned.wrist_examples
         if not examples.any():
             return Status.FAILURE
         cand, cos, score, _along, shaped = self.scored()
@@ -1153,8 +1146,8 @@ class WristFromExamples(Leaf):
     def update(self) -> Status:
         q = np.asarray(self.get("q_final"), float)
         o = np.asarray(self.get("target").o, float) if self.by_shape and self.has("target") else None
-        nearest = examples_of(self.services.learned).nearest_roll(q, self.services.agent.info.wrist_joint, o,
-                                                                  self.by_shape)
+        nearest = self.services.learned.wrist_examples.nearest_roll(q, self.services.agent.info.wrist_joint, o,
+                                                                    self.by_shape)
         if nearest is None:
             self.feedback_message = "no example grasp yet"
             return Status.SUCCESS

@@ -132,6 +132,11 @@ def drive(motion: Motion, *, stop_on_reflex: bool, stop_when: StopWhen | None = 
     return motion.result()
 
 
+def without_joint(q: np.ndarray, joint: int) -> np.ndarray:
+    """``q`` (one pose, or poses along the last axis) without joint ``joint``."""
+    return np.delete(np.asarray(q), joint, axis=-1)
+
+
 @dataclass(frozen=True)
 class BodyInfo:
     """A body's self-description: everything the agent may know about its own body.
@@ -182,7 +187,7 @@ class BodyInfo:
 
     def without_wrist(self, q: np.ndarray) -> np.ndarray:
         """``q`` (one pose, or poses along the last axis) without the wrist-roll joint."""
-        return np.delete(np.asarray(q), self.wrist_joint, axis=-1)
+        return without_joint(q, self.wrist_joint)
 
     @property
     def ranges(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ppsframework.body import without_joint
 from ppsframework.learning import TwoClusters
 
 
@@ -176,7 +177,7 @@ class ExampleSet(tuple):
 
     def __bool__(self):
         self._mark()
-        return tuple.__len__(self) > 0
+        return self._any()
 
     def _all(self) -> list:
         return list(tuple.__iter__(self))
@@ -201,8 +202,8 @@ class ExampleSet(tuple):
         examples = self._all()
         if not examples:
             return None
-        qs = np.delete(np.array([e.q for e in examples], float), wrist_joint, axis=-1)
-        d = np.linalg.norm(np.delete(poses, wrist_joint, axis=-1)[:, None, :] - qs[None], axis=2).min(axis=1)
+        qs = without_joint(np.array([e.q for e in examples], float), wrist_joint)
+        d = np.linalg.norm(without_joint(poses, wrist_joint)[:, None, :] - qs[None], axis=2).min(axis=1)
         return int(np.argmin(d)), float(d.min())
 
     def nearest_roll(self, q: np.ndarray, wrist_joint: int, o: np.ndarray | None = None, by_shape: float = 0.0):
@@ -217,7 +218,7 @@ class ExampleSet(tuple):
         if not examples:
             return None
         qs = np.array([e.q for e in examples], float)
-        d = np.linalg.norm(np.delete(qs, wrist_joint, axis=-1) - np.delete(q, wrist_joint, axis=-1), axis=1)
+        d = np.linalg.norm(without_joint(qs, wrist_joint) - without_joint(q, wrist_joint), axis=1)
         dist_o = None
         if by_shape and o is not None and any(e.o is not None for e in examples):
             dist_o = np.array([np.inf if e.o is None else float(np.linalg.norm(e.o - o)) for e in examples])
@@ -270,6 +271,10 @@ class LearnedChoices:
     chosen while a longer one remains (learn_gripper_length, beyond the paper); None: any."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Choices of other keys (a third party's own), as their stages wrote them."""
+
+    def __post_init__(self):
+        if not isinstance(self.wrist_examples, ExampleSet):  # the form the leaves query
+            object.__setattr__(self, "wrist_examples", ExampleSet(self.wrist_examples))
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | "LearnedChoices" | None) -> "LearnedChoices":

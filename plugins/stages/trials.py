@@ -115,7 +115,7 @@ def _consulting_trial(ctx: StageContext, i: int, place, make_tree, learned: dict
     examples (None when it read them otherwise)."""
     consulted: list = []
     rec, frames = one_trial(ctx, i, place, make_tree, learned, p, aperture, scene, consulted=consulted)
-    return rec, frames, consulted[0] if consulted else None
+    return rec, frames, consulted[0]
 
 
 def outcome_counts(records: list[TrialRecord]) -> dict:
