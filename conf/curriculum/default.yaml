@@ -2,8 +2,12 @@
 # push-through), reach_test, compare_approaches, approach_babble and compare_tie_breaks (the
 # learned approach), with the wrist sweeps on the kept approach's trials, and grasp_eval (the
 # frozen grasp on 120 more unseen placements: with grasp_test, the unseen figure over 160 trials
-# that pps-seeds pools).  Stages by name, run in
-# the order written; each: a registered type, its params, and the paper's figures where it has them.
+# that pps-seeds pools); then up to eight rounds of practice on fresh placements (a grasp, then the
+# wrist sweep of its failures; the agent stops when three rounds in a row grasp no more often than
+# its best), the frozen grasp once more on the training placements with the wrist sweep of what it
+# missed there (grasp_train_check, wrist_train), and the practised grasp, frozen, on the training,
+# test and eval placements.  Stages by name, run in the order written; each: a registered type,
+# its params, and the paper's figures where it has them.
 stages:
   babble:
     type: babble
@@ -158,6 +162,12 @@ stages:
     type: sweep
     round: 8
     params: {choice: wrist, near_examples: true, placements: practice8, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+  grasp_train_check:
+    type: trials
+    params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: train, keep_learning: false, trials: 40}
+  wrist_train:
+    type: sweep
+    params: {choice: wrist, near_examples: true, placements: train, trials: 40, values: 17, examples_from: failures, fine_from: ""}
   grasp_train_practised:
     type: trials
     params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: train, keep_learning: false, trials: 40}
@@ -188,6 +198,7 @@ stages:
         - {stage: grasp_practice6, label: "practice round 6", paper: null}
         - {stage: grasp_practice7, label: "practice round 7", paper: null}
         - {stage: grasp_practice8, label: "practice round 8", paper: null}
+        - {stage: grasp_train_check, label: "practised, training, before its sweep", paper: null}
         - {stage: grasp_train_practised, label: "practised, training", paper: null}
         - {stage: grasp_test_practised, label: "practised, test", paper: null}
         - {stage: grasp_eval_practised, label: "practised, eval", paper: null}

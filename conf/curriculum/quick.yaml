@@ -39,6 +39,8 @@ stages:
   wrist_practice7: {params: {trials: 6, values: 3}}
   grasp_practice8: {params: {trials: 6}}
   wrist_practice8: {params: {trials: 6, values: 3}}
+  grasp_train_check: {params: {trials: 6}}
+  wrist_train: {params: {trials: 6, values: 3}}
   grasp_train_practised: {params: {trials: 6}}
   grasp_test_practised: {params: {trials: 6}}
   grasp_eval_practised: {params: {trials: 12}}
