@@ -52,7 +52,7 @@ def _records(run_dir):
      r"stage 19 'grasp_wrist' .*params\.approach_from = 'aperture_sweep', which produces no approach \(it produces "
      r"aperture\); allowed: learn_cosine, compare_approaches, compare_tie_breaks"),
     ("+curriculum.stages.grasp_methods.params.trails=3",
-     r"curriculum stage 42 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
+     r"curriculum stage 44 'grasp_methods' \(type compare\): .*unknown key\(s\) trails; allowed: "),
     ("body.name=baxterr", r"body: unknown body 'baxterr'; registered body names: baxter"),
     ("curriculum.stages.reach_test.params.placements=tset",
      r"stage 9 'reach_test' .*params\.placements = 'tset'; allowed: train, test, eval, practice, .*placement streams"),
