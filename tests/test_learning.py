@@ -236,6 +236,25 @@ def test_a_wrist_sweep_teaches_the_centre_of_its_longest_range_or_nothing():
     assert wrist_example(bump, [True] * 6 + [False], values)["wrist"] == pytest.approx(-0.5)
 
 
+def test_a_refining_sweep_tries_every_other_roll_then_those_beside_a_grasp():
+    from ppsframework.plugins.stages.grasp import first_rolls, rolls_beside, wrist_example
+
+    assert first_rolls(7, refine=False) == list(range(7))
+    assert first_rolls(17, refine=True) == list(range(0, 17, 2))
+    assert first_rolls(6, refine=True) == [0, 2, 4, 5], "the last roll is always tried"
+    assert first_rolls(2, refine=True) == [0, 1]
+    ok = [False, None, True, None, False, None, False]
+    assert rolls_beside(ok) == [1, 3], "only the rolls next to a grasp"
+    assert rolls_beside([True, None, True]) == [1]
+    assert rolls_beside([False, None, False, None, False]) == []
+    # what the second pass finds decides the run, as a full sweep's would
+    values = np.linspace(-3.0, 3.0, 7)
+    bump = trial(i=4, plan={"q_corrected": [0.1] * 6 + [2.5]})
+    full = [False, True, True, True, False, False, False]
+    refined = [bool(x) for x in [False, True, True, True, False, None, False]]
+    assert wrist_example(bump, refined, values)["wrist"] == wrist_example(bump, full, values)["wrist"]
+
+
 def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
     from ppsframework.plugins.stages.grasp import LearnCosineParams, LearnCosineStage
 

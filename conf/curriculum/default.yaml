@@ -82,7 +82,7 @@ stages:
     params: {choice: approach, approach: cosine, preshape: true, trials: 40, tie_breaks: [longest_g]}
   wrist_search:
     type: sweep
-    params: {choice: wrist, values: 17, examples_from: bumps}
+    params: {choice: wrist, values: 17, examples_from: bumps, refine: true}
   grasp_wrist:
     type: trials
     params: {skill: grasp, approach: cosine, preshape: true, wrist: true, trials: 40}
@@ -105,7 +105,7 @@ stages:
   wrist_practice:
     type: sweep
     round: 1
-    params: {choice: wrist, near_examples: true, placements: practice, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice2:
     type: trials
     round: 2
@@ -113,7 +113,7 @@ stages:
   wrist_practice2:
     type: sweep
     round: 2
-    params: {choice: wrist, near_examples: true, placements: practice2, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice2, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice3:
     type: trials
     round: 3
@@ -121,7 +121,7 @@ stages:
   wrist_practice3:
     type: sweep
     round: 3
-    params: {choice: wrist, near_examples: true, placements: practice3, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice3, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice4:
     type: trials
     round: 4
@@ -129,7 +129,7 @@ stages:
   wrist_practice4:
     type: sweep
     round: 4
-    params: {choice: wrist, near_examples: true, placements: practice4, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice4, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice5:
     type: trials
     round: 5
@@ -137,7 +137,7 @@ stages:
   wrist_practice5:
     type: sweep
     round: 5
-    params: {choice: wrist, near_examples: true, placements: practice5, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice5, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice6:
     type: trials
     round: 6
@@ -145,7 +145,7 @@ stages:
   wrist_practice6:
     type: sweep
     round: 6
-    params: {choice: wrist, near_examples: true, placements: practice6, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice6, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice7:
     type: trials
     round: 7
@@ -153,7 +153,7 @@ stages:
   wrist_practice7:
     type: sweep
     round: 7
-    params: {choice: wrist, near_examples: true, placements: practice7, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice7, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_practice8:
     type: trials
     round: 8
@@ -161,13 +161,13 @@ stages:
   wrist_practice8:
     type: sweep
     round: 8
-    params: {choice: wrist, near_examples: true, placements: practice8, trials: 80, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: practice8, trials: 80, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_train_check:
     type: trials
     params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: train, keep_learning: false, trials: 40}
   wrist_train:
     type: sweep
-    params: {choice: wrist, near_examples: true, placements: train, trials: 40, values: 17, examples_from: failures, fine_from: ""}
+    params: {choice: wrist, near_examples: true, placements: train, trials: 40, values: 17, examples_from: failures, refine: true, fine_from: ""}
   grasp_train_practised:
     type: trials
     params: {skill: grasp, wrist: true, offset: true, near_examples: true, placements: train, keep_learning: false, trials: 40}

@@ -545,6 +545,11 @@ class WristSearchParams(GraspParams):
     ``trials`` grasp or approach sweep)."""
     values: int = 9
     """Wrist-roll values in the sweep, evenly over the last joint's range."""
+    refine: bool = False
+    """Try every other roll of ``values`` first (both ends included), then only the rolls left
+    out that lie next to one that grasped; a roll left out between two that did not grasp counts
+    as not grasping (beyond the paper: fewer trials, and the same longest run unless a roll
+    grasps alone between two that do not).  False: every roll (the paper)."""
     examples_from: str = "grasps"
     """Which trials of ``from_stage`` are repeated over the sweep: ``grasps`` (the paper: every
     successful grasp), ``bumps`` (every trial that bumped the target, grasps included: the
@@ -581,8 +586,9 @@ class WristSearchStage(Stage):
         places = common.placements(ctx, p.placements, p.trials, 1)
         sweep = grasp_params(p, wrist=True)
         write_tree(grasp_tree_factory(sweep)(), ctx.run_dir / "trees", ctx.name)
-        outcomes = sweep_rolls(ctx, sources, [placement_of(r, places) for r in sources], values, learned, sweep,
-                               extra=lambda j, src, roll: {"example": j, "wrist": roll, "source_trial": src.i})
+        outcomes, _ = sweep_rolls(ctx, sources, [placement_of(r, places) for r in sources], values, learned,
+                                  sweep, refine=p.refine,
+                                  extra=lambda j, src, roll: {"example": j, "wrist": roll, "source_trial": src.i})
         examples, any_roll = [], 0
         for rec, ok in zip(sources, outcomes):
             example = wrist_example(rec, ok, values, ctx.agent.info.wrist_joint)
@@ -594,27 +600,54 @@ class WristSearchStage(Stage):
                 "learned": {"wrist_examples": examples}}
 
 
+def first_rolls(nv: int, refine: bool) -> list[int]:
+    """The rolls (indices into ``nv`` values) a sweep tries first: all of them, or with
+    ``refine`` every other one, both ends included."""
+    return sorted(set(range(0, nv, 2)) | {nv - 1}) if refine else list(range(nv))
+
+
+def rolls_beside(ok: list[bool | None]) -> list[int]:
+    """The rolls not yet tried (None) next to one that grasped: a refining sweep's second pass."""
+    return [k for k, x in enumerate(ok) if x is None
+            and ((k > 0 and ok[k - 1]) or (k + 1 < len(ok) and ok[k + 1]))]
+
+
 def sweep_rolls(ctx: StageContext, sources: list[TrialRecord], places: list, rolls: np.ndarray, learned: dict,
-                p: GraspParams, *, first: int = 0, extra=None, scene=None) -> list[list[bool]]:
+                p: GraspParams, *, first: int = 0, extra=None, scene=None,
+                refine: bool = False) -> tuple[list[list[bool]], int]:
     """Each trial of ``sources`` repeated on its placement (``places``, in the same order) once
     per wrist roll of ``rolls``, its pose the one example, recorded from index ``first`` (a
     resumed sweep runs only what is missing); ``extra(j, source, roll)`` adds fields to the
-    record of source ``j`` at ``roll``.  Returns, per source, the agent's grasp verdict at each
-    roll."""
+    record of source ``j`` at ``roll``.  With ``refine``, first every source at the rolls of
+    :func:`first_rolls`, then each at the :func:`rolls_beside` its grasps; a roll not tried
+    counts as no grasp.  Returns, per source, the agent's grasp verdict at each roll, and how
+    many trials were recorded."""
     nv = len(rolls)
+    ok: list[list[bool | None]] = [[None] * nv for _ in sources]
 
-    def at(i: int) -> tuple[int, float]:
-        return (i - first) // nv, float(rolls[(i - first) % nv])
+    def run(tasks: list[tuple[int, int]], start: int) -> None:
+        def choices(i: int) -> dict:
+            j, k = tasks[i - start]
+            return {**learned, "wrist_examples": [{"q": sources[j].plan["q_corrected"], "wrist": float(rolls[k])}]}
 
-    def choices(i: int) -> dict:
-        j, roll = at(i)
-        return {**learned, "wrist_examples": [{"q": sources[j].plan["q_corrected"], "wrist": roll}]}
+        def more(i: int) -> dict:
+            j, k = tasks[i - start]
+            return extra(j, sources[j], float(rolls[k]))
 
-    run_trials(ctx, [place for place in places for _ in rolls], grasp_tree_factory(p), choices, p,
-               aperture=learned_aperture(p, learned), first=first, scene=scene,
-               extra=None if extra is None else (lambda i: extra(at(i)[0], sources[at(i)[0]], at(i)[1])))
-    swept = ctx.records.records[first:first + nv * len(sources)]
-    return [[bool(r["observed"]["grasp"]) for r in swept[j * nv:(j + 1) * nv]] for j in range(len(sources))]
+        run_trials(ctx, [places[j] for j, _ in tasks], grasp_tree_factory(p), choices, p,
+                   aperture=learned_aperture(p, learned), first=start, scene=scene,
+                   extra=None if extra is None else more)
+        for (j, k), r in zip(tasks, ctx.records.records[start:start + len(tasks)]):
+            ok[j][k] = bool(r["observed"]["grasp"])
+
+    tasks = [(j, k) for j in range(len(sources)) for k in first_rolls(nv, refine)]
+    run(tasks, first)
+    n = len(tasks)
+    if refine:
+        tasks = [(j, k) for j in range(len(sources)) for k in rolls_beside(ok[j])]
+        run(tasks, first + n)
+        n += len(tasks)
+    return [[bool(x) for x in row] for row in ok], n
 
 
 def wrist_example(rec: TrialRecord, ok: list[bool], values: np.ndarray, wrist_joint: int = -1,

@@ -250,15 +250,16 @@ class PracticeObjectsStage(GraspObjectsStage):
                 offset = start + n
                 sources = [r for r in practice if r.observed.bump_any and not r.observed.grasp
                            and r.plan.get("q_corrected") is not None]
-                outcomes = sweep_rolls(ctx, sources, [places[r.i - start] for r in sources], rolls, mine, sweep,
-                                       first=offset, scene=scene,
-                                       extra=lambda _j, src, roll, name=name: {
-                                           "object": name, "phase": "sweep", "source_trial": src.i, "wrist": roll})
+                outcomes, swept = sweep_rolls(
+                    ctx, sources, [places[r.i - start] for r in sources], rolls, mine, sweep,
+                    first=offset, scene=scene,
+                    extra=lambda _j, src, roll, name=name: {
+                        "object": name, "phase": "sweep", "source_trial": src.i, "wrist": roll})
                 for src, ok in zip(sources, outcomes):
                     example = wrist_example(src, ok, rolls, joint, axis=True)
                     if example is not None:
                         new.append(example)
-                offset += len(rolls) * len(sources)
+                offset += swept
                 per_object[name] = len(new) - before
         finally:
             ctx.world.use_scene(None)
