@@ -255,6 +255,58 @@ def test_a_refining_sweep_tries_every_other_roll_then_those_beside_a_grasp():
     assert wrist_example(bump, refined, values)["wrist"] == wrist_example(bump, full, values)["wrist"]
 
 
+def test_a_refining_sweep_records_its_two_passes_in_order_and_resumes_where_it_stopped(tmp_path, monkeypatch):
+    """sweep_rolls with ``refine`` on scripted trials: each source at the first rolls, then each
+    at the rolls beside its grasps; a lone grasp between two first rolls is not found; cut off
+    mid-way, it records the same trials in the same order."""
+    import types
+
+    from ppsframework.plugins.stages import grasp
+    from ppsframework.records import RecordLog
+
+    values = np.linspace(-3.0, 3.0, 9)
+    grasps = {0: {3, 4, 5}, 1: {5}, 2: set()}  # source -> the rolls (indices) that grasp
+    ran: list[int] = []
+
+    def scripted(ctx, places, make, choices, p, *, aperture, first, scene, extra):
+        for i in range(len(ctx.records), first + len(places)):
+            if len(ran) == ctx.stop_after:
+                raise KeyboardInterrupt
+            roll = choices(i)["wrist_examples"][0]["wrist"]
+            k = int(np.argmin(np.abs(values - roll)))
+            ran.append(i)
+            ctx.records.append({"i": i, "observed": {"grasp": k in grasps[places[i - first]]},
+                                **extra(i)})
+
+    monkeypatch.setattr(grasp, "run_trials", scripted)
+    sources = [trial(i=j, plan={"q_corrected": [0.1 * j] * 7}) for j in range(3)]
+
+    def sweep(log, stop_after=None):
+        ctx = types.SimpleNamespace(records=log, stop_after=stop_after)
+        return grasp.sweep_rolls(ctx, sources, [0, 1, 2], values, {}, grasp.GraspParams(), refine=True,
+                                 extra=lambda j, src, roll: {"example": j, "wrist": roll})
+
+    whole = RecordLog(tmp_path / "whole.jsonl")
+    ok, n = sweep(whole)
+    recs = whole.records
+    assert n == len(recs) == 3 * 5 + 2
+    assert [(r["example"], r["wrist"]) for r in recs[:15]] == \
+        [(j, float(values[k])) for j in range(3) for k in (0, 2, 4, 6, 8)]
+    assert [(r["example"], r["wrist"]) for r in recs[15:]] == [(0, float(values[3])), (0, float(values[5]))]
+    assert ok[0] == [k in (3, 4, 5) for k in range(9)]
+    assert ok[1] == ok[2] == [False] * 9, "a lone grasp between two first rolls is not tried"
+    assert grasp.wrist_example(sources[0], ok[0], values)["wrist"] == pytest.approx(values[4])
+
+    ran.clear()
+    cut = RecordLog(tmp_path / "cut.jsonl")
+    with pytest.raises(KeyboardInterrupt):
+        sweep(cut, stop_after=16)
+    ran.clear()
+    assert sweep(RecordLog(tmp_path / "cut.jsonl")) == (ok, n)
+    assert ran == [16], "the resumed sweep ran only the missing trial"
+    assert (tmp_path / "cut.jsonl").read_bytes() == (tmp_path / "whole.jsonl").read_bytes()
+
+
 def test_learn_cosine_finds_the_perpendicular_approach(tmp_path):
     from ppsframework.plugins.stages.grasp import LearnCosineParams, LearnCosineStage
 
