@@ -299,10 +299,7 @@ class PPSGraph:
         source = self.home if source is None else int(source)
         if source == goal:
             return [source]
-        w = self._weights(exclude_edges)
-        from scipy.sparse import csgraph
-
-        dist, pred = csgraph.dijkstra(w, directed=False, indices=source, return_predecessors=True)
+        dist, pred = self._dijkstra(source, exclude_edges)
         if not np.isfinite(dist[goal]):
             return None
         path = [int(goal)]
@@ -314,11 +311,32 @@ class PPSGraph:
         """Per node, the node before it on the shortest path from ``source`` (default home);
         -1 for the source and for unreachable nodes."""
         source = self.home if source is None else int(source)
-        from scipy.sparse import csgraph
-
-        _, pred = csgraph.dijkstra(self._weights(), directed=False, indices=source,
-                                   return_predecessors=True)
+        _, pred = self._dijkstra(source, None)
         return np.where(pred < 0, -1, pred)
+
+    #: How many searches :meth:`_dijkstra` keeps.
+    kept_searches = 8
+
+    def _dijkstra(self, source: int, exclude_edges) -> tuple[np.ndarray, np.ndarray]:
+        """Distances and predecessors from ``source`` without ``exclude_edges``.  A stage's
+        trials search a graph that does not change, and a sweep's repeats of one trial search it
+        alike: the last few searches are kept, each for the edges (their digest), lengths and
+        exclusions it was made with."""
+        ex = np.zeros(0, np.int64) if exclude_edges is None else np.unique(np.asarray(exclude_edges, np.int64))
+        h = hashlib.sha1(np.ascontiguousarray(self.edges).tobytes())
+        h.update(np.ascontiguousarray(self.edge_len).tobytes())
+        h.update(ex.tobytes())
+        key = (int(source), len(self.q), h.hexdigest())
+        kept = self.__dict__.setdefault("_searches", {})
+        if key not in kept:
+            from scipy.sparse import csgraph
+
+            kept[key] = csgraph.dijkstra(self._weights(ex), directed=False, indices=source,
+                                         return_predecessors=True)
+            while len(kept) > self.kept_searches:
+                kept.pop(next(iter(kept)))
+        dist, pred = kept[key]
+        return dist.copy(), pred.copy()
 
     def _weights(self, exclude_edges=None) -> sparse.csr_matrix:
         keep = np.ones(len(self.edges), bool)

@@ -1,6 +1,8 @@
 """The PPS graph on synthetic data: structure, queries, Jacobian, files."""
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -188,6 +190,29 @@ def test_shortest_path_and_excluded_edges():
     everything = np.arange(g.n_edges)
     assert g.shortest_path(120, exclude_edges=everything) is None
     assert g.shortest_path(g.home) == [g.home]
+
+
+def test_a_kept_search_answers_as_a_new_one_until_the_edges_change():
+    g, _ = linear_graph(150, seed=4)
+    first = g.predecessors()
+    path = g.shortest_path(120)
+    used = [g.edge_index(a, b) for a, b in zip(path, path[1:])]
+    first[:] = -7  # a caller's copy: the kept search is not changed by it
+    assert np.array_equal(g.predecessors(), fresh(g).predecessors())
+    assert g.shortest_path(120, exclude_edges=used[:1]) == fresh(g).shortest_path(120, exclude_edges=used[:1])
+    assert g.shortest_path(120) == path
+    # a shorter edge from home to the goal: the search is made again
+    g.edges = np.concatenate([g.edges, [[g.home, 120]]]).astype(g.edges.dtype)
+    g.edge_len = np.concatenate([g.edge_len, [1e-6]])
+    g.edge_chain = np.concatenate([g.edge_chain, [False]])
+    assert g.shortest_path(120) == [g.home, 120] and g.predecessors()[120] == g.home
+
+
+def fresh(g: PPSGraph) -> PPSGraph:
+    """The same graph with no searches kept."""
+    out = copy.copy(g)
+    out.__dict__ = {k: v for k, v in g.__dict__.items() if k != "_searches"}
+    return out
 
 
 def test_swept_mask_is_the_hull_of_both_hand_masks():
