@@ -321,21 +321,23 @@ class PPSGraph:
         """Distances and predecessors from ``source`` without ``exclude_edges``.  A stage's
         trials search a graph that does not change, and a sweep's repeats of one trial search it
         alike: the last few searches are kept, each for the edges (their digest), lengths and
-        exclusions it was made with."""
+        exclusions it was made with (the one used longest ago goes first)."""
         ex = np.zeros(0, np.int64) if exclude_edges is None else np.unique(np.asarray(exclude_edges, np.int64))
         h = hashlib.sha1(np.ascontiguousarray(self.edges).tobytes())
         h.update(np.ascontiguousarray(self.edge_len).tobytes())
         h.update(ex.tobytes())
         key = (int(source), len(self.q), h.hexdigest())
         kept = self.__dict__.setdefault("_searches", {})
-        if key not in kept:
+        found = kept.pop(key, None)
+        if found is None:
             from scipy.sparse import csgraph
 
-            kept[key] = csgraph.dijkstra(self._weights(ex), directed=False, indices=source,
-                                         return_predecessors=True)
-            while len(kept) > self.kept_searches:
+            found = csgraph.dijkstra(self._weights(ex), directed=False, indices=source,
+                                     return_predecessors=True)
+            while len(kept) >= self.kept_searches:  # the one used longest ago goes
                 kept.pop(next(iter(kept)))
-        dist, pred = kept[key]
+        kept[key] = found
+        dist, pred = found
         return dist.copy(), pred.copy()
 
     def _weights(self, exclude_edges=None) -> sparse.csr_matrix:
