@@ -19,7 +19,6 @@ Ground truth (evaluation only)
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 import time
 import xml.etree.ElementTree as ET
@@ -356,20 +355,16 @@ class SapienArmBody(Body):
         self.links = {l.name: l for l in self.robot.get_links()}
         self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
         self.joints = {j.name: j for j in self.robot.get_active_joints()}
-        if not hasattr(self, "_sim_cols"):  # the physical robot's joints among the view's
-            sim_names = [j.name for j in self.robot.get_active_joints()]
-            self._sim_cols = np.array([self._joint_names.index(n) for n in sim_names])
-            self._sim_arm_idx = np.array([sim_names.index(n) for n in self.layout.arm])
-            self._sim_finger_idx = np.array([sim_names.index(n) for n in self.layout.fingers])
         for j in self.robot.get_active_joints():
             j.set_drive_properties(p.stiffness, p.damping)
         for k, n in enumerate(self._joint_names):
-            if n in self.joints and n not in self.layout.arm and n not in self.layout.fingers:
+            if n not in self.layout.arm and n not in self.layout.fingers:
                 self.joints[n].set_drive_target(float(self._q_full[k]))
         self._build_table(self.sim, visual=False)
         self._build_floor(self.sim, visual=False)
         self._sim_blocks: list = [None] * len(self.blocks)
-        self._set_sim_q(qpos)
+        self.robot.set_qpos(qpos)
+        self.robot.set_qvel(np.zeros_like(qpos))
         self._set_arm_targets(np.asarray(qpos, float)[self._arm_idx])
         self._drive_fingers(self._finger_target)
 
@@ -403,18 +398,6 @@ class SapienArmBody(Body):
         bare.link_builders = [copy.copy(b) for b in arts[0].link_builders]
         for b in bare.link_builders:
             b.visual_records = []
-        # the physical robot: every joint neither the arm's nor the fingers' (nor one a tendon
-        # couples, as a gripper's mimic joints) fixed where it is held, so that PhysX solves only
-        # the joints that move (Baxter: 11 of 19).  With the base fixed the branches do not
-        # drive each other, and nothing touches the still ones.
-        coupled = {n for m in bare.mimic_joint_records for n in (m.joint, m.mimic)}
-        moving = {*self.layout.arm, *self.layout.fingers} | coupled
-        still = self._still_joint_targets()
-        for b in bare.link_builders:
-            j = b.joint_record
-            if j.joint_type in ("revolute", "revolute_unwrapped", "prismatic") and j.name not in moving:
-                b.joint_record = dataclasses.replace(j, joint_type="fixed", pose_in_parent=j.pose_in_parent
-                                                     * _joint_motion(j.joint_type, still.get(j.name, 0.0)))
         return {True: arts[0], False: bare}
 
     def _build_table(self, scene, visual: bool):
@@ -506,32 +489,19 @@ class SapienArmBody(Body):
         import sapien
 
         self._sync_marker()
-        self._view_robot.set_qpos(self._full_q())
+        self._view_robot.set_qpos(self.robot.get_qpos())
         for k, blk in enumerate(self.blocks):
             sim = self._sim_blocks[k]
             blk.set_pose(sim.pose if sim is not None else sapien.Pose(list(self._HIDDEN)))
 
     # ------------------------------------------------------------------ state helpers
-    def _full_q(self) -> np.ndarray:
-        """The physical robot's joint angles, every joint of the view's (the still ones at
-        their targets)."""
-        full = self._q_full.copy()
-        full[self._sim_cols] = self.robot.get_qpos()
-        return full
-
-    def _set_sim_q(self, full: np.ndarray) -> None:
-        """The physical robot at ``full`` (every joint of the view's) and at rest."""
-        q = np.asarray(full, dtype=float)[self._sim_cols]
-        self.robot.set_qpos(q)
-        self.robot.set_qvel(np.zeros_like(q))
-
     def _arm_q(self) -> np.ndarray:
-        return np.asarray(self.robot.get_qpos(), dtype=float)[self._sim_arm_idx]
+        return np.asarray(self.robot.get_qpos(), dtype=float)[self._arm_idx]
 
     def _aperture(self) -> float:
         lay = self.layout
-        return float(np.clip(self.robot.get_qpos()[self._sim_finger_idx[0]] * lay.finger_signs[0]
-                             / lay.finger_open, 0.0, 1.0))
+        return float(np.clip(self.robot.get_qpos()[self._finger_idx[0]] * lay.finger_signs[0] / lay.finger_open,
+                             0.0, 1.0))
 
     def _set_arm_targets(self, q: np.ndarray) -> None:
         for name, v in zip(self.layout.arm, q):
@@ -790,10 +760,11 @@ class SapienArmBody(Body):
     def _place_arm(self, goal: np.ndarray) -> None:
         """A free segment's end: the arm at ``goal`` and at rest, held there, the fingers at
         their drive target."""
-        full = self._full_q()
+        full = np.asarray(self.robot.get_qpos(), dtype=float).copy()
         full[self._arm_idx] = goal
         full[self._finger_idx] = self._finger_positions(self._finger_target)
-        self._set_sim_q(full)
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
         self._set_arm_velocity_targets(np.zeros(len(self.layout.arm)))
         self._set_arm_targets(goal)
         self._drive_fingers(self._finger_target)
@@ -804,7 +775,7 @@ class SapienArmBody(Body):
         reflex holds them).  The state after a motion is then a function of the measured joint
         angles alone, so a resumed run (``reset_arm`` to the last recorded pose) continues
         exactly as an uninterrupted one."""
-        qpos = self._full_q()
+        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
         full = self._q_full.copy()
         full[self._arm_idx] = qpos[self._arm_idx]
         if self._fingers_closed_by_reflex:
@@ -812,7 +783,8 @@ class SapienArmBody(Body):
         else:
             full[self._finger_idx] = self._finger_q(aperture)
             self._set_finger_targets(aperture, at_once=True)
-        self._set_sim_q(full)
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
         self._set_arm_targets(full[self._arm_idx])
 
     #: After the reflex fires the fingers stay closed (whatever aperture is asked for) until the
@@ -887,7 +859,8 @@ class SapienArmBody(Body):
         full = self._q_full.copy()
         full[self._arm_idx] = q
         full[self._finger_idx] = self._finger_q(aperture)
-        self._set_sim_q(full)
+        self.robot.set_qpos(full)
+        self.robot.set_qvel(np.zeros_like(full))
         self._set_arm_targets(q)
         self._set_finger_targets(aperture, at_once=True)
         self._fingers_closed_by_reflex = False
@@ -922,7 +895,7 @@ class SapienArmBody(Body):
         xy = [] if placement is None else list(placement.xy)
         for k in range(len(xy)):
             self._check_xy(k, xy[k])
-        self._new_physics(self._full_q())
+        self._new_physics(np.asarray(self.robot.get_qpos(), dtype=float))
         for k, (x, y) in enumerate(xy):
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
             spec = self.scene_cfg.blocks[k]
@@ -1004,7 +977,7 @@ class SapienArmBody(Body):
         c, sz, z = p.table_center, p.table_size, self._table_top
         corners = np.array([[c[0] + dx * sz[0] / 2, c[1] + dy * sz[1] / 2, z]
                             for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        qpos = self._full_q()
+        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
         gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners,
                          joints={n: (float(qpos[k]), *self._joint_limits[n])
                                  for n, k in zip((*self.layout.arm, *self.layout.fingers),
@@ -1098,15 +1071,6 @@ class SapienArmBody(Body):
         for name in scenes:
             setattr(self, name, None)
         gc.collect()
-
-
-def _joint_motion(kind: str, x: float):
-    """A joint's motion at ``x`` (SAPIEN's joint frame: about or along its x axis), as a pose."""
-    import sapien
-
-    if kind == "prismatic":
-        return sapien.Pose([x, 0.0, 0.0])
-    return sapien.Pose([0.0, 0.0, 0.0], [math.cos(x / 2), math.sin(x / 2), 0.0, 0.0])
 
 
 def _pack_picture(rgb: np.ndarray, disparity: np.ndarray) -> tuple[bytes, bytes]:
