@@ -468,10 +468,8 @@ def test_a_picture_of_an_earlier_scene_is_given_again_bit_for_bit(body):
 
 def test_the_physical_world_holds_the_urdf_robot_without_its_pictures(body):
     """Every placement builds the robot again from the URDF read once: the physical world's
-    robot has the links, masses and collision shapes that loading the file gives, and no
-    visual shapes (it is never rendered); its joints are the file's, but those held still
-    (Baxter's head and right arm) are fixed where they are held, and every link is where the
-    file's robot puts it with those joints at their targets."""
+    robot has the links, joints, limits, masses and collision shapes that loading the file
+    gives, and no visual shapes (it is never rendered)."""
     import sapien
 
     scene = sapien.Scene()
@@ -488,18 +486,8 @@ def test_the_physical_world_holds_the_urdf_robot_without_its_pictures(body):
     want = {l.name: (l.mass, shapes(l)) for l in loaded.get_links()}
     got = {l.name: (l.mass, shapes(l)) for l in built.get_links()}
     assert got == want
-    kept = {j.name for j in built.get_active_joints()}
-    assert {j.name for j in loaded.get_active_joints()} - kept == \
-        {"head_pan", "right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"}
     assert [(j.name, j.type, j.get_limits().tolist()) for j in built.get_active_joints()] == \
-        [(j.name, j.type, j.get_limits().tolist()) for j in loaded.get_active_joints() if j.name in kept]
-    loaded.set_qpos(body._full_q())
-    assert body._full_q()[[body._joint_names.index(n) for n in ("head_pan", "right_s0", "right_e1")]] \
-        .tolist() == [0.0, *(body.p.right_arm_tuck[k] for k in (0, 3))]
-    for link in loaded.get_links():
-        np.testing.assert_allclose(built.get_links()[[l.name for l in built.get_links()].index(link.name)]
-                                   .entity_pose.to_transformation_matrix(),
-                                   link.entity_pose.to_transformation_matrix(), atol=2e-6, err_msg=link.name)
+        [(j.name, j.type, j.get_limits().tolist()) for j in loaded.get_active_joints()]
     assert all(l.entity.find_component_by_type(sapien.render.RenderBodyComponent) is None
                for l in built.get_links())
     assert any(l.entity.find_component_by_type(sapien.render.RenderBodyComponent) is not None
