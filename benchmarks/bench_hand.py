@@ -33,7 +33,7 @@ def measure(name: str) -> list[str]:
         for _ in range(int(round(2.0 / dt))):  # two seconds
             body._step()
             opening.append(body._aperture())
-            speed.append(float(np.abs(body.robot.get_qvel()[body._finger_idx]).max()))
+            speed.append(float(np.abs(body.robot.get_qvel()[body._sim_finger_idx]).max()))
         opening = np.asarray(opening)
 
         def closed_by(level: float) -> str:

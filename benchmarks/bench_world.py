@@ -67,6 +67,8 @@ def main() -> None:
         body.reset_arm()
         ts, steps = [], []
         q_prev = body.info.rest_q
+        cost = getattr(body, "cost", None)
+        before = dict(cost) if cost is not None else None
         for q in safe:
             t = time.perf_counter()
             body.move_through([q], 1.0)
@@ -75,6 +77,10 @@ def main() -> None:
             q_prev = q
         print(f"physics ({label}): median {1e3 * np.median(ts):.1f} ms per babble-sized move "
               f"(median largest joint change {np.median(steps):.2f} rad; {len(ts)} moves)")
+        n = cost["physics_steps"] - before["physics_steps"] if cost is not None else 0
+        if n:
+            print(f"  of which physics steps: {n}, {1e3 * (cost['physics_s'] - before['physics_s']) / n:.3f} ms "
+                  f"per step (the engine)")
     if free is not None:
         body.p.free_motion = free
     body.hold_marker(False)

@@ -467,9 +467,11 @@ def test_a_picture_of_an_earlier_scene_is_given_again_bit_for_bit(body):
 
 
 def test_the_physical_world_holds_the_urdf_robot_without_its_pictures(body):
-    """Every placement builds the robot again from the URDF read once: the physical world's
-    robot has the links, joints, limits, masses and collision shapes that loading the file
-    gives, and no visual shapes (it is never rendered)."""
+    """Every placement builds the robot again from the URDF read once, without visual shapes
+    (it is never rendered), as two articulations: the one each step solves holds every link a
+    joint of the arm or fingers moves, and the still branches (Baxter's head and right arm) rest
+    in the other.  Together they have the links, masses and collision shapes that loading the
+    file gives, each link where the loaded robot at the same joint angles puts it."""
     import sapien
 
     scene = sapien.Scene()
@@ -477,18 +479,36 @@ def test_the_physical_world_holds_the_urdf_robot_without_its_pictures(body):
     loader.fix_root_link = True
     loaded = loader.load(str(body._urdf))
     body.reset_arm(aperture=1.0)
-    built = body.robot
+    loaded.set_qpos(body._full_q())
+    arts = body.sim.get_all_articulations()
+    assert arts[0] is body.robot
 
     def shapes(link):
         return [(type(s).__name__, tuple(np.round(s.local_pose.p, 9)))
                 for s in link.get_collision_shapes()]
 
     want = {l.name: (l.mass, shapes(l)) for l in loaded.get_links()}
-    got = {l.name: (l.mass, shapes(l)) for l in built.get_links()}
+    got = {}
+    for art in arts:
+        for link in art.get_links():
+            if link.name in got:  # a carrier of the still branches, in both: shaped in one
+                assert not shapes(link) or not got[link.name][1]
+                if not shapes(link):
+                    continue
+            got[link.name] = (link.mass, shapes(link))
+            np.testing.assert_allclose(link.entity_pose.to_transformation_matrix(),
+                                       loaded.find_link_by_name(link.name).entity_pose.to_transformation_matrix(),
+                                       atol=1e-6, err_msg=link.name)
     assert got == want
-    assert [(j.name, j.type, j.get_limits().tolist()) for j in built.get_active_joints()] == \
-        [(j.name, j.type, j.get_limits().tolist()) for j in loaded.get_active_joints()]
+    moved = {l.name for l in loaded.get_links() if body.layout.moves(l.name)}
+    assert moved <= {l.name for l in body.robot.get_links()}
+    assert len(arts) == 2 and len(body.robot.get_links()) < len(loaded.get_links()), \
+        "Baxter's head and right arm rest apart from the articulation each step solves"
+    assert not moved & {l.name for l in arts[1].get_links()}
+    assert [j.name for j in body.robot.get_active_joints()] == \
+        [j.name for j in loaded.get_active_joints() if j.name in body.joints]
+    assert {*body.layout.arm, *body.layout.fingers} <= set(body.joints)
     assert all(l.entity.find_component_by_type(sapien.render.RenderBodyComponent) is None
-               for l in built.get_links())
+               for art in arts for l in art.get_links())
     assert any(l.entity.find_component_by_type(sapien.render.RenderBodyComponent) is not None
                for l in loaded.get_links())

@@ -351,27 +351,41 @@ class SapienArmBody(Body):
         robot is built from the URDF read once (``_parse_robot``), without visual shapes."""
         p = self.p
         self.sim = sw.new_scene(p.timestep)
-        self.robot = self._load_robot(self.sim, self_collision=False, visual=False)
+        self.robot = self._load_robot(self.sim, self_collision=False, visual="physical")
         self.links = {l.name: l for l in self.robot.get_links()}
         self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
+        if self._robot_builders["still"] is not None:  # held where the view's robot holds it
+            still = self._load_robot(self.sim, self_collision=False, visual="still")
+            self._robot_entity_ids |= {l.entity.per_scene_id for l in still.get_links()}
+            q = np.array([self._q_full[self._joint_names.index(j.name)] for j in still.get_active_joints()])
+            for j, v in zip(still.get_active_joints(), q):
+                j.set_drive_properties(p.stiffness, p.damping)
+                j.set_drive_target(float(v))
+            still.set_qpos(q)
+            still.set_qvel(np.zeros_like(q))
         self.joints = {j.name: j for j in self.robot.get_active_joints()}
+        if not hasattr(self, "_sim_cols"):  # the physical robot's joints among the view's
+            sim_names = [j.name for j in self.robot.get_active_joints()]
+            self._sim_cols = np.array([self._joint_names.index(n) for n in sim_names])
+            self._sim_arm_idx = np.array([sim_names.index(n) for n in self.layout.arm])
+            self._sim_finger_idx = np.array([sim_names.index(n) for n in self.layout.fingers])
         for j in self.robot.get_active_joints():
             j.set_drive_properties(p.stiffness, p.damping)
         for k, n in enumerate(self._joint_names):
-            if n not in self.layout.arm and n not in self.layout.fingers:
+            if n in self.joints and n not in self.layout.arm and n not in self.layout.fingers:
                 self.joints[n].set_drive_target(float(self._q_full[k]))
         self._build_table(self.sim, visual=False)
         self._build_floor(self.sim, visual=False)
         self._sim_blocks: list = [None] * len(self.blocks)
-        self.robot.set_qpos(qpos)
-        self.robot.set_qvel(np.zeros_like(qpos))
+        self._set_sim_q(qpos)
         self._set_arm_targets(np.asarray(qpos, float)[self._arm_idx])
         self._drive_fingers(self._finger_target)
 
     # ------------------------------------------------------------------ construction helpers
-    def _load_robot(self, scene, self_collision: bool, visual: bool = True):
-        """The robot in ``scene``; ``visual=False`` leaves out its pictures (the physical world,
-        which is never rendered)."""
+    def _load_robot(self, scene, self_collision: bool, visual: bool | str = True):
+        """The robot in ``scene``; ``visual=False`` leaves out its pictures; ``"physical"`` and
+        ``"still"`` are the two parts of it in the physical world, which is never rendered
+        (``_split_robot``)."""
         robot = self._robot_builders[visual].set_scene(scene).build()
         robot.set_solver_position_iterations(self.p.solver_position_iterations)
         robot.set_solver_velocity_iterations(1)
@@ -398,7 +412,38 @@ class SapienArmBody(Body):
         bare.link_builders = [copy.copy(b) for b in arts[0].link_builders]
         for b in bare.link_builders:
             b.visual_records = []
-        return {True: arts[0], False: bare}
+        physical, still = self._split_robot(bare)
+        return {True: arts[0], False: bare, "physical": physical, "still": still}
+
+    def _split_robot(self, bare) -> tuple:
+        """The physical world's robot as two articulations: the links that the arm's and the
+        fingers' joints move, with the chain that carries them and every link fixed to the root
+        by fixed joints alone; and the still branches behind a joint that holds still (Baxter's
+        head and right arm: 26 of its 57 links; None for a robot without any), held at their
+        targets.  PhysX's cost grows with an articulation's links: the first is what each step
+        solves, and the second, never driven, rests.  With the root fixed the branches never drove
+        one another, so the arm moves as it did in one articulation, bit for bit, and whatever
+        reaches a still branch still meets it."""
+        by_name = {b.name: b for b in bare.link_builders}
+        moving = {*self.layout.arm, *self.layout.fingers}
+
+        def chain(b):
+            out = []
+            while b is not None:
+                out.append(b.name)
+                b = b.parent
+            return out
+        kept = set()
+        for b in bare.link_builders:
+            up = chain(b)
+            if any(by_name[n].joint_record.name in moving for n in up) or \
+                    all(by_name[n].joint_record.joint_type == "fixed" for n in up):
+                kept.update(up)  # a moving link or one fixed to the root, and what carries it
+        still = {b.name for b in bare.link_builders if b.name not in kept}
+        if not still:
+            return _sub_articulation(bare, kept, kept), None
+        carriers = {n for b in bare.link_builders if b.name in still for n in chain(b)}
+        return _sub_articulation(bare, kept, kept), _sub_articulation(bare, carriers, still)
 
     def _build_table(self, scene, visual: bool):
         import sapien
@@ -489,19 +534,32 @@ class SapienArmBody(Body):
         import sapien
 
         self._sync_marker()
-        self._view_robot.set_qpos(self.robot.get_qpos())
+        self._view_robot.set_qpos(self._full_q())
         for k, blk in enumerate(self.blocks):
             sim = self._sim_blocks[k]
             blk.set_pose(sim.pose if sim is not None else sapien.Pose(list(self._HIDDEN)))
 
     # ------------------------------------------------------------------ state helpers
+    def _full_q(self) -> np.ndarray:
+        """The physical robot's joint angles as every joint of the view's robot (the still
+        ones where they hold)."""
+        full = self._q_full.copy()
+        full[self._sim_cols] = self.robot.get_qpos()
+        return full
+
+    def _set_sim_q(self, full: np.ndarray) -> None:
+        """The physical robot at ``full`` (every joint of the view's) and at rest."""
+        q = np.asarray(full, dtype=float)[self._sim_cols]
+        self.robot.set_qpos(q)
+        self.robot.set_qvel(np.zeros_like(q))
+
     def _arm_q(self) -> np.ndarray:
-        return np.asarray(self.robot.get_qpos(), dtype=float)[self._arm_idx]
+        return np.asarray(self.robot.get_qpos(), dtype=float)[self._sim_arm_idx]
 
     def _aperture(self) -> float:
         lay = self.layout
-        return float(np.clip(self.robot.get_qpos()[self._finger_idx[0]] * lay.finger_signs[0] / lay.finger_open,
-                             0.0, 1.0))
+        return float(np.clip(self.robot.get_qpos()[self._sim_finger_idx[0]] * lay.finger_signs[0]
+                             / lay.finger_open, 0.0, 1.0))
 
     def _set_arm_targets(self, q: np.ndarray) -> None:
         for name, v in zip(self.layout.arm, q):
@@ -760,11 +818,10 @@ class SapienArmBody(Body):
     def _place_arm(self, goal: np.ndarray) -> None:
         """A free segment's end: the arm at ``goal`` and at rest, held there, the fingers at
         their drive target."""
-        full = np.asarray(self.robot.get_qpos(), dtype=float).copy()
+        full = self._full_q()
         full[self._arm_idx] = goal
         full[self._finger_idx] = self._finger_positions(self._finger_target)
-        self.robot.set_qpos(full)
-        self.robot.set_qvel(np.zeros_like(full))
+        self._set_sim_q(full)
         self._set_arm_velocity_targets(np.zeros(len(self.layout.arm)))
         self._set_arm_targets(goal)
         self._drive_fingers(self._finger_target)
@@ -775,7 +832,7 @@ class SapienArmBody(Body):
         reflex holds them).  The state after a motion is then a function of the measured joint
         angles alone, so a resumed run (``reset_arm`` to the last recorded pose) continues
         exactly as an uninterrupted one."""
-        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
+        qpos = self._full_q()
         full = self._q_full.copy()
         full[self._arm_idx] = qpos[self._arm_idx]
         if self._fingers_closed_by_reflex:
@@ -783,8 +840,7 @@ class SapienArmBody(Body):
         else:
             full[self._finger_idx] = self._finger_q(aperture)
             self._set_finger_targets(aperture, at_once=True)
-        self.robot.set_qpos(full)
-        self.robot.set_qvel(np.zeros_like(full))
+        self._set_sim_q(full)
         self._set_arm_targets(full[self._arm_idx])
 
     #: After the reflex fires the fingers stay closed (whatever aperture is asked for) until the
@@ -859,8 +915,7 @@ class SapienArmBody(Body):
         full = self._q_full.copy()
         full[self._arm_idx] = q
         full[self._finger_idx] = self._finger_q(aperture)
-        self.robot.set_qpos(full)
-        self.robot.set_qvel(np.zeros_like(full))
+        self._set_sim_q(full)
         self._set_arm_targets(q)
         self._set_finger_targets(aperture, at_once=True)
         self._fingers_closed_by_reflex = False
@@ -895,7 +950,7 @@ class SapienArmBody(Body):
         xy = [] if placement is None else list(placement.xy)
         for k in range(len(xy)):
             self._check_xy(k, xy[k])
-        self._new_physics(np.asarray(self.robot.get_qpos(), dtype=float))
+        self._new_physics(self._full_q())
         for k, (x, y) in enumerate(xy):
             z = self._table_top + self.scene_cfg.blocks[k].size[2] / 2 + 1e-4
             spec = self.scene_cfg.blocks[k]
@@ -977,7 +1032,7 @@ class SapienArmBody(Body):
         c, sz, z = p.table_center, p.table_size, self._table_top
         corners = np.array([[c[0] + dx * sz[0] / 2, c[1] + dy * sz[1] / 2, z]
                             for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        qpos = np.asarray(self.robot.get_qpos(), dtype=float)
+        qpos = self._full_q()
         gt = GroundTruth(hand_position=self._hand_point(self.links), table_corners=corners,
                          joints={n: (float(qpos[k]), *self._joint_limits[n])
                                  for n, k in zip((*self.layout.arm, *self.layout.fingers),
@@ -1079,6 +1134,27 @@ def _pack_picture(rgb: np.ndarray, disparity: np.ndarray) -> tuple[bytes, bytes]
     import zlib
 
     return zlib.compress(rgb.tobytes(), 1), zlib.compress(disparity.tobytes(), 1)
+
+
+def _sub_articulation(builder, names: set, shaped: set):
+    """A copy of the articulation ``builder`` with only the links ``names`` (each with its
+    parent among them), the collision shapes of those in ``shaped`` alone, and the mimic pairs
+    whose joints both remain."""
+    import copy
+
+    links = [copy.copy(b) for b in builder.link_builders if b.name in names]
+    index = {b.name: k for k, b in enumerate(links)}
+    for b in links:
+        b.index = index[b.name]
+        b.parent = None if b.parent is None else links[index[b.parent.name]]
+        if b.name not in shaped:
+            b.collision_records = []
+    part = copy.copy(builder)
+    part.link_builders = links
+    joints = {b.joint_record.name for b in links}
+    part.mimic_joint_records = [m for m in builder.mimic_joint_records
+                                if m.joint in joints and m.mimic in joints]
+    return part
 
 
 def _unpack_picture(packed: tuple[bytes, bytes], height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
