@@ -172,6 +172,37 @@ def test_beam_breaks_and_reflex_closes_fingers_and_stops_arm(tall_block_body):
     assert body.senses().aperture < 0.8 and not res2.reflex_fired
 
 
+def test_the_beam_is_skipped_only_where_nothing_could_break_it(tall_block_body):
+    """The raycast is not made where the pads are far from the table and every block; wherever
+    it would find a block or the table, the precheck lets it be made."""
+    body = tall_block_body
+    rng = np.random.default_rng(3)
+    body.reset_arm(aperture=1.0)
+    hand = body.ground_truth().hand_position
+    seen = {"skipped": 0, "hit": 0}
+    for dx in (0.0, 0.02, 0.05, 0.12):
+        body.place_blocks(Placement(((float(hand[0]) + dx, float(hand[1])),)))
+        for k in range(40):  # at rest (the tall block between the fingers when dx = 0) and near it
+            q = body.info.rest_q + rng.normal(0, 0.01 * k, body.info.n_joints)
+            body.reset_arm(np.clip(q, body.info.limits[:, 0], body.info.limits[:, 1]), aperture=1.0)
+            hit, may = body._beam_hit(), body._beam_may_meet()
+            assert may or not hit, "the precheck skipped a beam that a block or the table breaks"
+            assert body.beam_broken() == hit
+            seen["skipped"] += not may
+            seen["hit"] += hit
+    assert seen["hit"] > 0 and seen["skipped"] > 0, seen
+
+
+def test_at_rest_the_only_contacts_are_the_blocks_on_the_table(body):
+    """The robot's base is fixed to the world: its stand on the floor is not a contact the
+    physics solves at every step (and no other robot part touches anything at rest)."""
+    body.place_blocks(body.random_placements(np.random.default_rng(0), 1)[0])
+    for _ in range(5):
+        body._step()
+    pairs = {tuple(sorted((c.bodies[0].entity.name, c.bodies[1].entity.name))) for c in body.sim.get_contacts()}
+    assert pairs == {(f"block_{b.name}", "table") for b in body.scene_cfg.blocks}
+
+
 def _contact_trial(body, dx: float) -> np.ndarray:
     """Home, a block between the fingers, a swing that fires the reflex, the way back: the
     block's pose and the arm's joint angles at the end, as raw bits."""

@@ -233,6 +233,8 @@ class SapienArmBody(Body):
         self._pad_face_locals = tuple(
             (name, offset + np.array([0.0, sign * (lay.pad_box_half[1] + 5e-4), 0.0]))
             for name, offset, sign in zip(lay.tips, lay.pad_offset, (-1.0, 1.0)))
+        # the farthest a pad's face lies from its tip link's origin, and a millimetre more
+        self._beam_reach = max(float(np.linalg.norm(local)) for _, local in self._pad_face_locals) + 1e-3
 
         sapien.render.set_camera_shader_dir(params.shader)
         # --- the camera's world: what is rendered; never stepped ---------------------------------
@@ -377,6 +379,7 @@ class SapienArmBody(Body):
         self._build_table(self.sim, visual=False)
         self._build_floor(self.sim, visual=False)
         self._sim_blocks: list = [None] * len(self.blocks)
+        self._block_radii = [float(np.linalg.norm(np.asarray(b.size, float) / 2)) for b in self.scene_cfg.blocks]
         self._set_sim_q(qpos)
         self._set_arm_targets(np.asarray(qpos, float)[self._arm_idx])
         self._drive_fingers(self._finger_target)
@@ -469,6 +472,9 @@ class SapienArmBody(Body):
                 base_color=[*self.p.floor_rgb, 1.0]))
         floor = b.build_static(name="floor")
         floor.set_pose(sapien.Pose([0, 0, -0.98]))
+        # in the robot's collision group: the robot's base is fixed to the world, so its stand's
+        # contact with the floor (at every step) did nothing but cost; blocks still land on it
+        sw.set_collision_id(floor.find_component_by_type(sapien.physx.PhysxRigidStaticComponent), 0, 1)
 
     def _marker_half(self) -> np.ndarray:
         gap_open = self._pad_gap_at(1.0)
@@ -632,8 +638,34 @@ class SapienArmBody(Body):
         centre = self._hand_point(self.links)
         self.marker.set_pose(sapien.Pose(centre, sapien.Pose(m).q))
 
+    def _beam_may_meet(self) -> bool:
+        """Could anything but the robot lie on the beam?  No when the box around both tips,
+        grown by the most a pad's face lies from its tip, is above the table top and clear of
+        every block's bounding sphere: the raycast would then find nothing, and is not made
+        (with the pads' poses it cost a third as much as the physics step it follows)."""
+        (tip_a, _), (tip_b, _) = self._pad_face_locals
+        xa, ya, za = self.links[tip_a].entity_pose.p.tolist()
+        xb, yb, zb = self.links[tip_b].entity_pose.p.tolist()
+        r = self._beam_reach
+        if min(za, zb) - r <= self._table_top + 1e-3:
+            return True
+        x0, x1 = min(xa, xb) - r, max(xa, xb) + r
+        y0, y1 = min(ya, yb) - r, max(ya, yb) + r
+        z0, z1 = min(za, zb) - r, max(za, zb) + r
+        for blk, radius in zip(self._sim_blocks, self._block_radii):
+            if blk is not None:
+                x, y, z = blk.pose.p.tolist()
+                if x0 <= x + radius and x - radius <= x1 and y0 <= y + radius and y - radius <= y1 \
+                        and z0 <= z + radius and z - radius <= z1:
+                    return True
+        return False
+
     def beam_broken(self) -> bool:
         """Raycast from one pad's inner face to the other's; a non-robot hit breaks the beam."""
+        return self._beam_may_meet() and self._beam_hit()
+
+    def _beam_hit(self) -> bool:
+        """The raycast itself: does a non-robot shape lie between the pads' inner faces?"""
         a, b = self._pad_faces(self.links)
         d = b - a
         length = math.sqrt(float(d.dot(d)))  # np.linalg.norm, without its overhead at every step
