@@ -536,8 +536,11 @@ def test_the_physical_world_holds_the_urdf_robot_without_its_pictures(body):
     assert len(arts) == 2 and len(body.robot.get_links()) < len(loaded.get_links()), \
         "Baxter's head and right arm rest apart from the articulation each step solves"
     assert not moved & {l.name for l in arts[1].get_links()}
-    assert [j.name for j in body.robot.get_active_joints()] == \
-        [j.name for j in loaded.get_active_joints() if j.name in body.joints]
+    def joints(art):
+        return [(j.name, j.type, j.get_limits().tolist()) for j in art.get_active_joints()]
+    built = [j for art in arts for j in joints(art)]
+    assert sorted(built) == sorted(joints(loaded)), "each joint of the file's once, as the file has it"
+    assert joints(body.robot) == [j for j in joints(loaded) if j[0] in body.joints]
     assert {*body.layout.arm, *body.layout.fingers} <= set(body.joints)
     assert all(l.entity.find_component_by_type(sapien.render.RenderBodyComponent) is None
                for art in arts for l in art.get_links())

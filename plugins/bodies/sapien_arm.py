@@ -356,13 +356,11 @@ class SapienArmBody(Body):
         self.robot = self._load_robot(self.sim, self_collision=False, visual="physical")
         self.links = {l.name: l for l in self.robot.get_links()}
         self._robot_entity_ids = {l.entity.per_scene_id for l in self.robot.get_links()}
-        if self._robot_builders["still"] is not None:  # held where the view's robot holds it
+        if self._robot_builders["still"] is not None:  # at rest where the view's robot holds it
             still = self._load_robot(self.sim, self_collision=False, visual="still")
             self._robot_entity_ids |= {l.entity.per_scene_id for l in still.get_links()}
+            self._hold_still_joints(still)
             q = np.array([self._q_full[self._joint_names.index(j.name)] for j in still.get_active_joints()])
-            for j, v in zip(still.get_active_joints(), q):
-                j.set_drive_properties(p.stiffness, p.damping)
-                j.set_drive_target(float(v))
             still.set_qpos(q)
             still.set_qvel(np.zeros_like(q))
         self.joints = {j.name: j for j in self.robot.get_active_joints()}
@@ -371,11 +369,7 @@ class SapienArmBody(Body):
             self._sim_cols = np.array([self._joint_names.index(n) for n in sim_names])
             self._sim_arm_idx = np.array([sim_names.index(n) for n in self.layout.arm])
             self._sim_finger_idx = np.array([sim_names.index(n) for n in self.layout.fingers])
-        for j in self.robot.get_active_joints():
-            j.set_drive_properties(p.stiffness, p.damping)
-        for k, n in enumerate(self._joint_names):
-            if n in self.joints and n not in self.layout.arm and n not in self.layout.fingers:
-                self.joints[n].set_drive_target(float(self._q_full[k]))
+        self._hold_still_joints(self.robot)
         self._build_table(self.sim, visual=False)
         self._build_floor(self.sim, visual=False)
         self._sim_blocks: list = [None] * len(self.blocks)
@@ -383,6 +377,15 @@ class SapienArmBody(Body):
         self._set_sim_q(qpos)
         self._set_arm_targets(np.asarray(qpos, float)[self._arm_idx])
         self._drive_fingers(self._finger_target)
+
+    def _hold_still_joints(self, robot) -> None:
+        """Every joint of ``robot`` (a part of the physical world's) on the body's PD drive; those
+        neither the arm's nor the fingers' driven to where the view's robot holds them."""
+        moving = {*self.layout.arm, *self.layout.fingers}
+        for j in robot.get_active_joints():
+            j.set_drive_properties(self.p.stiffness, self.p.damping)
+            if j.name not in moving:
+                j.set_drive_target(float(self._q_full[self._joint_names.index(j.name)]))
 
     # ------------------------------------------------------------------ construction helpers
     def _load_robot(self, scene, self_collision: bool, visual: bool | str = True):
