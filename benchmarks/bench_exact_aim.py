@@ -5,7 +5,10 @@ The agent corrects its final pose q*_f through the local Jacobian fitted from it
 its palm centre meets the target's perceived centre c^t.  Here that one step is solved instead on
 the arm's true kinematics (experimenter's side, ground truth): ``--aim perceived`` puts the beam's
 centre where the agent meant its palm to go (c^t, node n_f's own offset between its palm centre
-and the beam's kept), the local Jacobian made exact; ``--aim true`` puts it on the target block's
+and the beam's kept), the local Jacobian made exact for the aim; ``--aim jacobian`` does that and also solves the
+pre-shape's translation (back along the gripper vector g_f that the agent sees, by its learned
+length) on the true kinematics, the roll held: the local Jacobian made exact wherever the agent
+uses it, with its own perception, gripper vector and one joint-space segment; ``--aim true`` puts it on the target block's
 true centre, perception made exact as well; ``--aim level`` does that and also turns the wrist's
 roll so that the line between the pads is as level as it can be at that pose, and the whole
 trajectory takes that roll (as the paper's wrist method applies the roll it copies); ``--aim
@@ -21,7 +24,7 @@ whose hand points within DEG of straight down (while one does; the nodes' poses 
 true kinematics): how much the steepness of the hand's approach decides.
 
 Usage: ``.venv/bin/python benchmarks/bench_exact_aim.py RUN [RUN ...] --from STAGE [--aim
-perceived|true|level|straight ...] --out DIR [--max-axis-tilt DEG]``; with no ``--aim``, the runs
+perceived|jacobian|true|level|straight ...] --out DIR [--max-axis-tilt DEG]``; with no ``--aim``, the runs
 are tabulated and split as recorded, and nothing is copied.  For each aim, each RUN is copied
 to ``DIR/AIM/<its name>`` (``DIR/AIM-axisDEG/...`` with a tilt; an existing copy resumes), its
 records and checkpoints from STAGE on are removed, and those stages run again with the exact
@@ -40,13 +43,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_trial import copy_before, run_config  # noqa: E402
 
-AIMS = ("perceived", "true", "level", "straight")
+AIMS = ("perceived", "jacobian", "true", "level", "straight")
 #: the straight approach's waypoints' spacing along the hand's axis (m)
 STRAIGHT_STEP = 0.02
 #: the placements of each of the paper's trial sets (its rates are of 40)
@@ -89,6 +93,15 @@ def _solve(body, limits: np.ndarray, q: np.ndarray, goal: np.ndarray, joints: li
         step *= min(1.0, 0.2 / max(1e-9, float(np.abs(step).max())))  # at most 0.2 rad a joint
         q = np.clip(q + step, limits[:, 0], limits[:, 1])
     return q
+
+
+def exact_translation(body, limits: np.ndarray, q: np.ndarray, delta_c: np.ndarray) -> np.ndarray:
+    """``q`` moved so that the beam's seen centre moves by ``delta_c`` (u, v, disparity), solved on
+    the true kinematics with the wrist's roll held: what the agent's ``translated_q`` means to do
+    through its local Jacobians."""
+    _, others = _roll_and_others(body, len(q))
+    goal = _beam_uvd(body, limits, q) + np.asarray(delta_c, float)
+    return _solve(body, limits, np.asarray(q, float).copy(), goal, others)
 
 
 def hand_frame(body, limits: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,7 +151,7 @@ def exact_correction(body, aim: str):
         limits = np.asarray(limits, float)
         q = g.q[node].astype(float)
         seen = np.asarray(target_centre, float)
-        if aim == "perceived":  # the palm centre onto c^t, node n_f's palm-to-beam offset kept
+        if aim in ("perceived", "jacobian"):  # the palm centre onto c^t, node n_f's palm-to-beam offset kept
             goal = seen - (g.c_palm[node].astype(float) - _beam_uvd(body, limits, q))
         else:
             goal = _true_centre(body, seen)
@@ -220,7 +233,9 @@ def install(body, aim: str, max_tilt: float | None = None):
     with ``level`` every waypoint given the final pose's roll (the return home the forward's) and
     the records' ground truth of the aimed pose taken at that roll; with ``max_tilt``, the
     candidate final nodes kept to those whose hand points within that of straight down
-    (``steep_candidates``); with ``straight`` as ``level``, and the pre-shape's final motion
+    (``steep_candidates``); with ``jacobian``, the pre-shape's translation too
+    (``exact_translation`` for the graph's ``translated_q`` while the pre-shape is made); with
+    ``straight`` as ``level``, and the pre-shape's final motion
     driven along the hand's axis (``straight_approach``, ``along_chains``); returns the function
     that puts the agent's own back."""
     from ppsframework.actions import behaviours
@@ -231,6 +246,13 @@ def install(body, aim: str, max_tilt: float | None = None):
     behaviours.corrected_pose = exact_correction(body, aim)
     if max_tilt is not None:
         behaviours.SelectCandidates.update = steep_candidates(body, max_tilt, own[3])
+    if aim == "jacobian":
+        def exact_preshape(leaf):
+            limits = np.asarray(leaf.services.agent.info.limits, float)
+            with mock.patch.object(leaf.services.graph, "translated_q",
+                                   lambda q, delta_c, **_: exact_translation(body, limits, q, delta_c)):
+                return own[4](leaf)
+        behaviours.Preshape.update = exact_preshape
     if aim == "straight":
         chains = {}
 
@@ -337,7 +359,7 @@ def final_motion(body, graph, rec: dict, roll_from_plan: bool) -> dict | None:
     if plan.get("q_preshape") is None or plan.get("q_corrected") is None or plan.get("final_node") is None:
         return None
     limits = np.asarray(body.info.limits, float)
-    w, others = _roll_and_others(body, len(limits))
+    w, _ = _roll_and_others(body, len(limits))
     q_f, q_p = np.array(plan["q_corrected"], float), np.array(plan["q_preshape"], float)
     if roll_from_plan and plan.get("wrist") is not None:
         q_f[w] = q_p[w] = plan["wrist"]
@@ -357,8 +379,8 @@ def final_motion(body, graph, rec: dict, roll_from_plan: bool) -> dict | None:
     exact_mm = None
     if plan.get("preshape_length") is not None and np.linalg.norm(g_f) > 0:
         # the pre-shape's translation along g_f solved on the true kinematics, the roll held
-        goal = _beam_uvd(body, limits, q_f) - float(plan["preshape_length"]) * g_f / np.linalg.norm(g_f)
-        exact_mm = stray(_solve(body, limits, q_f.copy(), goal, others))[0]
+        delta = -float(plan["preshape_length"]) * g_f / np.linalg.norm(g_f)
+        exact_mm = stray(exact_translation(body, limits, q_f, delta))[0]
     node_beam, node_axis, _ = hand_frame(body, limits, graph.q[int(plan["final_node"])])
     seen = seen_uvd(body, np.stack([node_beam, node_beam - 0.05 * node_axis]))
     return {"stray_mm": stray_mm, "exact_translation_stray_mm": exact_mm,

@@ -30,7 +30,7 @@ def baxter_near_rest():
 
 
 def test_an_unknown_aim_is_refused_with_the_allowed_values():
-    with pytest.raises(ValueError, match="allowed: perceived, true, level, straight"):
+    with pytest.raises(ValueError, match="allowed: perceived, jacobian, true, level, straight"):
         exact.exact_correction(None, "maybe")
 
 
@@ -155,6 +155,33 @@ def test_the_trials_are_split_by_the_aimed_pose_s_ground_truth_and_a_sweep_s_tri
     _, value, bands, labels = next(s for s in exact.SPLITS if s[0].startswith("C(g_f, o)"))
     by_cos = exact.by_band(exact.aimed_trials([run], ["grasp_cosine"]), value, bands)
     assert dict(zip(labels, (x[0] for x in by_cos))) == {"-1.0": 2, "-0.5": 0, "+0.0": 2, "+0.5": 0, "+1.0": 0}
+
+
+@pytest.mark.slow
+def test_the_jacobian_aim_solves_the_pre_shape_s_translation_on_the_arm_s_kinematics(baxter_near_rest):
+    from ppsframework.actions import behaviours
+
+    body, limits, q0 = baxter_near_rest
+    asked = []
+    graph = SimpleNamespace(q=q0[None], g=np.array([[3.0, 4.0, 0.0]]), jacobian=lambda i: (None, None, 7),
+                            translated_q=lambda q, delta_c, **_: asked.append(delta_c) or q)
+    own_translation = graph.translated_q
+    store = {"final_node": 0, "q_final": q0.copy(), "plan": {}}
+    services = SimpleNamespace(graph=graph, agent=SimpleNamespace(info=SimpleNamespace(limits=limits)),
+                               learned=SimpleNamespace(approach=SimpleNamespace(preshape_length=10.0)))
+    leaf = SimpleNamespace(services=services, get=store.__getitem__, set=store.__setitem__, has=lambda key: False)
+    undo = exact.install(body, "jacobian")
+    try:
+        assert behaviours.Preshape.update(leaf) == behaviours.Status.SUCCESS
+    finally:
+        undo()
+    q_p, q_f = store["approach"]
+    moved = exact._beam_uvd(body, limits, q_p) - exact._beam_uvd(body, limits, q_f)
+    assert np.abs(moved - np.array([-6.0, -8.0, 0.0])).max() < 0.05  # 10 px back along g_f
+    w = body.info.wrist_joint % len(q0)
+    assert q_p[w] == q0[w] and np.linalg.norm(q_p - q0) > 0.01  # the roll held, the arm moved
+    assert store["plan"]["q_preshape"] == q_p.tolist() and store["path_goal"] == 0
+    assert not asked and graph.translated_q is own_translation  # the graph's own: not asked, and back
 
 
 @pytest.mark.slow
