@@ -499,7 +499,7 @@ def rows_figure(path: Path, run: Path, sides: dict, stages: list[str]) -> Path |
         return None
     x = np.arange(len(shown))
     width = 0.8 / len(sides)
-    fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
+    fig, ax = plt.subplots(figsize=(9.5, 4), dpi=110)
     for k, (side, counts) in enumerate(sides.items()):
         rate = [100 * sum(c[s][2] for c in counts) / max(1, sum(c[s][0] for c in counts)) for s in shown]
         ax.bar(x - 0.4 + (k + 0.5) * width, rate, width, label=side)
@@ -511,7 +511,7 @@ def rows_figure(path: Path, run: Path, sides: dict, stages: list[str]) -> Path |
     ax.set_xticks(x, shown)
     ax.set_ylabel("grasps held, % (ground truth, pooled)")
     ax.set_ylim(0, 100)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the bars, over none
     runs = len(next(iter(sides.values())))
     ax.set_title(f"{runs} runs as recorded" + (", and re-run with the aim made exact" if len(sides) > 1 else ""),
                  fontsize=9)
