@@ -3,29 +3,35 @@ the final pose's correction made exact (issue 39, item 4).
 
 The agent corrects its final pose q*_f through the local Jacobian fitted from its graph, so that
 its palm centre meets the target's perceived centre c^t.  Here that one step is solved instead on
-the arm's true kinematics (experimenter's side, ground truth): ``--aim perceived`` puts the beam's
-centre where the agent meant its palm to go (c^t, node n_f's own offset between its palm centre
-and the beam's kept), the local Jacobian made exact for the aim; ``--aim jacobian`` does that and also solves the
-pre-shape's translation (back along the gripper vector g_f that the agent sees, by its learned
-length) on the true kinematics, the roll held: the local Jacobian made exact wherever the agent
-uses it, with its own perception, gripper vector and one joint-space segment; ``--aim true`` puts it on the target block's
-true centre, perception made exact as well; ``--aim level`` does that and also turns the wrist's
-roll so that the line between the pads is as level as it can be at that pose, and the whole
-trajectory takes that roll (as the paper's wrist method applies the roll it copies); ``--aim
-straight`` does that and also makes the final motion a straight line along the hand's axis at
-the aimed pose: the pre-shape's beam moved back along that axis by as far as the agent's own
-pre-shape moved it, through waypoints every 2 cm solved onto the line (where the agent's one
-joint-space segment from q*_p to q*_f leaves the axis line: ``final_motion``).  Everything else
-is the agent's: the nodes it picks, its pre-shape's length, the rules it learns, the offsets it
-searches.  So the difference from the run as recorded is what the aim costs.
+the arm's true kinematics (experimenter's side, ground truth):
+
+- ``--aim perceived`` puts the beam's centre where the agent meant its palm to go (c^t, node
+  n_f's own offset between its palm centre and the beam's kept): the local Jacobian made exact
+  for the aim;
+- ``jacobian`` does that and also solves the pre-shape's translation (back along the gripper
+  vector g_f that the agent sees, by its learned length) on the true kinematics, the roll held:
+  the local Jacobian made exact wherever the agent uses it;
+- ``true`` puts the beam's centre on the target block's true centre, perception made exact too;
+- ``level`` does that and also turns the wrist's roll so that the line between the pads is as
+  level as it can be at that pose, and the whole trajectory takes that roll (as the paper's
+  wrist method applies the roll it copies);
+- ``aligned`` does that and also puts the pre-shape on the hand's axis at the aimed pose, the
+  beam as far back along it as the agent's own pre-shape put it; the final motion is still one
+  joint-space segment;
+- ``straight`` is ``aligned`` with the final motion made a straight line along that axis,
+  through waypoints every 2 cm solved onto it (where the agent's one joint-space segment from
+  q*_p to q*_f leaves the axis line: ``final_motion``).
+
+Everything else is the agent's: the nodes it picks, its pre-shape's length, the rules it learns,
+the offsets it searches.  So the difference from the run as recorded is what the aim costs.
 
 With ``--max-axis-tilt DEG`` the trials also choose their final node only among the candidates
 whose hand points within DEG of straight down (while one does; the nodes' poses on the arm's
 true kinematics): how much the steepness of the hand's approach decides.
 
 Usage: ``.venv/bin/python benchmarks/bench_exact_aim.py RUN [RUN ...] --from STAGE [--aim
-perceived|jacobian|true|level|straight ...] --out DIR [--max-axis-tilt DEG]``; with no ``--aim``, the runs
-are tabulated and split as recorded, and nothing is copied.  For each aim, each RUN is copied
+perceived|jacobian|true|level|aligned|straight ...] --out DIR [--max-axis-tilt DEG]``; with no
+``--aim``, the runs are tabulated and split as recorded, and nothing is copied.  For each aim, each RUN is copied
 to ``DIR/AIM/<its name>`` (``DIR/AIM-axisDEG/...`` with a tilt; an existing copy resumes), its
 records and checkpoints from STAGE on are removed, and those stages run again with the exact
 correction.  Prints a table: pooled over the runs, each stage's Palmar bumps (the reflex fired:
@@ -50,7 +56,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_trial import copy_before, run_config  # noqa: E402
 
-AIMS = ("perceived", "jacobian", "true", "level", "straight")
+AIMS = ("perceived", "jacobian", "true", "level", "aligned", "straight")
+#: the aims whose final pose and whole trajectory take the roll that levels the pads' line
+LEVELLED = ("level", "aligned", "straight")
 #: the straight approach's waypoints' spacing along the hand's axis (m)
 STRAIGHT_STEP = 0.02
 #: the placements of each of the paper's trial sets (its rates are of 40)
@@ -156,7 +164,7 @@ def exact_correction(body, aim: str):
         else:
             goal = _true_centre(body, seen)
         q = _solve(body, limits, q, goal, list(range(len(q))))
-        return _levelled(body, limits, q, goal) if aim in ("level", "straight") else q
+        return _levelled(body, limits, q, goal) if aim in LEVELLED else q
 
     return corrected_pose
 
@@ -235,8 +243,9 @@ def install(body, aim: str, max_tilt: float | None = None):
     candidate final nodes kept to those whose hand points within that of straight down
     (``steep_candidates``); with ``jacobian``, the pre-shape's translation too
     (``exact_translation`` for the graph's ``translated_q`` while the pre-shape is made); with
-    ``straight`` as ``level``, and the pre-shape's final motion
-    driven along the hand's axis (``straight_approach``, ``along_chains``); returns the function
+    ``aligned`` as ``level``, and the pre-shape on the hand's axis (``straight_approach``'s first
+    pose); with ``straight`` as ``aligned``, and the final motion driven along that axis
+    (``straight_approach``, ``along_chains``); returns the function
     that puts the agent's own back."""
     from ppsframework.actions import behaviours
     from ppsframework.plugins.stages import trials
@@ -253,7 +262,7 @@ def install(body, aim: str, max_tilt: float | None = None):
                                    lambda q, delta_c, **_: exact_translation(body, limits, q, delta_c)):
                 return own[4](leaf)
         behaviours.Preshape.update = exact_preshape
-    if aim == "straight":
+    if aim in ("aligned", "straight"):
         chains = {}
 
         def preshape(leaf):
@@ -261,14 +270,16 @@ def install(body, aim: str, max_tilt: float | None = None):
             if status == behaviours.Status.SUCCESS:
                 q_p, q_f = leaf.get("approach")
                 chain = straight_approach(body, leaf.services.agent.info.limits, q_p, q_f)
-                chains[_segment_key(chain[0], chain[-1])] = chain
-                chains[_segment_key(chain[-1], chain[0])] = chain[::-1]
+                if aim == "straight":  # driven through the chain; aligned: one segment to q_f
+                    chains[_segment_key(chain[0], chain[-1])] = chain
+                    chains[_segment_key(chain[-1], chain[0])] = chain[::-1]
                 leaf.set("approach", [chain[0], chain[-1]])
                 leaf.set("plan", {**leaf.get("plan"), "q_preshape": chain[0].tolist()})
             return status
         behaviours.Preshape.update = preshape
-        body._drive = along_chains(body, chains, body._drive)
-    if aim in ("level", "straight"):
+        if aim == "straight":
+            body._drive = along_chains(body, chains, body._drive)
+    if aim in LEVELLED:
         w = body.info.wrist_joint % body.info.n_joints
         roll = {}
 
@@ -466,7 +477,7 @@ def add_final_motions(runs: dict, trials: dict, aims: dict) -> None:
             graph = PPSGraph.load(run / "graph.npz")
             for rec in trials[side]:
                 if rec.get("_run") == str(run):
-                    rec["final_motion"] = final_motion(bodies[name], graph, rec, aim not in ("level", "straight"))
+                    rec["final_motion"] = final_motion(bodies[name], graph, rec, aim not in LEVELLED)
                     out.append(rec["final_motion"])
         done = [m for m in out if m]
         def median(key):

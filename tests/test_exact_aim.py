@@ -30,7 +30,7 @@ def baxter_near_rest():
 
 
 def test_an_unknown_aim_is_refused_with_the_allowed_values():
-    with pytest.raises(ValueError, match="allowed: perceived, jacobian, true, level, straight"):
+    with pytest.raises(ValueError, match="allowed: perceived, jacobian, true, level, aligned, straight"):
         exact.exact_correction(None, "maybe")
 
 
@@ -157,19 +157,26 @@ def test_the_trials_are_split_by_the_aimed_pose_s_ground_truth_and_a_sweep_s_tri
     assert dict(zip(labels, (x[0] for x in by_cos))) == {"-1.0": 2, "-0.5": 0, "+0.0": 2, "+0.5": 0, "+1.0": 0}
 
 
+def _preshape_leaf(q_f, limits, translated_q):
+    """A stand-in for the agent's Preshape leaf: one node at ``q_f`` seeing g_f = (3, 4, 0), a
+    learned pre-shape of 10 px, the graph's translation ``translated_q``; and its blackboard."""
+    graph = SimpleNamespace(q=q_f[None], g=np.array([[3.0, 4.0, 0.0]]), jacobian=lambda i: (None, None, 7),
+                            translated_q=translated_q)
+    store = {"final_node": 0, "q_final": q_f.copy(), "plan": {}}
+    services = SimpleNamespace(graph=graph, agent=SimpleNamespace(info=SimpleNamespace(limits=limits)),
+                               learned=SimpleNamespace(approach=SimpleNamespace(preshape_length=10.0)))
+    return SimpleNamespace(services=services, get=store.__getitem__, set=store.__setitem__,
+                           has=lambda key: False), store
+
+
 @pytest.mark.slow
 def test_the_jacobian_aim_solves_the_pre_shape_s_translation_on_the_arm_s_kinematics(baxter_near_rest):
     from ppsframework.actions import behaviours
 
     body, limits, q0 = baxter_near_rest
     asked = []
-    graph = SimpleNamespace(q=q0[None], g=np.array([[3.0, 4.0, 0.0]]), jacobian=lambda i: (None, None, 7),
-                            translated_q=lambda q, delta_c, **_: asked.append(delta_c) or q)
-    own_translation = graph.translated_q
-    store = {"final_node": 0, "q_final": q0.copy(), "plan": {}}
-    services = SimpleNamespace(graph=graph, agent=SimpleNamespace(info=SimpleNamespace(limits=limits)),
-                               learned=SimpleNamespace(approach=SimpleNamespace(preshape_length=10.0)))
-    leaf = SimpleNamespace(services=services, get=store.__getitem__, set=store.__setitem__, has=lambda key: False)
+    leaf, store = _preshape_leaf(q0, limits, lambda q, delta_c, **_: asked.append(delta_c) or q)
+    own_translation = leaf.services.graph.translated_q
     undo = exact.install(body, "jacobian")
     try:
         assert behaviours.Preshape.update(leaf) == behaviours.Status.SUCCESS
@@ -181,7 +188,32 @@ def test_the_jacobian_aim_solves_the_pre_shape_s_translation_on_the_arm_s_kinema
     w = body.info.wrist_joint % len(q0)
     assert q_p[w] == q0[w] and np.linalg.norm(q_p - q0) > 0.01  # the roll held, the arm moved
     assert store["plan"]["q_preshape"] == q_p.tolist() and store["path_goal"] == 0
-    assert not asked and graph.translated_q is own_translation  # the graph's own: not asked, and back
+    assert not asked and leaf.services.graph.translated_q is own_translation  # not asked, and back
+
+
+@pytest.mark.slow
+def test_the_aligned_aim_starts_the_one_segment_on_the_hand_s_axis_where_the_straight_one_starts(baxter_near_rest):
+    from ppsframework.actions import behaviours
+
+    body, limits, q0 = baxter_near_rest
+    back = q0.copy()
+    back[1] -= 0.15  # the agent's own pre-shape: the shoulder raised, off the hand's axis
+    leaf, store = _preshape_leaf(q0, limits, lambda q, delta_c, **_: back)
+    own_drive = body._drive
+    undo = exact.install(body, "aligned")
+    try:
+        assert behaviours.Preshape.update(leaf) == behaviours.Status.SUCCESS
+        assert body._drive == own_drive  # one joint-space segment: the body's own motion
+    finally:
+        undo()
+    q_p, q_f = store["approach"]
+    chain = exact.straight_approach(body, limits, back, q0)
+    assert np.array_equal(q_p, chain[0]) and np.array_equal(q_f, q0)
+    beam, axis, _ = exact.hand_frame(body, limits, q0)
+    start = exact.hand_frame(body, limits, q_p)[0] - beam
+    own_start = exact.hand_frame(body, limits, back)[0] - beam
+    assert np.linalg.norm(np.cross(start, axis)) < 1e-3 < np.linalg.norm(np.cross(own_start, axis))
+    assert np.linalg.norm(start) == pytest.approx(np.linalg.norm(own_start), abs=1e-3)
 
 
 @pytest.mark.slow
