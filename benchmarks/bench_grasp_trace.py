@@ -17,10 +17,11 @@ changed) and follows the target block through the physics of each trial:
 * the outcome: held (ground truth), toppled while the fingers closed, or lost later.
 
 Usage: ``.venv/bin/python benchmarks/bench_grasp_trace.py RUN STAGE [--trials N] [--grip-force N]
-[--pad-friction MU] [--aim perceived|true|level|straight] [--cosine C] [FIELD=VALUE ...]`` (FIELD=VALUE sets a body parameter for the re-run, e.g.
-``finger_speed=0.2`` or ``speed_scale=0.3``, except ``stop_on_reflex=true|false``, the stage's
-own; ``--grip-force`` makes the fingers press a block of the scene's first width with that force
-in newtons, by their drive's stiffness; ``--pad-friction`` sets the finger pads' friction;
+[--pad-friction MU] [--aim perceived|jacobian|true|level|aligned|straight] [--cosine C]
+[FIELD=VALUE ...]`` (FIELD=VALUE sets a body parameter for the re-run, e.g. ``finger_speed=0.2``
+or ``speed_scale=0.3``, except ``stop_on_reflex=true|false``, the stage's own; ``--grip-force``
+makes the fingers press a block of the scene's first width with that force in newtons, by their
+drive's stiffness; ``--pad-friction`` sets the finger pads' friction;
 ``--aim`` makes the final pose's correction exact, as ``bench_exact_aim.py`` does; ``--cosine``
 replaces the learned approach rule's C(g_f, o), so that the cosine choosers pick other hands).  A
 changed body re-runs the same learned policy, so the trials plan as the run's did and meet the
