@@ -31,10 +31,10 @@ true kinematics): how much the steepness of the hand's approach decides.
 
 Usage: ``.venv/bin/python benchmarks/bench_exact_aim.py RUN [RUN ...] --from STAGE [--aim
 perceived|jacobian|true|level|aligned|straight ...] --out DIR [--max-axis-tilt DEG]``; with no
-``--aim``, the runs are tabulated and split as recorded, and nothing is copied.  For each aim, each RUN is copied
-to ``DIR/AIM/<its name>`` (``DIR/AIM-axisDEG/...`` with a tilt; an existing copy resumes), its
-records and checkpoints from STAGE on are removed, and those stages run again with the exact
-correction.  Prints a table: pooled over the runs, each stage's Palmar bumps (the reflex fired:
+``--aim``, the runs are tabulated and split as recorded, and nothing is copied.  For each aim,
+each RUN is copied to ``DIR/AIM/<its name>`` (``DIR/AIM-axisDEG/...`` with a tilt; an
+existing copy resumes), its records and checkpoints from STAGE on are removed, and those stages
+run again with the exact correction.  Prints a table: pooled over the runs, each stage's Palmar bumps (the reflex fired:
 the agent's count) and grasps (ground truth), as recorded and with each exact aim; then the same
 trials by the tilt of the line between the pads from the horizontal at the aimed pose (ground
 truth), which decides whether an upright block fits between them, by the hand's axis from
@@ -159,7 +159,7 @@ def exact_correction(body, aim: str):
         limits = np.asarray(limits, float)
         q = g.q[node].astype(float)
         seen = np.asarray(target_centre, float)
-        if aim in ("perceived", "jacobian"):  # the palm centre onto c^t, node n_f's palm-to-beam offset kept
+        if aim in ("perceived", "jacobian"):  # the palm centre onto c^t, n_f's palm-to-beam offset kept
             goal = seen - (g.c_palm[node].astype(float) - _beam_uvd(body, limits, q))
         else:
             goal = _true_centre(body, seen)
