@@ -280,7 +280,7 @@ def install(body, aim: str, max_tilt: float | None = None):
         if aim == "straight":
             body._drive = along_chains(body, chains, body._drive)
     if aim in LEVELLED:
-        w = body.info.wrist_joint % body.info.n_joints
+        w, _ = _roll_and_others(body, body.info.n_joints)
         roll = {}
 
         def with_wrist(leaf, waypoints):
@@ -351,7 +351,10 @@ STRAYS = ((0.0, 6.0), (6.0, 10.0), (10.0, 20.0), (20.0, 1e9))
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))))
+    """The angle between ``a`` and ``b`` (deg), by the agent's own cosine."""
+    from ppsframework.actions.behaviours import cosine
+
+    return float(np.degrees(np.arccos(np.clip(cosine(a, b), -1.0, 1.0))))
 
 
 def final_motion(body, graph, rec: dict, roll_from_plan: bool) -> dict | None:
